@@ -1,0 +1,56 @@
+//! `ctopt`: plan trajectories through contact and validate them in two simulators.
+
+mod lcp_cmd;
+mod model_cmd;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "ctopt", version, about = "Contact-implicit trajectory optimization and validation")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Robot models: inspect a built-in model or a model file.
+    Model {
+        #[command(subcommand)]
+        action: ModelAction,
+    },
+    /// Linear complementarity problems: solve one with Lemke's algorithm.
+    Lcp {
+        #[command(subcommand)]
+        action: LcpAction,
+    },
+}
+
+#[derive(Subcommand)]
+enum ModelAction {
+    /// Print a JSON summary of a model: name, dof, coordinates, actuators, contacts, limits.
+    Inspect {
+        /// A built-in name (brick, brick_pt, hopper, finger, gripper, flamingo) or a path to a
+        /// model file (`.toml` companion file next to its URDF).
+        model: String,
+    },
+}
+
+#[derive(Subcommand)]
+enum LcpAction {
+    /// Solve `{"M": [[...]], "q": [...]}` for z >= 0, w = M z + q >= 0, z'w = 0; print JSON.
+    Solve {
+        /// JSON file with the matrix M (row-major, square) and the vector q.
+        file: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Model { action: ModelAction::Inspect { model } } => model_cmd::inspect(&model),
+        Command::Lcp { action: LcpAction::Solve { file } } => lcp_cmd::run_solve(&file),
+    }
+}

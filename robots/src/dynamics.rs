@@ -1,0 +1,121 @@
+//! Equations of motion `H(q) vdot + C(q, v) + G(q) = B u + tau_passive + J' lambda`
+//! (paper eq. 2): the mass matrix by the composite rigid body algorithm, the bias by
+//! recursive Newton-Euler (Featherstone, ch. 5-6), and energies for checks.
+
+use crate::kinematics::Workspace;
+use crate::model::Model;
+use crate::scalar::Scalar;
+use crate::spatial::{Inertia, Motion, Vec2};
+use nalgebra::DMatrix;
+
+fn body_inertia<T: Scalar>(model: &Model, ws: &Workspace<T>, i: usize) -> Inertia<T> {
+    let b = &model.bodies[i];
+    let c = ws.pose[i].apply(Vec2::from_f64(b.com));
+    Inertia::from_com(b.mass, b.inertia, c)
+}
+
+/// Mass matrix H(q) by the composite rigid body algorithm; `ws` must be updated at q.
+pub fn mass_matrix<T: Scalar>(model: &Model, ws: &mut Workspace<T>, h: &mut DMatrix<T>) {
+    let n = model.dof();
+    debug_assert_eq!(h.shape(), (n, n));
+    for i in 0..n {
+        ws.inertia[i] = body_inertia(model, ws, i);
+    }
+    for i in (0..n).rev() {
+        if let Some(p) = model.joints[i].parent {
+            let ic = ws.inertia[i];
+            ws.inertia[p] = ws.inertia[p].add(ic);
+        }
+    }
+    h.fill(T::zero());
+    for i in 0..n {
+        let f = ws.inertia[i].mul(ws.s[i]);
+        h[(i, i)] = ws.s[i].dot(f);
+        let mut j = model.joints[i].parent;
+        while let Some(k) = j {
+            let hik = ws.s[k].dot(f);
+            h[(i, k)] = hik;
+            h[(k, i)] = hik;
+            j = model.joints[k].parent;
+        }
+    }
+}
+
+/// Inverse dynamics by recursive Newton-Euler: `tau = H(q) a + C(q, v) + G(q)`
+/// (passive elements, inputs and contacts excluded); `ws` must be updated at q.
+pub fn inverse_dynamics<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], a: &[T], tau: &mut [T]) {
+    rnea(model, ws, v, Some(a), tau)
+}
+
+/// Bias forces `C(q, v) + G(q)`: inverse dynamics at zero acceleration.
+pub fn bias<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], out: &mut [T]) {
+    rnea(model, ws, v, None, out)
+}
+
+fn rnea<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], a: Option<&[T]>, tau: &mut [T]) {
+    let n = model.dof();
+    // Gravity enters as an upward acceleration of the world (Featherstone's trick).
+    let a0 = Motion { w: T::zero(), v: Vec2::new(T::zero(), T::c(model.gravity)) };
+    for i in 0..n {
+        let (vp, ap) = match model.joints[i].parent {
+            Some(p) => (ws.vel[p], ws.acc[p]),
+            None => (Motion::zero(), a0),
+        };
+        let s = ws.s[i];
+        let vi = vp.add(s.scale(v[i]));
+        let mut ai = ap.add(vi.cross_motion(s).scale(v[i]));
+        if let Some(a) = a {
+            ai = ai.add(s.scale(a[i]));
+        }
+        let ii = body_inertia(model, ws, i);
+        ws.vel[i] = vi;
+        ws.acc[i] = ai;
+        ws.force[i] = ii.mul(ai).add(vi.cross_force(ii.mul(vi)));
+    }
+    for i in (0..n).rev() {
+        tau[i] = ws.s[i].dot(ws.force[i]);
+        if let Some(p) = model.joints[i].parent {
+            let fi = ws.force[i];
+            ws.force[p] = ws.force[p].add(fi);
+        }
+    }
+}
+
+/// Kinetic energy `0.5 v' H v` computed from body velocities (independent of CRBA).
+pub fn kinetic_energy<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T]) -> T {
+    let mut e = T::zero();
+    for i in 0..model.dof() {
+        let vp = match model.joints[i].parent {
+            Some(p) => ws.vel[p],
+            None => Motion::zero(),
+        };
+        let vi = vp.add(ws.s[i].scale(v[i]));
+        ws.vel[i] = vi;
+        let ii = body_inertia(model, ws, i);
+        e += vi.dot(ii.mul(vi)) * T::c(0.5);
+    }
+    e
+}
+
+/// Gravitational potential energy `sum m g z_com`.
+pub fn potential_energy<T: Scalar>(model: &Model, ws: &Workspace<T>) -> T {
+    let mut e = T::zero();
+    for (i, b) in model.bodies.iter().enumerate() {
+        let c = ws.pose[i].apply(Vec2::from_f64(b.com));
+        e += c.z * T::c(b.mass * model.gravity);
+    }
+    e
+}
+
+/// Forward dynamics `vdot = H^-1 (tau - C - G)` in f64 (for checks and explicit rollouts).
+/// Returns `None` if H is not positive definite.
+pub fn forward_dynamics(model: &Model, ws: &mut Workspace<f64>, v: &[f64], tau: &[f64]) -> Option<Vec<f64>> {
+    let n = model.dof();
+    let mut h = DMatrix::zeros(n, n);
+    mass_matrix(model, ws, &mut h);
+    let mut b = vec![0.0; n];
+    bias(model, ws, v, &mut b);
+    let rhs = nalgebra::DVector::from_iterator(n, (0..n).map(|i| tau[i] - b[i]));
+    let chol = h.cholesky()?;
+    Some(chol.solve(&rhs).iter().copied().collect())
+}

@@ -1,0 +1,122 @@
+//! Forward kinematics: body poses, joint motion subspaces, points and their Jacobians.
+
+use crate::model::{Frame, JointKind, Model};
+use crate::scalar::Scalar;
+use crate::spatial::{Motion, Pose, Vec2};
+
+/// Poses and motion subspaces of every body at one configuration, plus scratch space for
+/// the recursive algorithms. Create once per model with [`Workspace::new`]; no allocation
+/// happens in [`Workspace::update`] or the dynamics routines that use it.
+#[derive(Clone, Debug)]
+pub struct Workspace<T> {
+    /// World pose of each body frame.
+    pub pose: Vec<Pose<T>>,
+    /// Joint motion subspace of each joint, in world coordinates at the origin.
+    pub s: Vec<Motion<T>>,
+    pub(crate) vel: Vec<Motion<T>>,
+    pub(crate) acc: Vec<Motion<T>>,
+    pub(crate) force: Vec<crate::spatial::Force<T>>,
+    pub(crate) inertia: Vec<crate::spatial::Inertia<T>>,
+}
+
+pub(crate) fn frame_pose<T: Scalar>(f: &Frame) -> Pose<T> {
+    Pose::new(T::c(f.angle), Vec2::from_f64(f.xz))
+}
+
+impl<T: Scalar> Workspace<T> {
+    pub fn new(model: &Model) -> Self {
+        let n = model.dof();
+        Self {
+            pose: vec![Pose::identity(); n],
+            s: vec![Motion::zero(); n],
+            vel: vec![Motion::zero(); n],
+            acc: vec![Motion::zero(); n],
+            force: vec![crate::spatial::Force::zero(); n],
+            inertia: vec![crate::spatial::Inertia::zero(); n],
+        }
+    }
+
+    /// Compute every body pose and joint subspace at configuration `q`.
+    pub fn update(&mut self, model: &Model, q: &[T]) {
+        debug_assert_eq!(q.len(), model.dof());
+        for (i, j) in model.joints.iter().enumerate() {
+            let parent = match j.parent {
+                Some(p) => self.pose[p],
+                None => Pose::identity(),
+            };
+            let jf = parent.compose(&frame_pose(&j.origin));
+            match j.kind {
+                JointKind::Revolute { sign } => {
+                    let sg = T::c(sign);
+                    self.pose[i] = jf.compose(&Pose::new(q[i] * sg, Vec2::zero()));
+                    let o = jf.p;
+                    self.s[i] = Motion { w: sg, v: Vec2::new(o.z * sg, -o.x * sg) };
+                }
+                JointKind::Prismatic { axis } => {
+                    let d = jf.rotate(Vec2::from_f64(axis));
+                    self.pose[i] = Pose { cos: jf.cos, sin: jf.sin, p: jf.p.add(d.scale(q[i])) };
+                    self.s[i] = Motion { w: T::zero(), v: d };
+                }
+            }
+        }
+    }
+
+    /// World pose of a frame attached to `body` (or the world) with offset `f`.
+    pub fn frame(&self, body: Option<usize>, f: &Frame) -> Pose<T> {
+        let fp = frame_pose(f);
+        match body {
+            Some(b) => self.pose[b].compose(&fp),
+            None => fp,
+        }
+    }
+
+    /// World position of body point `p` (body frame), or of a world point if `body` is None.
+    pub fn point(&self, body: Option<usize>, p: [f64; 2]) -> Vec2<T> {
+        match body {
+            Some(b) => self.pose[b].apply(Vec2::from_f64(p)),
+            None => Vec2::from_f64(p),
+        }
+    }
+
+    /// Jacobian of the body-fixed point currently at world position `r` on `body`:
+    /// column `j` of `jac` receives `d r / d q_j` (zero for joints that do not move it).
+    pub fn point_jacobian(&self, model: &Model, body: Option<usize>, r: Vec2<T>, jac: &mut [Vec2<T>]) {
+        for c in jac.iter_mut() {
+            *c = Vec2::zero();
+        }
+        let mut b = body;
+        while let Some(i) = b {
+            jac[i] = self.s[i].point_velocity(r);
+            b = model.joints[i].parent;
+        }
+    }
+
+    /// Adds `sign * dir . J(r)` to `row` for the body-fixed point at `r` on `body`:
+    /// the directional Jacobian used for contact normals and tangents.
+    pub fn add_directional_jacobian(
+        &self,
+        model: &Model,
+        body: Option<usize>,
+        r: Vec2<T>,
+        dir: Vec2<T>,
+        sign: T,
+        row: &mut [T],
+    ) {
+        let mut b = body;
+        while let Some(i) = b {
+            row[i] += self.s[i].point_velocity(r).dot(dir) * sign;
+            b = model.joints[i].parent;
+        }
+    }
+
+    /// Velocity of the body-fixed point at world `r` on `body`.
+    pub fn point_velocity(&self, model: &Model, body: Option<usize>, r: Vec2<T>, v: &[T]) -> Vec2<T> {
+        let mut out = Vec2::zero();
+        let mut b = body;
+        while let Some(i) = b {
+            out = out.add(self.s[i].point_velocity(r).scale(v[i]));
+            b = model.joints[i].parent;
+        }
+        out
+    }
+}

@@ -1,0 +1,288 @@
+//! The TOML companion file: everything a planar contact model needs that URDF cannot say.
+
+use crate::error::ModelError;
+use crate::model::{Actuator, Attachment, Contact, ElementKind, ForceElement, Frame, Model, Surface, Terrain};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+
+/// The parsed companion file (see `robots/MODELS.md` for the format).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Companion {
+    /// Model name (default: the URDF robot name).
+    pub name: Option<String>,
+    /// Path of the URDF, relative to the companion file.
+    pub urdf: String,
+    /// "planar" (floating x, z, pitch base) or "fixed" (the root link is the world).
+    #[serde(default)]
+    pub base: Option<String>,
+    /// Gravitational acceleration along -z, default 9.81.
+    pub gravity: Option<f64>,
+    pub terrain: Option<TerrainSpec>,
+    #[serde(default, rename = "actuator")]
+    pub actuators: Vec<ActuatorSpec>,
+    #[serde(default, rename = "contact")]
+    pub contacts: Vec<ContactSpec>,
+    #[serde(default, rename = "element")]
+    pub elements: Vec<ElementSpec>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainSpec {
+    /// "flat" or "profile".
+    #[serde(rename = "type")]
+    pub kind: String,
+    pub height: Option<f64>,
+    pub points: Option<Vec<[f64; 2]>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSpec {
+    pub name: String,
+    /// Shorthand for `gains = { joint = 1.0 }`.
+    pub joint: Option<String>,
+    pub gains: Option<BTreeMap<String, f64>>,
+    pub effort_limit: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSpec {
+    pub name: String,
+    pub link: String,
+    /// Point in the link frame, (x, z).
+    pub point: [f64; 2],
+    #[serde(default)]
+    pub radius: f64,
+    pub mu: f64,
+    pub surface: SurfaceSpec,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SurfaceSpec {
+    /// "ground", "disc" or "ellipse".
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Link carrying the surface ("world" for a fixed one).
+    pub link: Option<String>,
+    #[serde(default)]
+    pub center: [f64; 2],
+    pub radius: Option<f64>,
+    #[serde(default)]
+    pub angle: f64,
+    pub semi_axes: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AttachSpec {
+    pub link: String,
+    #[serde(default)]
+    pub point: [f64; 2],
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ElementSpec {
+    pub name: String,
+    /// A joint element acts on this coordinate...
+    pub joint: Option<String>,
+    /// ...a point-to-point element between `a` and `b`.
+    pub a: Option<AttachSpec>,
+    pub b: Option<AttachSpec>,
+    #[serde(default)]
+    pub rest: f64,
+    #[serde(default)]
+    pub stiffness: Vec<f64>,
+    #[serde(default)]
+    pub damping: f64,
+    #[serde(default)]
+    pub tendon: bool,
+    pub clutch: Option<String>,
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+}
+
+impl Ctx<'_> {
+    fn invalid(&self, element: &str, message: impl Into<String>) -> ModelError {
+        ModelError::Invalid { file: self.file.into(), element: element.into(), message: message.into() }
+    }
+    fn finite(&self, element: &str, what: &str, v: f64) -> Result<f64, ModelError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(ModelError::NotFinite { file: self.file.into(), element: element.into(), what: what.into(), value: v })
+        }
+    }
+    fn unknown(&self, element: &str, kind: &'static str, name: &str) -> ModelError {
+        ModelError::Unknown { file: self.file.into(), element: element.into(), kind, name: name.into() }
+    }
+}
+
+impl Companion {
+    /// Parse the TOML text; unknown keys and wrong types are errors naming the key.
+    pub fn parse(text: &str, file: &str) -> Result<Companion, ModelError> {
+        toml::from_str(text).map_err(|e| ModelError::Companion { file: file.into(), message: e.to_string() })
+    }
+
+    pub(crate) fn base_is_planar(&self, file: &str) -> Result<bool, ModelError> {
+        match self.base.as_deref() {
+            None | Some("fixed") => Ok(false),
+            Some("planar") => Ok(true),
+            Some(other) => Err(ModelError::Invalid { file: file.into(), element: "base".into(), message: format!("'{other}' is neither 'planar' nor 'fixed'") }),
+        }
+    }
+
+    /// Add actuators, contacts, force elements, terrain and gravity to a tree model.
+    pub(crate) fn apply(&self, model: &mut Model, file: &str) -> Result<(), ModelError> {
+        let ctx = Ctx { file };
+        if let Some(g) = self.gravity {
+            if ctx.finite("gravity", "gravity", g)? < 0.0 {
+                return Err(ctx.invalid("gravity", format!("{g} is negative (gravity acts along -z)")));
+            }
+            model.gravity = g;
+        }
+        if let Some(t) = &self.terrain {
+            model.terrain = terrain(&ctx, t)?;
+        }
+        for a in &self.actuators {
+            model.actuators.push(actuator(&ctx, model, a)?);
+        }
+        for c in &self.contacts {
+            let contact = contact(&ctx, model, c)?;
+            model.contacts.push(contact);
+        }
+        for e in &self.elements {
+            let el = element(&ctx, model, e)?;
+            model.elements.push(el);
+        }
+        Ok(())
+    }
+}
+
+fn terrain(ctx: &Ctx, t: &TerrainSpec) -> Result<Terrain, ModelError> {
+    match t.kind.as_str() {
+        "flat" => Ok(Terrain::Flat { height: ctx.finite("terrain", "height", t.height.unwrap_or(0.0))? }),
+        "profile" => {
+            let pts = t.points.clone().ok_or_else(|| ctx.invalid("terrain", "a profile needs 'points'"))?;
+            if pts.is_empty() {
+                return Err(ctx.invalid("terrain", "a profile needs at least one point"));
+            }
+            for (i, p) in pts.iter().enumerate() {
+                ctx.finite("terrain", &format!("points[{i}]"), p[0])?;
+                ctx.finite("terrain", &format!("points[{i}]"), p[1])?;
+                if i > 0 && p[0] < pts[i - 1][0] {
+                    return Err(ctx.invalid("terrain", format!("points[{i}] has x = {} < x of the point before it", p[0])));
+                }
+            }
+            Ok(Terrain::Profile { points: pts })
+        }
+        other => Err(ctx.invalid("terrain", format!("type '{other}' is neither 'flat' nor 'profile'"))),
+    }
+}
+
+fn actuator(ctx: &Ctx, model: &Model, a: &ActuatorSpec) -> Result<Actuator, ModelError> {
+    let el = format!("actuator '{}'", a.name);
+    let mut gains = Vec::new();
+    match (&a.joint, &a.gains) {
+        (Some(j), None) => gains.push((model.coordinate(j).ok_or_else(|| ctx.unknown(&el, "joint", j))?, 1.0)),
+        (None, Some(g)) => {
+            for (j, &k) in g {
+                gains.push((model.coordinate(j).ok_or_else(|| ctx.unknown(&el, "joint", j))?, ctx.finite(&el, "gain", k)?));
+            }
+        }
+        _ => return Err(ctx.invalid(&el, "give exactly one of 'joint' and 'gains'")),
+    }
+    if let Some(l) = a.effort_limit {
+        if !(ctx.finite(&el, "effort_limit", l)? > 0.0) {
+            return Err(ctx.invalid(&el, format!("effort_limit {l} is not positive")));
+        }
+    }
+    Ok(Actuator { name: a.name.clone(), gains, effort_limit: a.effort_limit })
+}
+
+/// A link's body and the link-frame point expressed in that body's frame.
+fn on_link(ctx: &Ctx, model: &Model, el: &str, link: &str, p: [f64; 2]) -> Result<(Option<usize>, [f64; 2], Frame), ModelError> {
+    if link == "world" {
+        return Ok((None, p, Frame::IDENTITY));
+    }
+    let lf = model.link(link).ok_or_else(|| ctx.unknown(el, "link", link))?;
+    ctx.finite(el, "point", p[0])?;
+    ctx.finite(el, "point", p[1])?;
+    Ok((lf.body, lf.offset.apply(p), lf.offset))
+}
+
+fn contact(ctx: &Ctx, model: &Model, c: &ContactSpec) -> Result<Contact, ModelError> {
+    let el = format!("contact '{}'", c.name);
+    let (body, point, _) = on_link(ctx, model, &el, &c.link, c.point)?;
+    let body = body.ok_or_else(|| ctx.invalid(&el, format!("link '{}' does not move: a contact point must be on a moving body", c.link)))?;
+    if !(ctx.finite(&el, "mu", c.mu)? >= 0.0) {
+        return Err(ctx.invalid(&el, format!("mu = {} is negative", c.mu)));
+    }
+    if !(ctx.finite(&el, "radius", c.radius)? >= 0.0) {
+        return Err(ctx.invalid(&el, format!("radius = {} is negative", c.radius)));
+    }
+    let s = &c.surface;
+    let surface = match s.kind.as_str() {
+        "ground" => Surface::Ground,
+        "disc" | "ellipse" => {
+            let link = s.link.as_deref().ok_or_else(|| ctx.invalid(&el, "the surface needs a 'link' (or \"world\")"))?;
+            let (sb, center, offset) = on_link(ctx, model, &el, link, s.center)?;
+            if sb == Some(body) {
+                return Err(ctx.invalid(&el, "the point and the surface are on the same body"));
+            }
+            if s.kind == "disc" {
+                let r = s.radius.ok_or_else(|| ctx.invalid(&el, "a disc surface needs 'radius'"))?;
+                if !(ctx.finite(&el, "surface radius", r)? > 0.0) {
+                    return Err(ctx.invalid(&el, format!("disc radius {r} is not positive")));
+                }
+                Surface::Disc { body: sb, center, radius: r }
+            } else {
+                let [a, b] = s.semi_axes.ok_or_else(|| ctx.invalid(&el, "an ellipse surface needs 'semi_axes'"))?;
+                if !(ctx.finite(&el, "semi_axes", a)? > 0.0 && ctx.finite(&el, "semi_axes", b)? > 0.0) {
+                    return Err(ctx.invalid(&el, format!("semi_axes [{a}, {b}] are not positive")));
+                }
+                let frame = offset.compose(&Frame { angle: ctx.finite(&el, "angle", s.angle)?, xz: s.center });
+                Surface::Ellipse { body: sb, frame, a, b }
+            }
+        }
+        other => return Err(ctx.invalid(&el, format!("surface type '{other}' is not one of ground, disc, ellipse"))),
+    };
+    Ok(Contact { name: c.name.clone(), body, point, radius: c.radius, surface, mu: c.mu })
+}
+
+fn element(ctx: &Ctx, model: &mut Model, e: &ElementSpec) -> Result<ForceElement, ModelError> {
+    let el = format!("element '{}'", e.name);
+    let kind = match (&e.joint, &e.a, &e.b) {
+        (Some(j), None, None) => ElementKind::Joint { joint: model.coordinate(j).ok_or_else(|| ctx.unknown(&el, "joint", j))? },
+        (None, Some(a), Some(b)) => {
+            let (ba, pa, _) = on_link(ctx, model, &el, &a.link, a.point)?;
+            let (bb, pb, _) = on_link(ctx, model, &el, &b.link, b.point)?;
+            if ba.is_none() && bb.is_none() {
+                return Err(ctx.invalid(&el, "both ends are fixed to the world"));
+            }
+            ElementKind::PointToPoint { a: Attachment { body: ba, point: pa }, b: Attachment { body: bb, point: pb } }
+        }
+        _ => return Err(ctx.invalid(&el, "give either 'joint', or both 'a' and 'b'")),
+    };
+    ctx.finite(&el, "rest", e.rest)?;
+    for k in &e.stiffness {
+        ctx.finite(&el, "stiffness", *k)?;
+    }
+    if !(ctx.finite(&el, "damping", e.damping)? >= 0.0) {
+        return Err(ctx.invalid(&el, format!("damping {} is negative", e.damping)));
+    }
+    let clutch = e.clutch.as_ref().map(|name| match model.clutches.iter().position(|c| c == name) {
+        Some(k) => k,
+        None => {
+            model.clutches.push(name.clone());
+            model.clutches.len() - 1
+        }
+    });
+    Ok(ForceElement { name: e.name.clone(), kind, rest: e.rest, stiffness: e.stiffness.clone(), damping: e.damping, tendon: e.tendon, clutch })
+}

@@ -1,0 +1,256 @@
+//! The planar multibody model: bodies, joints, actuators, contacts, limits, force elements.
+//!
+//! A model is a kinematic tree (or forest) in topological order: body `i` is moved by joint
+//! `i` relative to its parent body (or the world), and coordinate `q[i]` is that joint's
+//! position. A planar floating base is three joints (x, z, pitch) from the world to the base
+//! body, with two massless intermediate bodies, so every joint has one degree of freedom.
+
+/// What a joint does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointKind {
+    /// Rotation in the plane; `sign` is +1 for counter-clockwise positive, -1 otherwise.
+    Revolute { sign: f64 },
+    /// Translation along a unit direction `(x, z)` of the joint frame.
+    Prismatic { axis: [f64; 2] },
+}
+
+/// A fixed planar transform in `f64`: rotation angle and translation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frame {
+    pub angle: f64,
+    pub xz: [f64; 2],
+}
+
+impl Frame {
+    pub const IDENTITY: Frame = Frame { angle: 0.0, xz: [0.0, 0.0] };
+    /// `self * other` (apply `other` first).
+    pub fn compose(&self, o: &Frame) -> Frame {
+        let (s, c) = self.angle.sin_cos();
+        Frame {
+            angle: self.angle + o.angle,
+            xz: [self.xz[0] + c * o.xz[0] - s * o.xz[1], self.xz[1] + s * o.xz[0] + c * o.xz[1]],
+        }
+    }
+    /// Map a point of this frame into the parent frame.
+    pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
+        let (s, c) = self.angle.sin_cos();
+        [self.xz[0] + c * p[0] - s * p[1], self.xz[1] + s * p[0] + c * p[1]]
+    }
+}
+
+/// A one-degree-of-freedom joint; joint `i` moves body `i`.
+#[derive(Clone, Debug)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    /// Parent body, `None` for the world.
+    pub parent: Option<usize>,
+    /// Joint frame in the parent body frame (the URDF joint origin).
+    pub origin: Frame,
+    /// Lower position limit, if the joint has a hard stop there.
+    pub lower: Option<f64>,
+    /// Upper position limit, if the joint has a hard stop there.
+    pub upper: Option<f64>,
+}
+
+/// A rigid body (possibly massless) with its inertia in its own frame.
+#[derive(Clone, Debug)]
+pub struct Body {
+    /// The URDF link this body is (welded links are merged into it).
+    pub name: String,
+    pub mass: f64,
+    /// Centre of mass in the body frame.
+    pub com: [f64; 2],
+    /// Rotational inertia about the centre of mass (URDF `iyy`).
+    pub inertia: f64,
+}
+
+/// Where a URDF link lives: on a moving body (or the world) with a fixed offset.
+#[derive(Clone, Debug)]
+pub struct LinkFrame {
+    pub name: String,
+    pub body: Option<usize>,
+    pub offset: Frame,
+}
+
+/// An input: a generalized force `u * gain` on each listed coordinate (a column of B).
+#[derive(Clone, Debug)]
+pub struct Actuator {
+    pub name: String,
+    pub gains: Vec<(usize, f64)>,
+    /// Symmetric bound |u| <= effort_limit, if any.
+    pub effort_limit: Option<f64>,
+}
+
+/// The ground the robot stands on: flat, or a polyline profile (steps, gaps).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Terrain {
+    Flat { height: f64 },
+    /// Vertices `(x, z)` with non-decreasing x, traversed left to right; solid below.
+    /// Vertical segments (equal x) make steps; beyond the ends the terrain continues flat.
+    Profile { points: Vec<[f64; 2]> },
+}
+
+/// The surface a contact point touches.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Surface {
+    /// The model's terrain.
+    Ground,
+    /// A disc fixed to a body (or the world).
+    Disc { body: Option<usize>, center: [f64; 2], radius: f64 },
+    /// An ellipse with semi-axes `(a, b)` along its own x and z, placed by `frame`.
+    Ellipse { body: Option<usize>, frame: Frame, a: f64, b: f64 },
+}
+
+/// A possible contact: a point (a disc if `radius > 0`) on a body against a surface.
+#[derive(Clone, Debug)]
+pub struct Contact {
+    pub name: String,
+    pub body: usize,
+    /// Point in the body frame.
+    pub point: [f64; 2],
+    pub radius: f64,
+    pub surface: Surface,
+    /// Coulomb friction coefficient.
+    pub mu: f64,
+}
+
+/// Which side of its range a joint limit guards.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitSide {
+    Lower,
+    Upper,
+}
+
+/// A unilateral joint limit, paper eqs. 17-19: `phi = q - lower >= 0` or `upper - q >= 0`.
+#[derive(Clone, Copy, Debug)]
+pub struct JointLimit {
+    pub joint: usize,
+    pub side: LimitSide,
+    pub value: f64,
+}
+
+/// Where a force element attaches: a point on a body (or the world).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Attachment {
+    pub body: Option<usize>,
+    pub point: [f64; 2],
+}
+
+/// What a force element connects.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ElementKind {
+    /// Acts on one joint coordinate; deflection `q - rest`.
+    Joint { joint: usize },
+    /// Acts along the line between two points; deflection `length - rest`.
+    PointToPoint { a: Attachment, b: Attachment },
+}
+
+/// A massless passive force element: spring, damper, tendon, or clutched spring.
+///
+/// With deflection `d` and its rate `dd`, the element's tension is
+/// `f = sum_k stiffness[k] d^(k+1) + damping dd`; the generalized force is `-f dd/dv`.
+/// A tendon pulls only: its tension is `max(f, 0)` while `d > 0` and zero otherwise.
+/// A clutched element's tension is multiplied by its clutch variable `c in [0, 1]`
+/// (FastRunner, paper eqs. 41-42).
+#[derive(Clone, Debug)]
+pub struct ForceElement {
+    pub name: String,
+    pub kind: ElementKind,
+    pub rest: f64,
+    /// Polynomial stiffness coefficients: `[k1]` is a linear spring, `[k1, 0, k3]` a
+    /// hardening one.
+    pub stiffness: Vec<f64>,
+    pub damping: f64,
+    pub tendon: bool,
+    /// Index into the model's clutches.
+    pub clutch: Option<usize>,
+}
+
+/// A robot (and its environment) ready for dynamics.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub name: String,
+    pub joints: Vec<Joint>,
+    pub bodies: Vec<Body>,
+    pub links: Vec<LinkFrame>,
+    pub actuators: Vec<Actuator>,
+    pub contacts: Vec<Contact>,
+    pub limits: Vec<JointLimit>,
+    pub elements: Vec<ForceElement>,
+    /// Clutch names; element `clutch` fields index this list.
+    pub clutches: Vec<String>,
+    pub terrain: Terrain,
+    /// Gravitational acceleration along -z (m/s^2).
+    pub gravity: f64,
+}
+
+impl Model {
+    /// Number of generalized coordinates (= velocities).
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+    /// Number of inputs (columns of B).
+    pub fn n_inputs(&self) -> usize {
+        self.actuators.len()
+    }
+    pub fn n_contacts(&self) -> usize {
+        self.contacts.len()
+    }
+    pub fn n_limits(&self) -> usize {
+        self.limits.len()
+    }
+    /// Coordinate names, one per joint.
+    pub fn coordinates(&self) -> Vec<&str> {
+        self.joints.iter().map(|j| j.name.as_str()).collect()
+    }
+    /// Index of a coordinate by joint name.
+    pub fn coordinate(&self, name: &str) -> Option<usize> {
+        self.joints.iter().position(|j| j.name == name)
+    }
+    /// Index of a URDF link by name.
+    pub fn link(&self, name: &str) -> Option<&LinkFrame> {
+        self.links.iter().find(|l| l.name == name)
+    }
+    /// Total mass of all bodies.
+    pub fn total_mass(&self) -> f64 {
+        self.bodies.iter().map(|b| b.mass).sum()
+    }
+    /// The input matrix B (dof x inputs), constant for joint actuators.
+    pub fn input_matrix(&self) -> nalgebra::DMatrix<f64> {
+        let mut b = nalgebra::DMatrix::zeros(self.dof(), self.n_inputs());
+        for (k, a) in self.actuators.iter().enumerate() {
+            for &(i, g) in &a.gains {
+                b[(i, k)] += g;
+            }
+        }
+        b
+    }
+    /// Whether body `anc` is `body` or one of its ancestors.
+    pub fn is_ancestor(&self, anc: usize, body: usize) -> bool {
+        let mut b = Some(body);
+        while let Some(i) = b {
+            if i == anc {
+                return true;
+            }
+            b = self.joints[i].parent;
+        }
+        false
+    }
+    /// A zero configuration clamped into the joint limits (the "home" configuration).
+    pub fn home(&self) -> Vec<f64> {
+        self.joints
+            .iter()
+            .map(|j| {
+                let mut x: f64 = 0.0;
+                if let Some(lo) = j.lower {
+                    x = x.max(lo);
+                }
+                if let Some(hi) = j.upper {
+                    x = x.min(hi);
+                }
+                x
+            })
+            .collect()
+    }
+}

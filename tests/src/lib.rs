@@ -1,0 +1,29 @@
+//! Helpers for the end-to-end tests of the `ctopt` command line (the tests are in `tests/`).
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// Path of the `ctopt` binary built by the same `cargo test` run.
+///
+/// `cargo test --workspace` builds every binary of the workspace before any test runs, and
+/// puts it next to the test executable's `deps/` folder, whatever `CARGO_TARGET_DIR` is.
+pub fn ctopt_path() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target profile folder");
+    dir.join(format!("ctopt{}", std::env::consts::EXE_SUFFIX))
+}
+
+/// A `Command` for `ctopt`, with a clear failure if the binary was not built.
+pub fn ctopt() -> Command {
+    let p = ctopt_path();
+    assert!(p.exists(), "{} not found: run the tests with `cargo test --release --workspace`", p.display());
+    Command::new(p)
+}
+
+/// A fresh temporary folder for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ctopt-e2e-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create temp dir");
+    d
+}
