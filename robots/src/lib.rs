@@ -19,6 +19,7 @@ pub mod kinematics;
 pub mod residual;
 pub mod loader;
 pub mod model;
+pub mod modes;
 pub mod scalar;
 pub mod spatial;
 
@@ -28,6 +29,7 @@ pub use error::ModelError;
 pub use kinematics::Workspace;
 pub use loader::{load_model, load_model_from_strings};
 pub use model::*;
+pub use modes::{ContactMode, LimitMode, ModeTolerances};
 pub use scalar::Scalar;
 pub use spatial::{Force, Inertia, Motion, Pose, Vec2};
 
