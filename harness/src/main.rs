@@ -1,7 +1,9 @@
 //! `ctopt`: plan trajectories through contact and validate them in two simulators.
 
+mod io;
 mod lcp_cmd;
 mod model_cmd;
+mod simulate_cmd;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -26,6 +28,8 @@ enum Command {
         #[command(subcommand)]
         action: LcpAction,
     },
+    /// Simulate a model open loop in the Stewart-Trinkle LCP time-stepper; write JSON.
+    Simulate(simulate_cmd::SimulateArgs),
 }
 
 #[derive(Subcommand)]
@@ -52,5 +56,6 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Model { action: ModelAction::Inspect { model } } => model_cmd::inspect(&model),
         Command::Lcp { action: LcpAction::Solve { file } } => lcp_cmd::run_solve(&file),
+        Command::Simulate(args) => simulate_cmd::run(&args),
     }
 }

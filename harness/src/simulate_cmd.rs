@@ -1,0 +1,128 @@
+//! `ctopt simulate`: open-loop rollout in the Stewart-Trinkle LCP time-stepper.
+
+use crate::io::write_json;
+use simulator::rollout::{simulate, InputSchedule};
+use simulator::stepper::StepperSettings;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Arguments of `ctopt simulate`.
+#[derive(clap::Args, Debug)]
+pub struct SimulateArgs {
+    /// Built-in model name or path to a model's companion `.toml` file.
+    pub model: String,
+    /// Initial configuration, comma-separated, one value per coordinate (default: the
+    /// model's home configuration, zeros clamped into the joint limits).
+    #[arg(long, value_name = "Q,Q,...", allow_hyphen_values = true)]
+    pub q0: Option<String>,
+    /// Initial velocities, comma-separated (default: zeros).
+    #[arg(long, value_name = "V,V,...", allow_hyphen_values = true)]
+    pub v0: Option<String>,
+    /// Set one initial coordinate by name, e.g. `--set base_z=0.3` (repeatable; applied
+    /// after --q0).
+    #[arg(long = "set", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
+    /// Inputs: `zero`, `constant:U,U,...` (one value per actuator), or a JSON file with
+    /// `{"u": [[...], ...]}` (one input vector per step, e.g. a plan.json; the last is held).
+    #[arg(long, default_value = "zero", allow_hyphen_values = true)]
+    pub input: String,
+    /// Time step in seconds.
+    #[arg(long, default_value_t = 0.01)]
+    pub dt: f64,
+    /// Duration in seconds (rounded to a whole number of steps).
+    #[arg(long, default_value_t = 1.0)]
+    pub duration: f64,
+    /// Where to write the trajectory JSON (`t`, `q`, `v`, `u`, `modes`, forces).
+    #[arg(long, default_value = "trajectory.json")]
+    pub out: PathBuf,
+}
+
+fn parse_list(s: &str, what: &str, n: usize) -> Result<Vec<f64>, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
+    let v = v.map_err(|e| format!("--{what} '{s}': {e}"))?;
+    if v.len() != n {
+        return Err(format!("--{what} has {} values; the model needs {n}", v.len()));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(format!("--{what}: value {i} is not finite"));
+    }
+    Ok(v)
+}
+
+fn inputs(spec: &str, nu: usize) -> Result<InputSchedule, String> {
+    if spec == "zero" {
+        return Ok(InputSchedule::Zero);
+    }
+    if let Some(rest) = spec.strip_prefix("constant:") {
+        return Ok(InputSchedule::Constant(parse_list(rest, "input constant", nu)?));
+    }
+    let text = std::fs::read_to_string(spec).map_err(|e| format!("--input {spec}: cannot read: {e}"))?;
+    let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("--input {spec}: not JSON: {e}"))?;
+    let rows = json.get("u").unwrap_or(&json).as_array().ok_or_else(|| format!("--input {spec}: expected {{\"u\": [[...], ...]}}"))?;
+    let mut us = Vec::with_capacity(rows.len());
+    for (k, r) in rows.iter().enumerate() {
+        let row: Option<Vec<f64>> = r.as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
+        match row {
+            Some(row) if row.len() == nu && row.iter().all(|x| x.is_finite()) => us.push(row),
+            _ => return Err(format!("--input {spec}: u[{k}] is not a list of {nu} finite numbers")),
+        }
+    }
+    if us.is_empty() {
+        return Err(format!("--input {spec}: no inputs"));
+    }
+    Ok(InputSchedule::PerStep(us))
+}
+
+pub fn run(a: &SimulateArgs) -> ExitCode {
+    match run_inner(a) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ctopt simulate: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run_inner(a: &SimulateArgs) -> Result<(), String> {
+    let model = robots::resolve(&a.model).map_err(|e| e.to_string())?;
+    let n = model.dof();
+    let mut q0 = match &a.q0 {
+        Some(s) => parse_list(s, "q0", n)?,
+        None => model.home(),
+    };
+    for s in &a.set {
+        let (name, val) = s.split_once('=').ok_or_else(|| format!("--set '{s}': expected NAME=VALUE"))?;
+        let i = model.coordinate(name).ok_or_else(|| format!("--set '{s}': the model has no coordinate '{name}' (it has {})", model.coordinates().join(", ")))?;
+        q0[i] = val.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("--set '{s}': '{val}' is not a finite number"))?;
+    }
+    let v0 = match &a.v0 {
+        Some(s) => parse_list(s, "v0", n)?,
+        None => vec![0.0; n],
+    };
+    if !(a.dt > 0.0 && a.dt.is_finite()) || !(a.duration > 0.0 && a.duration.is_finite()) {
+        return Err(format!("--dt {} and --duration {} must be positive", a.dt, a.duration));
+    }
+    let steps = (a.duration / a.dt).round().max(1.0) as usize;
+    let sched = inputs(&a.input, model.n_inputs())?;
+    let t0 = std::time::Instant::now();
+    let r = simulate(&model, &q0, &v0, &sched, a.dt, steps, &StepperSettings::default()).map_err(|e| e.to_string())?;
+    let wall = t0.elapsed().as_secs_f64();
+    write_json(&a.out, &r)?;
+    let active = r.modes.iter().map(|m| m.contacts.iter().filter(|c| **c != robots::ContactMode::Separated).count()).sum::<usize>();
+    let e = r.energies(&model);
+    println!(
+        "{}: {} steps of {} s in {:.3} ms ({:.0} steps/s); contact-steps active {}; max LCP size {}; pivots {}; energy {:.4} -> {:.4} J; wrote {}",
+        model.name,
+        steps,
+        a.dt,
+        wall * 1e3,
+        steps as f64 / wall,
+        active,
+        r.lcp_size.iter().max().unwrap_or(&0),
+        r.pivots.iter().sum::<usize>(),
+        e[0],
+        e[e.len() - 1],
+        a.out.display()
+    );
+    Ok(())
+}

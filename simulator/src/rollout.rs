@@ -1,0 +1,95 @@
+//! Open-loop rollouts: a sequence of steps from an initial state under given inputs.
+
+use crate::stepper::{StepError, Stepper, StepperSettings};
+use robots::{ContactMode, LimitMode, Model};
+use serde::{Deserialize, Serialize};
+
+/// Inputs over a rollout.
+#[derive(Clone, Debug)]
+pub enum InputSchedule {
+    /// All inputs zero.
+    Zero,
+    /// The same input vector every step.
+    Constant(Vec<f64>),
+    /// One input vector per step (the last one is held if the rollout is longer).
+    PerStep(Vec<Vec<f64>>),
+}
+
+impl InputSchedule {
+    fn at(&self, k: usize, nu: usize) -> Vec<f64> {
+        match self {
+            InputSchedule::Zero => vec![0.0; nu],
+            InputSchedule::Constant(u) => u.clone(),
+            InputSchedule::PerStep(us) => us.get(k).or(us.last()).cloned().unwrap_or_else(|| vec![0.0; nu]),
+        }
+    }
+}
+
+/// A simulated trajectory: states at `t[0..=N]`, per-step inputs, forces and modes.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Rollout {
+    pub model: String,
+    pub h: f64,
+    /// Knot times, N + 1 of them.
+    pub t: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub v: Vec<Vec<f64>>,
+    /// Inputs of step k (held over [t_k, t_k+1]), N of them.
+    pub u: Vec<Vec<f64>>,
+    /// Per step, per contact: average normal and tangential force (N).
+    pub lambda_n: Vec<Vec<f64>>,
+    pub lambda_t: Vec<Vec<f64>>,
+    /// Per step, per joint limit: average force (>= 0).
+    pub lambda_l: Vec<Vec<f64>>,
+    /// Per step: contact modes and joint-limit modes.
+    pub modes: Vec<StepModes>,
+    /// Per step: LCP size and pivots.
+    pub lcp_size: Vec<usize>,
+    pub pivots: Vec<usize>,
+}
+
+/// The modes of one step.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct StepModes {
+    pub contacts: Vec<ContactMode>,
+    pub limits: Vec<LimitMode>,
+}
+
+impl Rollout {
+    /// Total mechanical energy (kinetic + gravitational + elastic) at each knot.
+    pub fn energies(&self, model: &Model) -> Vec<f64> {
+        let mut ws = robots::Workspace::<f64>::new(model);
+        self.q
+            .iter()
+            .zip(&self.v)
+            .map(|(q, v)| {
+                ws.update(model, q);
+                let clutch = vec![1.0; model.clutches.len()];
+                robots::dynamics::kinetic_energy(model, &mut ws, v) + robots::dynamics::potential_energy(model, &ws) + model.elastic_energy(&ws, q, &clutch)
+            })
+            .collect()
+    }
+}
+
+/// Simulate `steps` steps of length `h` from `(q0, v0)`.
+pub fn simulate(model: &Model, q0: &[f64], v0: &[f64], inputs: &InputSchedule, h: f64, steps: usize, settings: &StepperSettings) -> Result<Rollout, StepError> {
+    let mut stepper = Stepper::new(model.clone(), settings.clone());
+    let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
+    let clutch = vec![0.0; model.clutches.len()];
+    let mut r = Rollout { model: model.name.clone(), h, t: vec![0.0], q: vec![q.clone()], v: vec![v.clone()], ..Default::default() };
+    for k in 0..steps {
+        let u = inputs.at(k, model.n_inputs());
+        let rec = stepper.step(&mut q, &mut v, &u, &clutch, h, k, k as f64 * h)?;
+        r.t.push((k + 1) as f64 * h);
+        r.q.push(q.clone());
+        r.v.push(v.clone());
+        r.u.push(u);
+        r.lambda_n.push(rec.lambda_n);
+        r.lambda_t.push(rec.lambda_t);
+        r.lambda_l.push(rec.lambda_l);
+        r.modes.push(StepModes { contacts: rec.contact_modes, limits: rec.limit_modes });
+        r.lcp_size.push(rec.lcp_size);
+        r.pivots.push(rec.pivots);
+    }
+    Ok(r)
+}

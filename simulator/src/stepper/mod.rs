@@ -1,0 +1,179 @@
+//! The Stewart-Trinkle / Anitescu-Potra velocity-level time-stepper.
+//!
+//! One step from `(q_k, v_k)` with inputs `u_k` over `h` (paper section 2.2):
+//!
+//! ```text
+//! H(q_k)(v+ - v_k) = h (B u - C - G + tau_passive)(q_k, v_k) + Jn' lambda_n + D' beta + Jl' lambda_l + G' eta
+//! q+ = q_k + h v+
+//! 0 <= lambda_n  _|_  phi/h + Jn v+            >= 0      (non-penetration)
+//! 0 <= beta      _|_  gamma e + D v+           >= 0      (friction directions, eqs. 30-34)
+//! 0 <= gamma     _|_  mu lambda_n - e' beta    >= 0      (friction cone)
+//! 0 <= lambda_l  _|_  phi_l/h + s_l v+_j       >= 0      (joint limits, eqs. 17-19)
+//! G v+ + g/h = 0, eta free                               (bilateral constraints)
+//! ```
+//!
+//! with `D = [Jt; -Jt]` the two friction directions of the plane. Eliminating `v+` (and the
+//! free bilateral impulses `eta` by a Schur complement, reducing the mixed LCP to an LCP)
+//! gives an LCP in `(lambda_n, beta, lambda_l, gamma)` that Lemke's method solves.
+
+mod assemble;
+
+pub use assemble::Bilateral;
+
+use crate::lcp::{LcpProblem, LcpSolution, LcpStatus, LemkeSettings, LemkeSolver};
+use robots::{ContactMode, LimitMode, Model, ModeTolerances};
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// Settings of the time-stepper, with documented defaults.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StepperSettings {
+    /// A contact enters the LCP when its predicted gap after a free step,
+    /// `phi + h Jn v_free`, is below this (m). Default 0.02.
+    pub contact_margin: f64,
+    /// A joint limit enters the LCP when its predicted distance after a free step is below
+    /// this (rad or m). Default 0.05.
+    pub limit_margin: f64,
+    /// Mode classification tolerances (forces in N, speeds in m/s).
+    pub modes: ModeTolerances,
+    /// Lemke settings for every step's LCP.
+    pub lemke: LemkeSettings,
+    /// Warm-start each LCP from the previous step's basis. Default true.
+    pub warm_start: bool,
+    /// Where a failing step's LCP is written (default: the system temporary folder).
+    pub dump_dir: Option<PathBuf>,
+    /// |v| above this is reported as a blow-up. Default 1e4.
+    pub max_speed: f64,
+}
+
+impl Default for StepperSettings {
+    fn default() -> Self {
+        Self {
+            contact_margin: 0.02,
+            limit_margin: 0.05,
+            modes: ModeTolerances::default(),
+            lemke: LemkeSettings::default(),
+            warm_start: true,
+            dump_dir: None,
+            max_speed: 1e4,
+        }
+    }
+}
+
+/// What happened in one step.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct StepRecord {
+    /// Average normal force per contact over the step (impulse / h), N.
+    pub lambda_n: Vec<f64>,
+    /// Average tangential force per contact along its tangent, N.
+    pub lambda_t: Vec<f64>,
+    /// Average joint-limit force per limit (>= 0, into the range).
+    pub lambda_l: Vec<f64>,
+    pub contact_modes: Vec<ContactMode>,
+    pub limit_modes: Vec<LimitMode>,
+    /// Status of this step's LCP (`solved` when no constraint was near).
+    pub lcp_status: LcpStatus,
+    pub lcp_size: usize,
+    pub pivots: usize,
+    pub warm_started: bool,
+}
+
+/// Why a step failed.
+#[derive(Debug, thiserror::Error)]
+pub enum StepError {
+    #[error("step {step} (t = {time:.6} s): the LCP ended in {status} after {pivots} pivots; the LCP was written to {dump}")]
+    Lcp { step: usize, time: f64, status: LcpStatus, pivots: usize, dump: String },
+    #[error("step {step} (t = {time:.6} s): {what}")]
+    Numerical { step: usize, time: f64, what: String },
+    #[error("bad input: {0}")]
+    Input(String),
+}
+
+/// A reusable time-stepper for one model.
+pub struct Stepper {
+    pub model: Model,
+    pub settings: StepperSettings,
+    /// Bilateral constraints (loop closures), if any.
+    pub bilateral: Vec<Bilateral>,
+    asm: assemble::Assembly,
+    lemke: LemkeSolver,
+    last_basis: Vec<bool>,
+    last_active: Vec<usize>,
+    lcp_m: Option<nalgebra::DMatrix<f64>>,
+    lcp_q: Option<nalgebra::DVector<f64>>,
+    lcp_out: LcpSolution,
+}
+
+impl Stepper {
+    pub fn new(model: Model, settings: StepperSettings) -> Self {
+        let asm = assemble::Assembly::new(&model);
+        let lemke = LemkeSolver::new(settings.lemke.clone());
+        Self { model, settings, bilateral: vec![], asm, lemke, last_basis: vec![], last_active: vec![], lcp_m: None, lcp_q: None, lcp_out: LcpSolution::default() }
+    }
+
+    /// Advance `(q, v)` in place by one step of length `h` with inputs `u` and clutch
+    /// engagements `clutch`. `step` and `time` only label errors.
+    pub fn step(&mut self, q: &mut [f64], v: &mut [f64], u: &[f64], clutch: &[f64], h: f64, step: usize, time: f64) -> Result<StepRecord, StepError> {
+        let n = self.model.dof();
+        if q.len() != n || v.len() != n || u.len() != self.model.n_inputs() || clutch.len() != self.model.clutches.len() {
+            return Err(StepError::Input(format!(
+                "expected q, v of length {n}, u of length {}, clutch of length {}; got {}, {}, {}, {}",
+                self.model.n_inputs(),
+                self.model.clutches.len(),
+                q.len(),
+                v.len(),
+                u.len(),
+                clutch.len()
+            )));
+        }
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(StepError::Input(format!("time step h = {h} is not positive")));
+        }
+        let num = |what: String| StepError::Numerical { step, time, what };
+        if let Some(i) = q.iter().chain(v.iter()).chain(u.iter()).position(|x| !x.is_finite()) {
+            return Err(num(format!("non-finite state or input (entry {i} of q, v, u)")));
+        }
+        self.asm.free_step(&self.model, &self.bilateral, q, v, u, clutch, h, &self.settings).map_err(num)?;
+        let active = self.asm.select_active(&self.model, h, &self.settings);
+        let size = self.asm.lcp_size();
+        let mut rec = StepRecord { lcp_size: size, lcp_status: LcpStatus::Solved, ..Default::default() };
+        let mut z = vec![0.0; size];
+        if size > 0 {
+            let (mut m, mut qv) = match (self.lcp_m.take(), self.lcp_q.take()) {
+                (Some(m), Some(qv)) if m.nrows() == size => (m, qv),
+                _ => (nalgebra::DMatrix::zeros(size, size), nalgebra::DVector::zeros(size)),
+            };
+            self.asm.lcp(&mut m, &mut qv, h);
+            let problem = LcpProblem::new(m, qv).map_err(|e| num(format!("LCP data: {e}")))?;
+            let warm = self.settings.warm_start && active == self.last_active && self.last_basis.len() == size;
+            let basis = std::mem::take(&mut self.last_basis);
+            let res = self.lemke.solve_into(&problem, if warm { Some(&basis) } else { None }, &mut self.lcp_out);
+            res.map_err(|e| num(format!("LCP settings: {e}")))?;
+            let sol = &self.lcp_out;
+            rec.lcp_status = sol.status;
+            rec.pivots = sol.pivots;
+            rec.warm_started = sol.warm_started;
+            if sol.status != LcpStatus::Solved {
+                let dir = self.settings.dump_dir.clone().unwrap_or_else(std::env::temp_dir);
+                let path = dir.join(format!("ctopt-lcp-step{step}-{}.json", std::process::id()));
+                let dump = match problem.write_json(&path) {
+                    Ok(()) => path.display().to_string(),
+                    Err(e) => format!("(could not write {}: {e})", path.display()),
+                };
+                return Err(StepError::Lcp { step, time, status: sol.status, pivots: sol.pivots, dump });
+            }
+            z.copy_from_slice(sol.z.as_slice());
+            self.last_basis = sol.basis.clone();
+            let (m, qv) = problem.into_parts();
+            self.lcp_m = Some(m);
+            self.lcp_q = Some(qv);
+        }
+        self.last_active = active;
+        self.asm.finish(&self.model, q, v, &z, h, &self.settings, &mut rec).map_err(num)?;
+        if let Some(i) = v.iter().position(|x| !x.is_finite() || x.abs() > self.settings.max_speed) {
+            return Err(num(format!("blow-up: v[{i}] = {} ({})", v[i], self.model.joints[i].name)));
+        }
+        Ok(rec)
+    }
+}
