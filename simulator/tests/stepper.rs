@@ -176,3 +176,29 @@ fn nan_inputs_and_wrong_lengths_are_errors() {
     let e = st.step(&mut q, &mut v, &[0.0], &[], -0.01, 0, 0.0).unwrap_err();
     assert!(e.to_string().contains("not positive"), "{e}");
 }
+
+#[test]
+fn a_dropped_flamingo_lands_on_rank_deficient_contacts_without_lcp_failures() {
+    // Four coplanar sole points on two feet give singular Delassus matrices and rounding
+    // noise in q: every step must still solve, and the passive robot loses energy, up to the
+    // O(h^2) per step that explicit Coriolis forces of semi-implicit Euler can add.
+    let m = robots::builtin("flamingo").unwrap();
+    let mut q = m.home();
+    q[1] = 1.2;
+    let r = simulate(&m, &q, &vec![0.0; m.dof()], &InputSchedule::Zero, 0.005, 400, &StepperSettings::default()).expect("every step solves");
+    let e = r.energies(&m);
+    for k in 1..e.len() {
+        assert!(e[k] <= e[k - 1] + 1e-5 * e[0].abs(), "energy rose at step {k}: {} -> {}", e[k - 1], e[k]);
+    }
+    assert!(e[e.len() - 1] < e[0] - 10.0, "the fall and the impacts dissipate energy: {} -> {}", e[0], e[e.len() - 1]);
+    let landed = r.modes.iter().filter(|s| s.contacts.iter().all(|c| *c != ContactMode::Separated)).count();
+    assert!(landed > 100, "both feet should rest on the ground for most of the 2 s ({landed} steps)");
+    // Nothing sinks into the ground by more than the stepper's rounding.
+    let mut ws = robots::Workspace::<f64>::new(&m);
+    for q in &r.q {
+        ws.update(&m, q);
+        for c in 0..m.n_contacts() {
+            assert!(m.contact_frame(&ws, c).phi > -1e-9, "penetration");
+        }
+    }
+}

@@ -45,6 +45,11 @@ pub struct StepperSettings {
     pub dump_dir: Option<PathBuf>,
     /// |v| above this is reported as a blow-up. Default 1e4.
     pub max_speed: f64,
+    /// A step whose LCP ended in `numerical_failure` is still accepted when the returned
+    /// point's residuals (`-min z`, `-min w`, `max |z_i w_i|`, `max |w - (M z + q)|`) are all
+    /// below this times `max(1, max |q|)`. Rank-deficient contact LCPs (two feet, four
+    /// points, friction rows `+-Jt`) end there with errors of ~1e-8. Default 1e-6.
+    pub accept_tolerance: f64,
 }
 
 impl Default for StepperSettings {
@@ -57,6 +62,7 @@ impl Default for StepperSettings {
             warm_start: true,
             dump_dir: None,
             max_speed: 1e4,
+            accept_tolerance: 1e-6,
         }
     }
 }
@@ -77,6 +83,8 @@ pub struct StepRecord {
     pub lcp_size: usize,
     pub pivots: usize,
     pub warm_started: bool,
+    /// The LCP ended in `numerical_failure` but its point met `accept_tolerance`.
+    pub loose: bool,
 }
 
 /// Why a step failed.
@@ -154,7 +162,14 @@ impl Stepper {
             rec.lcp_status = sol.status;
             rec.pivots = sol.pivots;
             rec.warm_started = sol.warm_started;
-            if sol.status != LcpStatus::Solved {
+            let scale = problem.q().iter().fold(1.0f64, |a, x| a.max(x.abs()));
+            let r = &sol.residuals;
+            let loose = sol.status == LcpStatus::NumericalFailure
+                && [-r.min_z, -r.min_w, r.complementarity, r.linear].iter().all(|e| *e <= self.settings.accept_tolerance * scale);
+            if loose {
+                rec.loose = true;
+            }
+            if sol.status != LcpStatus::Solved && !loose {
                 let dir = self.settings.dump_dir.clone().unwrap_or_else(std::env::temp_dir);
                 let path = dir.join(format!("ctopt-lcp-step{step}-{}.json", std::process::id()));
                 let dump = match problem.write_json(&path) {

@@ -1,0 +1,84 @@
+//! `ctopt lcp solve FILE.json`: solve one LCP with Lemke's method and print the result.
+//!
+//! Input: `{"M": [[...], ...], "q": [...]}` (M row-major, square). Output on stdout:
+//! `{"status": "solved" | "ray_termination" | "pivot_limit" | "numerical_failure",
+//!   "z": [...], "w": [...], "pivots": N, "residuals": {"min_z", "min_w",
+//!   "max_complementarity", "max_linear", "artificial"}}`. For a non-solved status `z`, `w`
+//! are Lemke's last almost-complementary point, with `w = M z + q + artificial` (the covering
+//! vector is all ones).
+//! Exit code: 0 when solved, 1 for any other status, 2 for bad input (message on stderr
+//! naming the file and the problem).
+use serde::Serialize;
+use simulator::lcp::{LcpProblem, LcpStatus, LemkeSettings, LemkeSolver};
+use std::path::Path;
+use std::process::ExitCode;
+
+/// The printed result, fields in this order.
+#[derive(Serialize)]
+struct Output<'a> {
+    status: &'static str,
+    z: &'a [f64],
+    w: &'a [f64],
+    pivots: usize,
+    residuals: Residuals,
+}
+
+/// Residuals of the printed point (`w` is the basis value; `max_linear` compares it with
+/// `M z + q + artificial`, where `artificial` is Lemke's `z0`, zero when solved).
+#[derive(Serialize)]
+struct Residuals {
+    min_z: f64,
+    min_w: f64,
+    max_complementarity: f64,
+    max_linear: f64,
+    artificial: f64,
+}
+
+/// Runs `ctopt lcp solve` on `path`.
+pub fn run_solve(path: &Path) -> ExitCode {
+    let problem = match LcpProblem::from_json_file(path) {
+        Ok(p) => p,
+        Err(simulator::lcp::LcpError::Io { source, .. }) => {
+            eprintln!(
+                "ctopt lcp solve: {}: cannot read the file: {source}",
+                path.display()
+            );
+            return ExitCode::from(2);
+        }
+        Err(e) => {
+            eprintln!("ctopt lcp solve: {}: {e}", path.display());
+            return ExitCode::from(2);
+        }
+    };
+    let mut solver = LemkeSolver::new(LemkeSettings::default());
+    let s = match solver.solve(&problem) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("ctopt lcp solve: {}: {e}", path.display());
+            return ExitCode::from(2);
+        }
+    };
+    let r = &s.residuals;
+    let out = Output {
+        status: s.status.as_str(),
+        z: s.z.as_slice(),
+        w: s.w.as_slice(),
+        pivots: s.pivots,
+        residuals: Residuals {
+            min_z: r.min_z,
+            min_w: r.min_w,
+            max_complementarity: r.complementarity,
+            max_linear: r.linear,
+            artificial: s.artificial,
+        },
+    };
+    println!(
+        "{}",
+        serde_json::to_string(&out).expect("serialise the result")
+    );
+    if s.status == LcpStatus::Solved {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}

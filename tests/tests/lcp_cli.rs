@@ -1,0 +1,250 @@
+//! End-to-end tests of `ctopt lcp solve FILE.json`: runs the release binary on files written
+//! to the temporary directory and checks stdout JSON, stderr and exit codes.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// The `ctopt` binary that `cargo test --release --workspace` built next to this test.
+fn ctopt() -> PathBuf {
+    let bin = e2e::ctopt_path();
+    assert!(bin.exists(), "{} not found: run `cargo test --release --workspace`", bin.display());
+    bin
+}
+
+/// Writes `text` to a uniquely named file under the temporary directory.
+fn temp_file(tag: &str, text: &str) -> PathBuf {
+    static N: AtomicUsize = AtomicUsize::new(0);
+    let path = std::env::temp_dir().join(format!(
+        "ctopt_lcp_cli_{}_{}_{}.json",
+        std::process::id(),
+        N.fetch_add(1, Ordering::Relaxed),
+        tag
+    ));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn solve(path: &Path) -> Output {
+    Command::new(ctopt())
+        .args(["lcp", "solve"])
+        .arg(path)
+        .output()
+        .expect("run ctopt")
+}
+
+/// Removes the file when dropped, also when a test panics.
+struct Remove(PathBuf);
+
+impl Drop for Remove {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+    }
+}
+
+fn solve_text(tag: &str, text: &str) -> (Output, PathBuf) {
+    let guard = Remove(temp_file(tag, text));
+    let out = solve(&guard.0);
+    (out, guard.0.clone())
+}
+
+fn json_vec(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// Checks the printed z and w against M and q independently.
+fn check_solution(m: &[Vec<f64>], q: &[f64], out: &Value) {
+    let z = json_vec(&out["z"]);
+    let w = json_vec(&out["w"]);
+    let n = q.len();
+    assert_eq!((z.len(), w.len()), (n, n));
+    for i in 0..n {
+        let wi: f64 = q[i] + (0..n).map(|j| m[i][j] * z[j]).sum::<f64>();
+        assert!(
+            (wi - w[i]).abs() < 1e-9,
+            "w[{i}] = {} but (Mz+q)[{i}] = {wi}",
+            w[i]
+        );
+        assert!(
+            z[i] >= -1e-12 && wi >= -1e-9,
+            "z[{i}] = {}, w[{i}] = {wi}",
+            z[i]
+        );
+        assert!((z[i] * wi).abs() < 1e-9, "complementarity at {i}");
+    }
+}
+
+fn problem_json(m: &[Vec<f64>], q: &[f64]) -> String {
+    serde_json::json!({ "M": m, "q": q }).to_string()
+}
+
+#[test]
+fn solvable_problems_print_a_checked_solution() {
+    let cases: Vec<(Vec<Vec<f64>>, Vec<f64>)> = vec![
+        (vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![-5.0, -6.0]),
+        (vec![vec![2.0, 1.0], vec![1.0, 2.0]], vec![-1.0, 3.0]),
+        (
+            // Nonsymmetric positive definite 4x4.
+            vec![
+                vec![4.0, 1.0, -1.0, 0.5],
+                vec![-1.0, 3.0, 0.5, 1.0],
+                vec![1.0, -0.5, 5.0, -2.0],
+                vec![-0.5, -1.0, 2.0, 2.5],
+            ],
+            vec![-1.0, 0.5, -2.0, -0.3],
+        ),
+    ];
+    for (m, q) in cases {
+        let (out, path) = solve_text("ok", &problem_json(&m, &q));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}: stderr {stderr}",
+            path.display()
+        );
+        let v: Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+        assert_eq!(v["status"], "solved");
+        assert!(v["pivots"].as_u64().unwrap() >= 1);
+        assert!(v["residuals"]["max_linear"].as_f64().unwrap() < 1e-9);
+        check_solution(&m, &q, &v);
+    }
+    // Known values for the first one: z = (4/3, 7/3).
+    let (out, _) = solve_text("known", "{\"M\": [[2, 1], [1, 2]], \"q\": [-5, -6]}");
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let z = json_vec(&v["z"]);
+    assert!((z[0] - 4.0 / 3.0).abs() < 1e-12 && (z[1] - 7.0 / 3.0).abs() < 1e-12);
+}
+
+#[test]
+fn nonnegative_q_needs_no_pivots() {
+    let (out, _) = solve_text("trivial", "{\"M\": [[1, -3], [2, 0]], \"q\": [0, 2]}");
+    assert_eq!(out.status.code(), Some(0));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["pivots"], 0);
+    assert_eq!(json_vec(&v["z"]), vec![0.0, 0.0]);
+    assert_eq!(json_vec(&v["w"]), vec![0.0, 2.0]);
+}
+
+#[test]
+fn infeasible_problem_exits_1_with_ray_termination() {
+    // w2 = -z1 - 1 < 0 for all z >= 0; M is skew (copositive-plus).
+    let (out, _) = solve_text("ray", "{\"M\": [[0, 1], [-1, 0]], \"q\": [-1, -1]}");
+    assert_eq!(out.status.code(), Some(1));
+    let v: Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    assert_eq!(v["status"], "ray_termination");
+    assert!(v["pivots"].as_u64().unwrap() >= 1);
+}
+
+#[test]
+fn pivot_limit_exits_1() {
+    // Murty's n = 14 example needs 2^14 pivots, above the default limit of 10 000.
+    let n = 14;
+    let m: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            (0..n)
+                .map(|j| {
+                    if i == j {
+                        1.0
+                    } else if i > j {
+                        2.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let (out, _) = solve_text("murty", &problem_json(&m, &vec![-1.0; n]));
+    assert_eq!(out.status.code(), Some(1));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["status"], "pivot_limit");
+    assert_eq!(v["pivots"], 10_000);
+}
+
+#[test]
+fn malformed_files_exit_2_with_a_message() {
+    let cases = [
+        (
+            "nonsquare",
+            "{\"M\": [[1, 2, 3], [4, 5, 6]], \"q\": [1, 2]}",
+            "M is 2x3, not square",
+        ),
+        (
+            "qlen",
+            "{\"M\": [[1, 0], [0, 1]], \"q\": [1, 2, 3]}",
+            "q has length 3 but M is 2x2",
+        ),
+        (
+            "nan",
+            "{\"M\": [[1, \"NaN\"], [0, 1]], \"q\": [1, 2]}",
+            "M[0][1] is NaN",
+        ),
+        (
+            "inf",
+            "{\"M\": [[1, 0], [0, 1]], \"q\": [\"Infinity\", 2]}",
+            "q[0] is inf",
+        ),
+        (
+            "neginf",
+            "{\"M\": [[1, 0], [0, \"-inf\"]], \"q\": [1, 2]}",
+            "M[1][1] is -inf",
+        ),
+        (
+            "string",
+            "{\"M\": [[1, 0], [0, \"x\"]], \"q\": [1, 2]}",
+            "M[1][1] is the string \"x\", not a number",
+        ),
+        (
+            "null",
+            "{\"M\": [[1, 0], [0, 1]], \"q\": [1, null]}",
+            "q[1] is null, not a number",
+        ),
+        ("huge", "{\"M\": [[1e999]], \"q\": [1]}", "out of range"),
+        (
+            "ragged",
+            "{\"M\": [[1, 0], [0]], \"q\": [1, 2]}",
+            "M row 1 has 1 entries but row 0 has 2",
+        ),
+        ("missing", "{\"M\": [[1]]}", "missing field \"q\""),
+        ("notjson", "M = [[1]], q = [1]", "not valid JSON"),
+        (
+            "truncated",
+            "{\"M\": [[1, 0], [0, 1]], \"q\": [1,",
+            "not valid JSON",
+        ),
+        ("empty", "", "not valid JSON"),
+        ("array", "[1, 2]", "expected a JSON object"),
+    ];
+    for (tag, text, message) in cases {
+        let (out, path) = solve_text(tag, text);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{tag}: stderr {stderr}");
+        assert!(
+            stderr.contains(message),
+            "{tag}: stderr {stderr:?} lacks {message:?}"
+        );
+        assert!(
+            stderr.contains(&path.display().to_string()),
+            "{tag}: file not named: {stderr}"
+        );
+        assert!(!stderr.contains("panicked"), "{tag}: {stderr}");
+        assert!(out.stdout.is_empty(), "{tag}: nothing on stdout");
+    }
+    // A file that does not exist.
+    let path =
+        std::env::temp_dir().join(format!("ctopt_lcp_cli_{}_absent.json", std::process::id()));
+    let out = solve(&path);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr.contains(&path.display().to_string()) && stderr.contains("cannot read"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"));
+}
