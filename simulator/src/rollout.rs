@@ -46,6 +46,8 @@ pub struct Rollout {
     /// Per step: LCP size and pivots.
     pub lcp_size: Vec<usize>,
     pub pivots: Vec<usize>,
+    /// Total mechanical energy (kinetic + gravitational + elastic, J) at each knot.
+    pub energy: Vec<f64>,
 }
 
 /// The modes of one step.
@@ -91,5 +93,6 @@ pub fn simulate(model: &Model, q0: &[f64], v0: &[f64], inputs: &InputSchedule, h
         r.lcp_size.push(rec.lcp_size);
         r.pivots.push(rec.pivots);
     }
+    r.energy = r.energies(model);
     Ok(r)
 }
