@@ -3,6 +3,8 @@
 mod io;
 mod lcp_cmd;
 mod model_cmd;
+mod plan_cmd;
+mod plots;
 mod simulate_cmd;
 
 use clap::{Parser, Subcommand};
@@ -28,6 +30,8 @@ enum Command {
         #[command(subcommand)]
         action: LcpAction,
     },
+    /// Plan a trajectory through contact: solve a task file, write plan.json and plots.
+    Plan(plan_cmd::PlanArgs),
     /// Simulate a model open loop in the Stewart-Trinkle LCP time-stepper; write JSON.
     Simulate(simulate_cmd::SimulateArgs),
 }
@@ -57,5 +61,6 @@ fn main() -> ExitCode {
         Command::Model { action: ModelAction::Inspect { model } } => model_cmd::inspect(&model),
         Command::Lcp { action: LcpAction::Solve { file } } => lcp_cmd::run_solve(&file),
         Command::Simulate(args) => simulate_cmd::run(&args),
+        Command::Plan(args) => plan_cmd::run(&args),
     }
 }

@@ -1,0 +1,86 @@
+//! `ctopt plan TASK.toml`: solve a contact-implicit trajectory optimization task.
+
+use crate::io::write_json;
+use optimizer::sqp::log::IterationRecord;
+use optimizer::transcription::{plan, settings_for, Plan, Task};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Arguments of `ctopt plan`.
+#[derive(clap::Args, Debug)]
+pub struct PlanArgs {
+    /// The task file (TOML; see robots/TASKS.md).
+    pub task: PathBuf,
+    /// Output folder for plan.json and the SVG plots.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Print the full SQP iteration log (fixed columns) to stderr.
+    #[arg(long)]
+    pub verbose: bool,
+    /// Do not draw the SVG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+/// Solve a task and write its plan; returns the plan (also on solver failure) or a message.
+pub fn solve_task(task: &Path, out: &Path, verbose: bool, plots: bool) -> Result<Plan, String> {
+    let lt = Task::load(task).map_err(|e| e.to_string())?;
+    let mut settings = settings_for(&lt);
+    settings.sqp.verbose = verbose;
+    let tty = std::io::stderr().is_terminal();
+    let mut stage = 0usize;
+    let mut last_eps = f64::NAN;
+    let observer = move |r: &IterationRecord| {
+        if r.eps.to_bits() != last_eps.to_bits() {
+            stage += 1;
+            last_eps = r.eps;
+        }
+        let line = format!("stage {stage} (eps {:.0e})  iter {:>4}  objective {:>12.6e}  infeasibility {:>9.2e}", r.eps, r.iter, r.objective, r.infeasibility);
+        if tty {
+            eprint!("\r{line}   ");
+        } else if r.iter % 10 == 0 {
+            eprintln!("{line}");
+        }
+    };
+    let p = plan(&lt, &settings, Some(Box::new(observer))).map_err(|e| e.to_string())?;
+    if tty {
+        eprintln!();
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    write_json(&out.join("plan.json"), &p)?;
+    if plots {
+        crate::plots::plan_plots(&lt.model, &p, out)?;
+    }
+    Ok(p)
+}
+
+pub fn run(a: &PlanArgs) -> ExitCode {
+    match solve_task(&a.task, &a.out, a.verbose, !a.no_plots) {
+        Ok(p) => {
+            println!(
+                "{}: {} in {} SQP iterations, {:.3} s (QP {:.0}%); objective {:.6}; residuals: dynamics {:.1e}, complementarity {:.1e}, penetration {:.1e}; wrote {}",
+                a.task.display(),
+                p.status,
+                p.iterations,
+                p.solve_time_s,
+                100.0 * p.qp_time_s / p.solve_time_s.max(1e-12),
+                p.objective,
+                p.residuals.dynamics,
+                p.residuals.complementarity,
+                p.residuals.penetration,
+                a.out.join("plan.json").display()
+            );
+            if p.status == "optimal" {
+                ExitCode::SUCCESS
+            } else {
+                eprintln!("ctopt plan: the solver stopped with status {} ({}); the best point was written", p.status, p.message);
+                ExitCode::from(1)
+            }
+        }
+        Err(e) => {
+            eprintln!("ctopt plan: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
