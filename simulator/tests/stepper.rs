@@ -203,3 +203,40 @@ fn a_dropped_flamingo_lands_on_rank_deficient_contacts_without_lcp_failures() {
         }
     }
 }
+
+#[test]
+fn a_bilateral_constraint_turns_a_free_point_mass_into_a_pendulum() {
+    // brick_pt lifted off the ground, its point tied to (0, 1) by a massless rod of length
+    // L: a loop closure, solved through the mixed-LCP reduction. Small oscillations have the
+    // period 2 pi sqrt(L / g).
+    let (l, g) = (0.5, 9.81);
+    let mut st = Stepper::new(brick_pt(), StepperSettings::default());
+    st.bilateral.push(simulator::stepper::Bilateral {
+        name: "rod".into(),
+        eval: Box::new(move |_m, _ws, q| {
+            let (dx, dz) = (q[0], q[1] - 1.0);
+            let r = (dx * dx + dz * dz).sqrt();
+            (vec![vec![dx / r, dz / r]], vec![r - l])
+        }),
+    });
+    let a0: f64 = 0.1;
+    let (mut q, mut v) = (vec![l * a0.sin(), 1.0 - l * a0.cos()], vec![0.0, 0.0]);
+    let h = 1e-4;
+    let mut crossings = Vec::new();
+    let mut prev = q[0];
+    for k in 0..30_000 {
+        st.step(&mut q, &mut v, &[0.0], &[], h, k, k as f64 * h).unwrap();
+        let r = (q[0] * q[0] + (q[1] - 1.0).powi(2)).sqrt();
+        assert!((r - l).abs() < 1e-6, "rod length drifted to {r} at step {k}");
+        if (prev > 0.0) != (q[0] > 0.0) {
+            crossings.push(k as f64 * h);
+        }
+        prev = q[0];
+    }
+    assert!(crossings.len() >= 4, "it swings: {crossings:?}");
+    // Zero crossings come every half period.
+    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    // Small-angle period, corrected for the 0.1 rad amplitude (1 + a0^2 / 16).
+    let expect = 2.0 * std::f64::consts::PI * (l / g).sqrt() * (1.0 + a0 * a0 / 16.0);
+    assert!((period - expect).abs() < 2e-3 * expect, "period {period} vs {expect}");
+}
