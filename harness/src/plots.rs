@@ -75,21 +75,25 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
         let root = SVGBackend::with_string(&mut svg, (W, height.max(160))).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let t1 = p.t.last().copied().unwrap_or(1.0).max(1e-9);
+        // The left 30% of the x range holds the row names.
+        let x0 = -0.3 * t1;
         let mut chart = ChartBuilder::on(&root)
             .caption("mode sequence (separated white, sticking blue, sliding+ orange, sliding- red, at limit black)", ("sans-serif", 14))
             .margin(10)
             .x_label_area_size(30)
-            .y_label_area_size(160)
-            .build_cartesian_2d(0.0..t1, 0.0..rows.len() as f64)
+            .y_label_area_size(10)
+            .build_cartesian_2d(x0..t1, 0.0..rows.len() as f64)
             .map_err(|e| e.to_string())?;
-        let names = rows.clone();
         chart
             .configure_mesh()
             .disable_mesh()
+            .disable_y_axis()
             .x_desc("time (s)")
-            .y_labels(rows.len().max(1))
-            .y_label_formatter(&move |y| names.get(y.floor() as usize).cloned().unwrap_or_default())
+            .x_label_formatter(&|x| if *x >= 0.0 { format!("{x:.2}") } else { String::new() })
             .draw()
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(rows.iter().enumerate().map(|(i, name)| Text::new(name.clone(), (x0, i as f64 + 0.65), ("sans-serif", 13).into_font())))
             .map_err(|e| e.to_string())?;
         let mut cells = Vec::new();
         for k in 0..nk {

@@ -1,0 +1,315 @@
+//! Generic-scalar residuals and their derivatives by forward-mode automatic
+//! differentiation (num-dual).
+//!
+//! A residual maps the concatenation of the variable blocks it is bound to, `x: &[T]`, to
+//! `n_out` outputs. It is written once for any [`Scalar`] and instantiated for `f64`
+//! (values), `DualSVec64<K>` (first derivatives) and `Dual2SVec64<K>` (second
+//! derivatives), with `K` the smallest of 4, 8, 16, 32 that covers the inputs. Larger
+//! residuals are differentiated in chunks of 32 (Jacobian) and pairs of chunks
+//! (`HyperDualVec`, Hessian), so any size works, but small per-knot residuals are fastest.
+
+use nalgebra::{Const, U1};
+use num_dual::{Derivative, Dual2SVec64, DualNum, DualSVec64, HyperDualVec};
+
+/// The scalar type residuals are generic over: `f64` and num-dual's static dual numbers.
+///
+/// Arithmetic with `f64` works on the right (`x[0] * 2.0`, `x[1] - 1.0`); constants on the
+/// left are written `T::from(2.0)`. Elementary functions are methods (`x[0].sin()`).
+///
+/// It is also a [`robots::Scalar`] (an `nalgebra::RealField`), so residuals can call the
+/// robot dynamics. Where both traits name a method, call it through one of them:
+/// `DualNum::sin(&x)` (or `x.re()`-free forms such as `x * x`).
+pub trait Scalar: DualNum<Primitive = f64> + robots::Scalar {}
+impl<T: DualNum<Primitive = f64> + robots::Scalar> Scalar for T {}
+
+/// A vector residual `r(x)` of generic scalars.
+pub trait Residual: Send + Sync + 'static {
+    /// Number of outputs.
+    fn n_out(&self) -> usize;
+    /// Evaluates `out = r(x)`; `x` is the concatenation of the bound variable blocks.
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]);
+    /// Declares the residual linear (or affine): its Hessian is then never computed.
+    fn is_linear(&self) -> bool {
+        false
+    }
+}
+
+/// Defines a unit struct implementing [`Residual`] from a closure-like body.
+///
+/// ```
+/// optimizer::residual!(Circle, 1, |x, out| { out[0] = x[0] * x[0] + x[1] * x[1] - 1.0; });
+/// optimizer::residual!(linear Sum2, 1, |x, out| { out[0] = x[0] + x[1]; });
+/// ```
+#[macro_export]
+macro_rules! residual {
+    (linear $name:ident, $nout:expr, |$x:ident, $out:ident| $body:block) => {
+        $crate::residual!(@impl $name, $nout, true, |$x, $out| $body);
+    };
+    ($name:ident, $nout:expr, |$x:ident, $out:ident| $body:block) => {
+        $crate::residual!(@impl $name, $nout, false, |$x, $out| $body);
+    };
+    (@impl $name:ident, $nout:expr, $lin:expr, |$x:ident, $out:ident| $body:block) => {
+        #[derive(Clone, Copy, Debug, Default)]
+        pub struct $name;
+        impl $crate::Residual for $name {
+            fn n_out(&self) -> usize {
+                $nout
+            }
+            #[allow(unused_variables, clippy::all)]
+            fn eval<T: $crate::Scalar>(&self, $x: &[T], $out: &mut [T]) $body
+            fn is_linear(&self) -> bool {
+                $lin
+            }
+        }
+    };
+}
+
+/// Object-safe, type-erased residual with value and derivative evaluations.
+pub trait AnyResidual: Send + Sync {
+    /// Number of outputs.
+    fn n_out(&self) -> usize;
+    /// Whether the Hessian is identically zero.
+    fn linear(&self) -> bool;
+    /// Values.
+    fn value(&self, x: &[f64], out: &mut [f64]);
+    /// Values and the dense row-major Jacobian (`n_out x x.len()`).
+    fn jacobian(&self, x: &[f64], out: &mut [f64], jac: &mut [f64]);
+    /// Dense row-major Hessian of `sum_i w_i r_i(x)` (`x.len() x x.len()`), overwritten.
+    fn weighted_hessian(&self, x: &[f64], w: &[f64], hess: &mut [f64]);
+}
+
+/// Wraps a [`Residual`] into an [`AnyResidual`].
+pub struct Erased<R>(pub R);
+
+fn jac_chunk<R: Residual, const K: usize>(
+    r: &R,
+    x: &[f64],
+    c0: usize,
+    out: &mut [f64],
+    jac: &mut [f64],
+) {
+    let n = x.len();
+    let xd: Vec<DualSVec64<K>> = x
+        .iter()
+        .enumerate()
+        .map(|(j, &v)| {
+            let d = DualSVec64::<K>::from_re(v);
+            if j >= c0 && j < c0 + K {
+                d.derivative(j - c0)
+            } else {
+                d
+            }
+        })
+        .collect();
+    let mut o = vec![DualSVec64::<K>::from_re(0.0); r.n_out()];
+    r.eval(&xd, &mut o);
+    for (i, oi) in o.iter().enumerate() {
+        out[i] = oi.re;
+        if let Some(e) = &oi.eps.0 {
+            for j in c0..(c0 + K).min(n) {
+                jac[i * n + j] = e[j - c0];
+            }
+        } else {
+            for j in c0..(c0 + K).min(n) {
+                jac[i * n + j] = 0.0;
+            }
+        }
+    }
+}
+
+fn hess_small<R: Residual, const K: usize>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {
+    let n = x.len();
+    let xd: Vec<Dual2SVec64<K>> =
+        x.iter().enumerate().map(|(j, &v)| Dual2SVec64::<K>::from_re(v).derivative(j)).collect();
+    let mut o = vec![Dual2SVec64::<K>::from_re(0.0); r.n_out()];
+    r.eval(&xd, &mut o);
+    hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
+    for (i, oi) in o.iter().enumerate() {
+        if w[i] == 0.0 {
+            continue;
+        }
+        if let Some(h) = &oi.v2.0 {
+            for a in 0..n {
+                for b in 0..n {
+                    hess[a * n + b] += w[i] * h[(a, b)];
+                }
+            }
+        }
+    }
+}
+
+const CH: usize = 32;
+type Hd = HyperDualVec<f64, Const<CH>, Const<CH>>;
+
+fn hess_big<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {
+    let n = x.len();
+    let nch = n.div_ceil(CH);
+    hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
+    let mut o = vec![Hd::from_re(0.0); r.n_out()];
+    for a in 0..nch {
+        for b in a..nch {
+            let xd: Vec<Hd> = x
+                .iter()
+                .enumerate()
+                .map(|(j, &v)| {
+                    let e1 = if j / CH == a {
+                        Derivative::derivative_generic(Const::<CH>, U1, j % CH)
+                    } else {
+                        Derivative::none()
+                    };
+                    let e2 = if j / CH == b {
+                        Derivative::derivative_generic(U1, Const::<CH>, j % CH)
+                    } else {
+                        Derivative::none()
+                    };
+                    Hd::new(v, e1, e2, Derivative::none())
+                })
+                .collect();
+            r.eval(&xd, &mut o);
+            for (i, oi) in o.iter().enumerate() {
+                if w[i] == 0.0 {
+                    continue;
+                }
+                if let Some(h) = &oi.eps1eps2.0 {
+                    for p in 0..CH.min(n - a * CH) {
+                        for q in 0..CH.min(n - b * CH) {
+                            let (ga, gb) = (a * CH + p, b * CH + q);
+                            hess[ga * n + gb] += w[i] * h[(p, q)];
+                            if a != b {
+                                hess[gb * n + ga] += w[i] * h[(p, q)];
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+impl<R: Residual> AnyResidual for Erased<R> {
+    fn n_out(&self) -> usize {
+        self.0.n_out()
+    }
+    fn linear(&self) -> bool {
+        self.0.is_linear()
+    }
+    fn value(&self, x: &[f64], out: &mut [f64]) {
+        self.0.eval(x, out);
+    }
+    fn jacobian(&self, x: &[f64], out: &mut [f64], jac: &mut [f64]) {
+        let r = &self.0;
+        match x.len() {
+            0 => r.eval(x, out),
+            1..=4 => jac_chunk::<R, 4>(r, x, 0, out, jac),
+            5..=8 => jac_chunk::<R, 8>(r, x, 0, out, jac),
+            9..=16 => jac_chunk::<R, 16>(r, x, 0, out, jac),
+            n => {
+                for c0 in (0..n).step_by(CH) {
+                    jac_chunk::<R, CH>(r, x, c0, out, jac);
+                }
+            }
+        }
+    }
+    fn weighted_hessian(&self, x: &[f64], w: &[f64], hess: &mut [f64]) {
+        let r = &self.0;
+        let n = x.len();
+        if r.is_linear() {
+            hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
+            return;
+        }
+        match n {
+            0 => {}
+            1..=4 => hess_small::<R, 4>(r, x, w, hess),
+            5..=8 => hess_small::<R, 8>(r, x, w, hess),
+            9..=16 => hess_small::<R, 16>(r, x, w, hess),
+            _ => hess_big(r, x, w, hess),
+        }
+    }
+}
+
+/// `r(x[..ng]) - x[ng..]`: a residual minus slack variables (Fletcher's slack form).
+pub(crate) struct MinusSlack<R> {
+    pub r: R,
+    pub ng: usize,
+}
+impl<R: Residual> Residual for MinusSlack<R> {
+    fn n_out(&self) -> usize {
+        self.r.n_out()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        self.r.eval(&x[..self.ng], out);
+        for (i, o) in out.iter_mut().enumerate() {
+            *o -= x[self.ng + i];
+        }
+    }
+    fn is_linear(&self) -> bool {
+        self.r.is_linear()
+    }
+}
+
+/// `G_i(x[..ng]) * H_i(x[ng..])` elementwise (Anitescu's product form).
+pub(crate) struct Product<G, H> {
+    pub g: G,
+    pub h: H,
+    pub ng: usize,
+}
+impl<G: Residual, H: Residual> Residual for Product<G, H> {
+    fn n_out(&self) -> usize {
+        self.g.n_out()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let p = self.g.n_out();
+        let mut hv = vec![T::from(0.0); p];
+        self.g.eval(&x[..self.ng], out);
+        self.h.eval(&x[self.ng..], &mut hv);
+        for i in 0..p {
+            out[i] *= hv[i];
+        }
+    }
+}
+
+/// `x[0] * x[1]`.
+pub(crate) struct PairProduct;
+impl Residual for PairProduct {
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        out[0] = x[0] * x[1];
+    }
+}
+
+/// Dense linear map `out = A x + b` (row-major `A`).
+#[derive(Clone, Debug)]
+pub struct Affine {
+    /// Row-major coefficients, `n_out x n_in`.
+    pub a: Vec<f64>,
+    /// Constant term, `n_out`.
+    pub b: Vec<f64>,
+}
+impl Residual for Affine {
+    fn n_out(&self) -> usize {
+        self.b.len()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let n = x.len();
+        for (i, o) in out.iter_mut().enumerate() {
+            let mut s = T::from(self.b[i]);
+            for j in 0..n {
+                let a = self.a[i * n + j];
+                if a != 0.0 {
+                    s += x[j] * a;
+                }
+            }
+            *o = s;
+        }
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// Cloneable residuals are needed because complementarity stores several forms of G and H.
+pub(crate) fn erase<R: Residual>(r: R) -> std::sync::Arc<dyn AnyResidual> {
+    std::sync::Arc::new(Erased(r))
+}

@@ -1,0 +1,675 @@
+//! Block-structured problem builder (in the spirit of Drake's `MathematicalProgram`).
+//!
+//! Variables are added in named blocks ([`VarBlock`] handles with index ranges); costs,
+//! constraints and complementarity pairs are [`Residual`]s bound to a list of blocks. The
+//! builder assembles the global sparse Jacobian and Hessian from the blocks each binding
+//! touches; per-binding derivatives are dense and come from automatic differentiation.
+//! [`ProgramBuilder::build`] applies a complementarity [`Reformulation`] and returns a
+//! [`Program`] implementing [`Nlp`].
+
+use std::ops::Range;
+use std::sync::Arc;
+
+use crate::ad::{erase, Affine, AnyResidual, MinusSlack, PairProduct, Product, Residual};
+use crate::mpcc::Reformulation;
+use crate::nlp::{HessianBlock, Nlp};
+
+/// A handle to a contiguous block of decision variables.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct VarBlock {
+    /// First global index.
+    pub start: usize,
+    /// Number of variables.
+    pub len: usize,
+}
+
+impl VarBlock {
+    /// Global index range.
+    pub fn range(&self) -> Range<usize> {
+        self.start..self.start + self.len
+    }
+    /// Global index of element `i`.
+    pub fn index(&self, i: usize) -> usize {
+        assert!(i < self.len);
+        self.start + i
+    }
+    /// The single variable `i` as a block.
+    pub fn at(&self, i: usize) -> VarBlock {
+        self.slice(i..i + 1)
+    }
+    /// A sub-block.
+    pub fn slice(&self, r: Range<usize>) -> VarBlock {
+        assert!(r.end <= self.len && r.start <= r.end);
+        VarBlock { start: self.start + r.start, len: r.end - r.start }
+    }
+}
+
+/// Identifies a cost added to a builder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct CostId(pub usize);
+/// Identifies a constraint added to a builder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ConstraintId(pub usize);
+/// Identifies a complementarity constraint added to a builder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ComplementarityId(pub usize);
+
+/// A residual bound to global variable indices.
+#[derive(Clone)]
+pub struct Binding {
+    /// Name for logs and inspection.
+    pub name: String,
+    /// Global variable indices, in the order the residual sees them.
+    pub vars: Vec<usize>,
+    pub(crate) res: Arc<dyn AnyResidual>,
+}
+
+impl Binding {
+    /// Number of outputs.
+    pub fn n_out(&self) -> usize {
+        self.res.n_out()
+    }
+    /// Whether the residual was declared linear.
+    pub fn is_linear(&self) -> bool {
+        self.res.linear()
+    }
+    /// Evaluates the residual at a global point `x`.
+    pub fn eval(&self, x: &[f64]) -> Vec<f64> {
+        let xl: Vec<f64> = self.vars.iter().map(|&j| x[j]).collect();
+        let mut out = vec![0.0; self.n_out()];
+        self.res.value(&xl, &mut out);
+        out
+    }
+    /// Evaluates the dense local Jacobian (`n_out x vars.len()`, row-major).
+    pub fn jacobian(&self, x: &[f64]) -> Vec<f64> {
+        let xl: Vec<f64> = self.vars.iter().map(|&j| x[j]).collect();
+        let mut out = vec![0.0; self.n_out()];
+        let mut jac = vec![0.0; self.n_out() * xl.len()];
+        self.res.jacobian(&xl, &mut out, &mut jac);
+        jac
+    }
+    /// Evaluates the dense local Hessian of `sum_i w_i r_i`.
+    pub fn hessian(&self, x: &[f64], w: &[f64]) -> Vec<f64> {
+        let xl: Vec<f64> = self.vars.iter().map(|&j| x[j]).collect();
+        let mut h = vec![0.0; xl.len() * xl.len()];
+        self.res.weighted_hessian(&xl, w, &mut h);
+        h
+    }
+}
+
+/// A cost term: `weight * sum_i r_i(x)`.
+#[derive(Clone)]
+pub struct Cost {
+    /// The bound residual.
+    pub binding: Binding,
+    /// Multiplier of the summed outputs.
+    pub weight: f64,
+}
+
+/// A constraint `lb <= r(x) <= ub`.
+#[derive(Clone)]
+pub struct Constraint {
+    /// The bound residual.
+    pub binding: Binding,
+    /// Lower bounds.
+    pub lb: Vec<f64>,
+    /// Upper bounds.
+    pub ub: Vec<f64>,
+}
+
+/// A complementarity constraint `0 <= G(x) _|_ H(x) >= 0` (elementwise).
+#[derive(Clone)]
+pub struct Complementarity {
+    /// Name.
+    pub name: String,
+    /// `G` bound to its variables.
+    pub g: Binding,
+    /// `H` bound to its variables.
+    pub h: Binding,
+    g_minus: Arc<dyn AnyResidual>,
+    h_minus: Arc<dyn AnyResidual>,
+    product: Arc<dyn AnyResidual>,
+}
+
+/// Builds a block-structured NLP with complementarity constraints.
+#[derive(Clone, Default)]
+pub struct ProgramBuilder {
+    /// Variable block names and handles, in creation order.
+    pub blocks: Vec<(String, VarBlock)>,
+    xl: Vec<f64>,
+    xu: Vec<f64>,
+    x0: Vec<f64>,
+    /// Costs.
+    pub costs: Vec<Cost>,
+    /// Constraints.
+    pub constraints: Vec<Constraint>,
+    /// Complementarity constraints.
+    pub complementarities: Vec<Complementarity>,
+}
+
+fn vars_of(blocks: &[VarBlock]) -> Vec<usize> {
+    blocks.iter().flat_map(|b| b.range()).collect()
+}
+
+impl ProgramBuilder {
+    /// An empty program.
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// Number of variables so far.
+    pub fn num_vars(&self) -> usize {
+        self.x0.len()
+    }
+    /// Adds a block of `len` free variables with initial value 0.
+    pub fn add_variables(&mut self, name: &str, len: usize) -> VarBlock {
+        let b = VarBlock { start: self.x0.len(), len };
+        self.xl.extend(std::iter::repeat_n(f64::NEG_INFINITY, len));
+        self.xu.extend(std::iter::repeat_n(f64::INFINITY, len));
+        self.x0.extend(std::iter::repeat_n(0.0, len));
+        self.blocks.push((name.to_string(), b));
+        b
+    }
+    /// Sets the same bounds on every variable of a block.
+    pub fn set_bounds(&mut self, b: VarBlock, lb: f64, ub: f64) {
+        for j in b.range() {
+            self.xl[j] = lb;
+            self.xu[j] = ub;
+        }
+    }
+    /// Sets per-variable bounds of a block.
+    pub fn set_bounds_vec(&mut self, b: VarBlock, lb: &[f64], ub: &[f64]) {
+        assert!(lb.len() == b.len && ub.len() == b.len);
+        self.xl[b.range()].copy_from_slice(lb);
+        self.xu[b.range()].copy_from_slice(ub);
+    }
+    /// Sets the initial guess of a block.
+    pub fn set_initial(&mut self, b: VarBlock, x: &[f64]) {
+        assert_eq!(x.len(), b.len);
+        self.x0[b.range()].copy_from_slice(x);
+    }
+    /// The current initial guess.
+    pub fn initial_guess(&self) -> &[f64] {
+        &self.x0
+    }
+    /// Variable bounds.
+    pub fn bounds(&self) -> (&[f64], &[f64]) {
+        (&self.xl, &self.xu)
+    }
+    fn bind<R: Residual>(&self, name: &str, blocks: &[VarBlock], r: R) -> Binding {
+        Binding { name: name.to_string(), vars: vars_of(blocks), res: erase(r) }
+    }
+    /// Adds the cost `sum_i r_i(x)` over the given blocks.
+    pub fn add_cost<R: Residual>(&mut self, blocks: &[VarBlock], r: R) -> CostId {
+        self.add_weighted_cost("cost", blocks, r, 1.0)
+    }
+    /// Adds the named cost `weight * sum_i r_i(x)`.
+    pub fn add_weighted_cost<R: Residual>(
+        &mut self,
+        name: &str,
+        blocks: &[VarBlock],
+        r: R,
+        weight: f64,
+    ) -> CostId {
+        let binding = self.bind(name, blocks, r);
+        self.costs.push(Cost { binding, weight });
+        CostId(self.costs.len() - 1)
+    }
+    /// Adds `lb <= r(x) <= ub` (equalities where `lb == ub`).
+    pub fn add_constraint<R: Residual>(
+        &mut self,
+        blocks: &[VarBlock],
+        r: R,
+        lb: &[f64],
+        ub: &[f64],
+    ) -> ConstraintId {
+        self.add_named_constraint("constraint", blocks, r, lb, ub)
+    }
+    /// Adds a named constraint `lb <= r(x) <= ub`.
+    pub fn add_named_constraint<R: Residual>(
+        &mut self,
+        name: &str,
+        blocks: &[VarBlock],
+        r: R,
+        lb: &[f64],
+        ub: &[f64],
+    ) -> ConstraintId {
+        assert_eq!(lb.len(), r.n_out(), "lb length");
+        assert_eq!(ub.len(), r.n_out(), "ub length");
+        let binding = self.bind(name, blocks, r);
+        self.constraints.push(Constraint { binding, lb: lb.to_vec(), ub: ub.to_vec() });
+        ConstraintId(self.constraints.len() - 1)
+    }
+    /// Adds `r(x) = 0`.
+    pub fn add_equality<R: Residual>(&mut self, blocks: &[VarBlock], r: R) -> ConstraintId {
+        let z = vec![0.0; r.n_out()];
+        self.add_constraint(blocks, r, &z, &z)
+    }
+    /// Adds `r(x) >= 0`.
+    pub fn add_inequality<R: Residual>(&mut self, blocks: &[VarBlock], r: R) -> ConstraintId {
+        let z = vec![0.0; r.n_out()];
+        let inf = vec![f64::INFINITY; r.n_out()];
+        self.add_constraint(blocks, r, &z, &inf)
+    }
+    /// Adds the linear constraint `lb <= A x <= ub` with row-major dense `A` over the blocks.
+    pub fn add_linear_constraint(
+        &mut self,
+        blocks: &[VarBlock],
+        a: &[f64],
+        lb: &[f64],
+        ub: &[f64],
+    ) -> ConstraintId {
+        let r = Affine { a: a.to_vec(), b: vec![0.0; lb.len()] };
+        assert_eq!(a.len(), lb.len() * vars_of(blocks).len());
+        self.add_named_constraint("linear", blocks, r, lb, ub)
+    }
+    /// Adds the complementarity constraint `0 <= G(x) _|_ H(x) >= 0`, elementwise over the
+    /// outputs of `g` (bound to `g_blocks`) and `h` (bound to `h_blocks`).
+    pub fn add_complementarity<G: Residual + Clone, H: Residual + Clone>(
+        &mut self,
+        g_blocks: &[VarBlock],
+        g: G,
+        h_blocks: &[VarBlock],
+        h: H,
+    ) -> ComplementarityId {
+        assert_eq!(g.n_out(), h.n_out(), "G and H must have the same number of outputs");
+        let gv = vars_of(g_blocks);
+        let ng = gv.len();
+        let nh = vars_of(h_blocks).len();
+        let c = Complementarity {
+            name: format!("compl{}", self.complementarities.len()),
+            g_minus: erase(MinusSlack { r: g.clone(), ng }),
+            h_minus: erase(MinusSlack { r: h.clone(), ng: nh }),
+            product: erase(Product { g: g.clone(), h: h.clone(), ng }),
+            g: self.bind("G", g_blocks, g),
+            h: self.bind("H", h_blocks, h),
+        };
+        self.complementarities.push(c);
+        ComplementarityId(self.complementarities.len() - 1)
+    }
+
+    /// Assembles the NLP with the chosen reformulation of the complementarity constraints.
+    /// `eps` is the initial relaxation (`alpha_i beta_i <= eps`) and `rho` the initial
+    /// penalty weight (penalty form only); both can be changed on the [`Program`].
+    pub fn build(&self, form: Reformulation) -> Program {
+        let mut xl = self.xl.clone();
+        let mut xu = self.xu.clone();
+        let mut x0 = self.x0.clone();
+        // Project the guess into the bounds: the SQP keeps iterates within them.
+        for j in 0..x0.len() {
+            x0[j] = x0[j].max(xl[j]).min(xu[j]);
+        }
+        let mut rows: Vec<Constraint> = self.constraints.clone();
+        let mut costs: Vec<Cost> = self.costs.clone();
+        let mut eps_rows = Vec::new();
+        let mut penalty_costs = Vec::new();
+        let mut comps = Vec::new();
+        let inf = f64::INFINITY;
+        for c in &self.complementarities {
+            let p = c.g.n_out();
+            let gv = c.g.eval(&x0);
+            let hv = c.h.eval(&x0);
+            match form {
+                Reformulation::Slack | Reformulation::Penalty => {
+                    let a0 = x0.len();
+                    for i in 0..p {
+                        xl.push(0.0);
+                        xu.push(inf);
+                        x0.push(gv[i].max(0.0));
+                    }
+                    let b0 = x0.len();
+                    for i in 0..p {
+                        xl.push(0.0);
+                        xu.push(inf);
+                        x0.push(hv[i].max(0.0));
+                    }
+                    let z = vec![0.0; p];
+                    let mut gvars = c.g.vars.clone();
+                    gvars.extend(a0..a0 + p);
+                    let mut hvars = c.h.vars.clone();
+                    hvars.extend(b0..b0 + p);
+                    rows.push(Constraint {
+                        binding: Binding {
+                            name: format!("{}:G-alpha", c.name),
+                            vars: gvars,
+                            res: c.g_minus.clone(),
+                        },
+                        lb: z.clone(),
+                        ub: z.clone(),
+                    });
+                    rows.push(Constraint {
+                        binding: Binding {
+                            name: format!("{}:H-beta", c.name),
+                            vars: hvars,
+                            res: c.h_minus.clone(),
+                        },
+                        lb: z.clone(),
+                        ub: z,
+                    });
+                    for i in 0..p {
+                        let b = Binding {
+                            name: format!("{}:alpha*beta[{i}]", c.name),
+                            vars: vec![a0 + i, b0 + i],
+                            res: erase(PairProduct),
+                        };
+                        if form == Reformulation::Slack {
+                            eps_rows.push(rows.len());
+                            rows.push(Constraint { binding: b, lb: vec![-inf], ub: vec![0.0] });
+                        } else {
+                            penalty_costs.push(costs.len());
+                            costs.push(Cost { binding: b, weight: 1.0 });
+                        }
+                    }
+                    comps.push((a0..a0 + p, b0..b0 + p));
+                }
+                Reformulation::Product => {
+                    let z = vec![0.0; p];
+                    let infs = vec![inf; p];
+                    rows.push(Constraint { binding: c.g.clone(), lb: z.clone(), ub: infs.clone() });
+                    rows.push(Constraint { binding: c.h.clone(), lb: z, ub: infs });
+                    let mut vars = c.g.vars.clone();
+                    vars.extend(c.h.vars.iter().copied());
+                    eps_rows.push(rows.len());
+                    rows.push(Constraint {
+                        binding: Binding {
+                            name: format!("{}:G*H", c.name),
+                            vars,
+                            res: c.product.clone(),
+                        },
+                        lb: vec![-inf; p],
+                        ub: vec![0.0; p],
+                    });
+                }
+            }
+        }
+        Program::assemble(xl, xu, x0, costs, rows, eps_rows, penalty_costs, self.complementarities.clone(), comps)
+    }
+}
+
+/// The assembled NLP: implements [`Nlp`]. Constraint rows are laid out constraint by
+/// constraint in the order they were added, followed by the reformulated complementarity
+/// rows.
+pub struct Program {
+    xl: Vec<f64>,
+    xu: Vec<f64>,
+    x0: Vec<f64>,
+    /// Costs (including penalty terms).
+    pub costs: Vec<Cost>,
+    /// Constraint blocks.
+    pub rows: Vec<Constraint>,
+    row0: Vec<usize>,
+    m: usize,
+    cl: Vec<f64>,
+    cu: Vec<f64>,
+    eps_rows: Vec<usize>,
+    penalty_costs: Vec<usize>,
+    /// The original complementarity constraints (for residual reporting).
+    pub complementarities: Vec<Complementarity>,
+    /// Slack ranges `(alpha, beta)` per complementarity (slack and penalty forms).
+    pub slack_ranges: Vec<(Range<usize>, Range<usize>)>,
+    jac_struct: Vec<(usize, usize)>,
+    hess_struct: Vec<(usize, usize)>,
+    /// Per cost / row block: offset into the Hessian values (`usize::MAX` if linear).
+    hess_off_cost: Vec<usize>,
+    hess_off_row: Vec<usize>,
+    linear_row: Vec<bool>,
+    compl_row: Vec<bool>,
+    eps: f64,
+}
+
+fn push_local_hessian(vars: &[usize], hs: &mut Vec<(usize, usize)>) {
+    for a in 0..vars.len() {
+        for b in 0..=a {
+            let (i, j) = (vars[a], vars[b]);
+            hs.push((i.max(j), i.min(j)));
+        }
+    }
+}
+
+fn scatter_local_hessian(vars: &[usize], h: &[f64], w: f64, out: &mut [f64]) {
+    let n = vars.len();
+    let mut k = 0;
+    for a in 0..n {
+        for b in 0..=a {
+            // Two local entries landing on one global diagonal count twice.
+            let f = if a != b && vars[a] == vars[b] { 2.0 } else { 1.0 };
+            out[k] = w * f * h[a * n + b];
+            k += 1;
+        }
+    }
+}
+
+impl Program {
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        xl: Vec<f64>,
+        xu: Vec<f64>,
+        x0: Vec<f64>,
+        costs: Vec<Cost>,
+        rows: Vec<Constraint>,
+        eps_rows: Vec<usize>,
+        penalty_costs: Vec<usize>,
+        complementarities: Vec<Complementarity>,
+        slack_ranges: Vec<(Range<usize>, Range<usize>)>,
+    ) -> Self {
+        let mut row0 = Vec::with_capacity(rows.len());
+        let mut m = 0;
+        let (mut cl, mut cu, mut jac_struct, mut linear_row) = (vec![], vec![], vec![], vec![]);
+        for r in &rows {
+            row0.push(m);
+            let p = r.binding.n_out();
+            for i in 0..p {
+                for &j in &r.binding.vars {
+                    jac_struct.push((m + i, j));
+                }
+                linear_row.push(r.binding.is_linear());
+            }
+            cl.extend_from_slice(&r.lb);
+            cu.extend_from_slice(&r.ub);
+            m += p;
+        }
+        let mut compl_row = vec![false; m];
+        for &r in &eps_rows {
+            for i in 0..rows[r].binding.n_out() {
+                compl_row[row0[r] + i] = true;
+            }
+        }
+        let mut hess_struct = Vec::new();
+        let mut hess_off_cost = Vec::new();
+        for c in &costs {
+            if c.binding.is_linear() {
+                hess_off_cost.push(usize::MAX);
+            } else {
+                hess_off_cost.push(hess_struct.len());
+                push_local_hessian(&c.binding.vars, &mut hess_struct);
+            }
+        }
+        let mut hess_off_row = Vec::new();
+        for r in &rows {
+            if r.binding.is_linear() {
+                hess_off_row.push(usize::MAX);
+            } else {
+                hess_off_row.push(hess_struct.len());
+                push_local_hessian(&r.binding.vars, &mut hess_struct);
+            }
+        }
+        Self {
+            xl,
+            xu,
+            x0,
+            costs,
+            rows,
+            row0,
+            m,
+            cl,
+            cu,
+            eps_rows,
+            penalty_costs,
+            complementarities,
+            slack_ranges,
+            jac_struct,
+            hess_struct,
+            hess_off_cost,
+            hess_off_row,
+            linear_row,
+            compl_row,
+            eps: 0.0,
+        }
+    }
+
+    /// Sets the complementarity relaxation `G_i H_i <= eps` (slack and product forms).
+    pub fn set_eps(&mut self, eps: f64) {
+        self.eps = eps;
+        for &r in &self.eps_rows {
+            let r0 = self.row0[r];
+            for i in 0..self.rows[r].binding.n_out() {
+                self.cu[r0 + i] = eps;
+                self.rows[r].ub[i] = eps;
+            }
+        }
+    }
+    /// Current relaxation.
+    pub fn eps(&self) -> f64 {
+        self.eps
+    }
+    /// Sets the weight `rho` of the complementarity penalty (penalty form).
+    pub fn set_penalty(&mut self, rho: f64) {
+        for &c in &self.penalty_costs {
+            self.costs[c].weight = rho;
+        }
+    }
+    /// Whether the program has complementarity constraints.
+    pub fn has_complementarity(&self) -> bool {
+        !self.complementarities.is_empty()
+    }
+    /// Replaces the starting point (projected into the bounds).
+    pub fn set_initial_point(&mut self, x: &[f64]) {
+        for j in 0..self.x0.len() {
+            self.x0[j] = x[j].max(self.xl[j]).min(self.xu[j]);
+        }
+    }
+    /// Overrides the bounds of variable `j` (used to fix a complementarity branch).
+    pub fn set_variable_bounds(&mut self, j: usize, lb: f64, ub: f64) {
+        self.xl[j] = lb;
+        self.xu[j] = ub;
+    }
+    /// Variable bounds of the assembled program (including slacks).
+    pub fn variable_bounds_vec(&self) -> (&[f64], &[f64]) {
+        (&self.xl, &self.xu)
+    }
+    /// `max_i |min(G_i(x), H_i(x))|` over all complementarity pairs (original functions).
+    pub fn complementarity_residual(&self, x: &[f64]) -> f64 {
+        let mut r: f64 = 0.0;
+        for c in &self.complementarities {
+            let g = c.g.eval(x);
+            let h = c.h.eval(x);
+            for i in 0..g.len() {
+                r = r.max(g[i].min(h[i]).abs());
+            }
+        }
+        r
+    }
+    /// First row of constraint block `k`.
+    pub fn row_offset(&self, k: usize) -> usize {
+        self.row0[k]
+    }
+}
+
+impl Nlp for Program {
+    fn n(&self) -> usize {
+        self.x0.len()
+    }
+    fn m(&self) -> usize {
+        self.m
+    }
+    fn variable_bounds(&self, xl: &mut [f64], xu: &mut [f64]) {
+        xl.copy_from_slice(&self.xl);
+        xu.copy_from_slice(&self.xu);
+    }
+    fn constraint_bounds(&self, cl: &mut [f64], cu: &mut [f64]) {
+        cl.copy_from_slice(&self.cl);
+        cu.copy_from_slice(&self.cu);
+    }
+    fn initial_point(&self, x: &mut [f64]) {
+        x.copy_from_slice(&self.x0);
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.costs.iter().map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>()).sum()
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        g.iter_mut().for_each(|v| *v = 0.0);
+        for c in &self.costs {
+            let b = &c.binding;
+            let jac = b.jacobian(x);
+            let nl = b.vars.len();
+            for i in 0..b.n_out() {
+                for (a, &j) in b.vars.iter().enumerate() {
+                    g[j] += c.weight * jac[i * nl + a];
+                }
+            }
+        }
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        for (k, r) in self.rows.iter().enumerate() {
+            let v = r.binding.eval(x);
+            c[self.row0[k]..self.row0[k] + v.len()].copy_from_slice(&v);
+        }
+    }
+    fn jacobian_structure(&self) -> &[(usize, usize)] {
+        &self.jac_struct
+    }
+    fn jacobian_values(&self, x: &[f64], vals: &mut [f64]) {
+        let mut off = 0;
+        for r in &self.rows {
+            let jac = r.binding.jacobian(x);
+            vals[off..off + jac.len()].copy_from_slice(&jac);
+            off += jac.len();
+        }
+    }
+    fn hessian_structure(&self) -> &[(usize, usize)] {
+        &self.hess_struct
+    }
+    fn hessian_values(&self, x: &[f64], sigma: f64, lambda: &[f64], vals: &mut [f64]) {
+        for (k, c) in self.costs.iter().enumerate() {
+            let off = self.hess_off_cost[k];
+            if off == usize::MAX {
+                continue;
+            }
+            let b = &c.binding;
+            let nl = b.vars.len();
+            let w = vec![1.0; b.n_out()];
+            let h = if sigma * c.weight == 0.0 { vec![0.0; nl * nl] } else { b.hessian(x, &w) };
+            scatter_local_hessian(&b.vars, &h, sigma * c.weight, &mut vals[off..off + nl * (nl + 1) / 2]);
+        }
+        for (k, r) in self.rows.iter().enumerate() {
+            let off = self.hess_off_row[k];
+            if off == usize::MAX {
+                continue;
+            }
+            let b = &r.binding;
+            let nl = b.vars.len();
+            let w = &lambda[self.row0[k]..self.row0[k] + b.n_out()];
+            let h = if w.iter().all(|&v| v == 0.0) { vec![0.0; nl * nl] } else { b.hessian(x, w) };
+            scatter_local_hessian(&b.vars, &h, 1.0, &mut vals[off..off + nl * (nl + 1) / 2]);
+        }
+    }
+    fn is_linear_row(&self, i: usize) -> bool {
+        self.linear_row[i]
+    }
+    fn is_complementarity_row(&self, i: usize) -> bool {
+        self.compl_row[i]
+    }
+    fn hessian_blocks(&self) -> Vec<HessianBlock> {
+        let mut out = Vec::new();
+        for (k, c) in self.costs.iter().enumerate() {
+            if self.hess_off_cost[k] != usize::MAX {
+                out.push(HessianBlock { offset: self.hess_off_cost[k], vars: c.binding.vars.clone() });
+            }
+        }
+        for (k, r) in self.rows.iter().enumerate() {
+            if self.hess_off_row[k] != usize::MAX {
+                out.push(HessianBlock { offset: self.hess_off_row[k], vars: r.binding.vars.clone() });
+            }
+        }
+        out
+    }
+}

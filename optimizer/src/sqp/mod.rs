@@ -1,0 +1,897 @@
+//! Line-search SQP with an elastic l1 QP subproblem (Clarabel) and an l1 exact penalty merit.
+//!
+//! Each iteration:
+//! 1. Hessian: the exact Lagrangian Hessian convexified by inertia-controlled regularisation
+//!    (default) or per-block damped BFGS ([`HessianMode`]).
+//! 2. QP: `min g'd + d'Bd/2 + nu sum(v+w)` s.t. `cl <= c + Jd + v - w <= cu`, bounds on
+//!    `x + d`, `v, w >= 0` (elastic mode: never infeasible).
+//! 3. Steering: if the elastic slacks are active, a QP with a very large penalty gives the
+//!    best achievable linearised infeasibility; `nu` grows (x10) until the step achieves at
+//!    least a fraction ([`SqpSettings::steering_fraction`]) of that decrease
+//!    (Byrd-Nocedal-Waltz). No achievable decrease while
+//!    infeasible means a stationary point of the infeasibility: locally infeasible.
+//! 4. Line search: Armijo backtracking on `phi = f + nu ||viol||_1` against the QP model
+//!    reduction, with one second-order correction when the full step is rejected (Maratos).
+//! 5. Termination on scaled KKT residuals.
+//!
+//! Objective and constraint rows are scaled at the starting point so that the largest
+//! gradient entry is at most [`SqpSettings::scale_max_gradient`] (IPOPT's rule); all
+//! reported residuals and multipliers are unscaled, except stationarity and complementarity
+//! which are measured on the scaled problem (divided by IPOPT's multiplier-size factor).
+
+pub mod hessian;
+pub mod log;
+pub mod merit;
+pub mod qp;
+
+use std::time::Instant;
+
+use crate::nlp::{csc_tmatvec_add, CscPattern, Nlp};
+use hessian::{variable_blocks, BlockBfgs, Convexifier};
+use log::{format_record, header, IterationObserver, IterationRecord};
+use merit::{dist, l1_violation, max_violation, predicted_reduction};
+use qp::{ElasticQp, QpSolution, QpStatus};
+
+/// How the QP Hessian is formed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum HessianMode {
+    /// Exact Lagrangian Hessian plus the smallest `delta I` making it positive definite.
+    Exact,
+    /// Per-block Powell-damped BFGS.
+    Bfgs,
+}
+
+/// SQP settings. `Default` gives the documented defaults.
+#[derive(Clone, Debug)]
+pub struct SqpSettings {
+    /// KKT tolerance for stationarity, feasibility (unscaled, max norm) and complementarity.
+    /// Default `1e-6`.
+    pub tol: f64,
+    /// Acceptable level for stationarity and complementarity. Default `1e-4`.
+    pub acceptable_tol: f64,
+    /// Feasibility required for the acceptable status. Default `1e-6`.
+    pub acceptable_feas_tol: f64,
+    /// Consecutive acceptable iterations before stopping with `Acceptable`. Default 15.
+    pub acceptable_iter: usize,
+    /// Iteration limit. Default 500.
+    pub max_iter: usize,
+    /// Wall-clock limit in seconds. Default infinite.
+    pub time_limit: f64,
+    /// Hessian approximation. Default [`HessianMode::Exact`] (measured better, see crate docs).
+    pub hessian: HessianMode,
+    /// Initial penalty `nu` (scaled problem). Default 10.
+    pub penalty_init: f64,
+    /// Largest penalty. Default `1e8`.
+    pub penalty_max: f64,
+    /// Gradient-based scaling of objective and rows. Default true.
+    pub scaling: bool,
+    /// Scaling target for the largest gradient entry. Default 100.
+    pub scale_max_gradient: f64,
+    /// Second-order correction when the full step is rejected. Default true.
+    pub second_order_correction: bool,
+    /// Fraction of the best achievable decrease of the linearised infeasibility that a step
+    /// must achieve before the penalty stops growing (steering rule). Default 0.1.
+    pub steering_fraction: f64,
+    /// Armijo constant. Default `1e-4`.
+    pub armijo: f64,
+    /// Maximum backtracking steps. Default 40.
+    pub max_backtracks: usize,
+    /// Smallest Hessian shift once a shift is needed. Default `1e-8`.
+    pub delta_min: f64,
+    /// Clarabel tolerance (gap and feasibility). Default `1e-10`.
+    pub qp_tol: f64,
+    /// Convexify the exact Hessian first by `rho (J_A'J_A + I_bounds)` over the active rows
+    /// and bounds (exact on the active set), falling back to `delta I`. Default true.
+    pub convexify_jtj: bool,
+    /// Largest `rho` tried. Default `1e6`.
+    pub convexify_rho_max: f64,
+    /// Print the iteration log to stderr. Default false.
+    pub verbose: bool,
+    /// Rebuild the QP solver every iteration instead of in-place updates. Default false.
+    pub qp_rebuild: bool,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            tol: 1e-6,
+            acceptable_tol: 1e-4,
+            acceptable_feas_tol: 1e-6,
+            acceptable_iter: 15,
+            max_iter: 500,
+            time_limit: f64::INFINITY,
+            hessian: HessianMode::Exact,
+            penalty_init: 10.0,
+            penalty_max: 1e8,
+            scaling: true,
+            scale_max_gradient: 100.0,
+            second_order_correction: true,
+            steering_fraction: 0.1,
+            armijo: 1e-4,
+            max_backtracks: 40,
+            delta_min: 1e-8,
+            qp_tol: 1e-10,
+            convexify_jtj: true,
+            convexify_rho_max: 1e6,
+            verbose: false,
+            qp_rebuild: false,
+        }
+    }
+}
+
+/// Why the solver stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum SqpStatus {
+    /// Scaled KKT residuals below `tol`.
+    Optimal,
+    /// Residuals below the acceptable level for several iterations (or the step stalled at an
+    /// acceptable point).
+    Acceptable,
+    /// Converged to a stationary point of the infeasibility; `x` is the least infeasible point.
+    LocallyInfeasible,
+    /// Iteration limit.
+    IterationLimit,
+    /// Time limit.
+    TimeLimit,
+    /// NaN/Inf in the functions, repeated QP failure or line-search failure.
+    NumericalFailure,
+}
+
+/// Final KKT residuals.
+#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
+pub struct Residuals {
+    /// Scaled stationarity.
+    pub stationarity: f64,
+    /// Unscaled max constraint violation.
+    pub infeasibility: f64,
+    /// Scaled complementarity.
+    pub complementarity: f64,
+}
+
+/// Solver output.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SqpResult {
+    /// Which solver ran.
+    pub solver: &'static str,
+    /// Why it stopped.
+    pub status: SqpStatus,
+    /// Human-readable reason.
+    pub message: String,
+    /// Final point (the least infeasible one for `LocallyInfeasible`).
+    pub x: Vec<f64>,
+    /// Objective at `x`.
+    pub objective: f64,
+    /// Constraint multipliers (IPOPT sign convention, unscaled).
+    pub lambda: Vec<f64>,
+    /// Bound multipliers (unscaled).
+    pub mu: Vec<f64>,
+    /// Final residuals.
+    pub residuals: Residuals,
+    /// SQP iterations.
+    pub iterations: usize,
+    /// Total QP interior-point iterations.
+    pub qp_iterations: u64,
+    /// Number of QPs solved.
+    pub qp_solves: usize,
+    /// Wall time (s).
+    pub time: f64,
+    /// Time inside Clarabel (s).
+    pub qp_time: f64,
+    /// Time in function/derivative evaluation (s).
+    pub eval_time: f64,
+    /// The iteration log.
+    pub log: Vec<IterationRecord>,
+}
+
+/// Scaled function values at a point.
+#[derive(Clone)]
+struct Point {
+    x: Vec<f64>,
+    f: f64,
+    c: Vec<f64>,
+    g: Vec<f64>,
+    jv: Vec<f64>,
+}
+
+/// A boxed iteration observer.
+pub type IterationObserverBox<'a> = Box<dyn IterationObserver + 'a>;
+
+/// The SQP solver.
+pub struct SqpSolver<'a> {
+    /// Settings.
+    pub settings: SqpSettings,
+    observers: Vec<IterationObserverBox<'a>>,
+    /// Label put in the log's `eps` column (set by the MPCC driver).
+    pub eps_label: f64,
+}
+
+struct Scaled<'n> {
+    nlp: &'n dyn Nlp,
+    sf: f64,
+    dc: Vec<f64>,
+    eval_time: f64,
+}
+
+impl Scaled<'_> {
+    fn values(&mut self, x: &[f64], c: &mut [f64]) -> f64 {
+        let t = Instant::now();
+        let f = self.nlp.objective(x) * self.sf;
+        self.nlp.constraints(x, c);
+        for (ci, d) in c.iter_mut().zip(&self.dc) {
+            *ci *= d;
+        }
+        self.eval_time += t.elapsed().as_secs_f64();
+        f
+    }
+    fn derivs(&mut self, x: &[f64], g: &mut [f64], jv: &mut [f64], jrow: &[usize]) {
+        let t = Instant::now();
+        self.nlp.gradient(x, g);
+        g.iter_mut().for_each(|v| *v *= self.sf);
+        self.nlp.jacobian_values(x, jv);
+        for (v, &r) in jv.iter_mut().zip(jrow) {
+            *v *= self.dc[r];
+        }
+        self.eval_time += t.elapsed().as_secs_f64();
+    }
+}
+
+fn finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, &b| a.max(b.abs()))
+}
+
+impl<'a> SqpSolver<'a> {
+    /// A solver with the given settings.
+    pub fn new(settings: SqpSettings) -> Self {
+        Self { settings, observers: Vec::new(), eps_label: f64::NAN }
+    }
+    /// Registers an observer of the iteration log.
+    pub fn add_observer(&mut self, obs: impl IterationObserver + 'a) {
+        self.observers.push(Box::new(obs));
+    }
+
+    /// Solves from the problem's initial point.
+    pub fn solve(&mut self, nlp: &dyn Nlp) -> SqpResult {
+        let mut x0 = vec![0.0; nlp.n()];
+        nlp.initial_point(&mut x0);
+        self.solve_from(nlp, &x0, None)
+    }
+
+    /// Solves from `x0`, optionally warm-started with (unscaled) constraint multipliers.
+    pub fn solve_from(&mut self, nlp: &dyn Nlp, x0: &[f64], lambda0: Option<&[f64]>) -> SqpResult {
+        let st = self.settings.clone();
+        let t0 = Instant::now();
+        let (n, m) = (nlp.n(), nlp.m());
+        let (mut xl, mut xu) = (vec![0.0; n], vec![0.0; n]);
+        nlp.variable_bounds(&mut xl, &mut xu);
+        let (mut cl, mut cu) = (vec![0.0; m], vec![0.0; m]);
+        nlp.constraint_bounds(&mut cl, &mut cu);
+        let jstruct = nlp.jacobian_structure().to_vec();
+        let hstruct = nlp.hessian_structure().to_vec();
+        let jrow: Vec<usize> = jstruct.iter().map(|&(i, _)| i).collect();
+        let jpat = CscPattern::from_triplets(m, n, &jstruct);
+        let crow: Vec<bool> = (0..m).map(|i| nlp.is_complementarity_row(i)).collect();
+        let x: Vec<f64> = (0..n).map(|j| x0[j].max(xl[j]).min(xu[j])).collect();
+
+        let mut sc = Scaled { nlp, sf: 1.0, dc: vec![1.0; m], eval_time: 0.0 };
+        let mut p = Point { x, f: 0.0, c: vec![0.0; m], g: vec![0.0; n], jv: vec![0.0; jstruct.len()] };
+        p.f = sc.values(&p.x, &mut p.c);
+        sc.derivs(&p.x, &mut p.g, &mut p.jv, &jrow);
+        let mut log_records = Vec::new();
+        let fail = |msg: &str, p: &Point, sc: &Scaled, log: Vec<IterationRecord>| SqpResult {
+            solver: "ctopt-sqp",
+            status: SqpStatus::NumericalFailure,
+            message: msg.to_string(),
+            x: p.x.clone(),
+            objective: p.f / sc.sf,
+            lambda: vec![0.0; m],
+            mu: vec![0.0; n],
+            residuals: Residuals::default(),
+            iterations: 0,
+            qp_iterations: 0,
+            qp_solves: 0,
+            time: t0.elapsed().as_secs_f64(),
+            qp_time: 0.0,
+            eval_time: sc.eval_time,
+            log,
+        };
+        if !p.f.is_finite() || !finite(&p.c) || !finite(&p.g) || !finite(&p.jv) {
+            return fail("non-finite function values at the starting point", &p, &sc, log_records);
+        }
+        if st.scaling {
+            let gmax = inf_norm(&p.g);
+            if gmax > st.scale_max_gradient {
+                sc.sf = (st.scale_max_gradient / gmax).max(1e-8);
+            }
+            let mut rmax = vec![0.0f64; m];
+            for (k, &r) in jrow.iter().enumerate() {
+                rmax[r] = rmax[r].max(p.jv[k].abs());
+            }
+            for i in 0..m {
+                if rmax[i] > st.scale_max_gradient {
+                    sc.dc[i] = (st.scale_max_gradient / rmax[i]).max(1e-8);
+                }
+            }
+            p.f = sc.values(&p.x, &mut p.c);
+            sc.derivs(&p.x, &mut p.g, &mut p.jv, &jrow);
+        }
+        let cls: Vec<f64> = (0..m).map(|i| cl[i] * sc.dc[i]).collect();
+        let cus: Vec<f64> = (0..m).map(|i| cu[i] * sc.dc[i]).collect();
+
+        let exact = st.hessian == HessianMode::Exact;
+        let blocks = if exact { Vec::new() } else { variable_blocks(n, &hstruct) };
+        let hs_for_qp: &[(usize, usize)] = if exact { &hstruct } else { &[] };
+        // Pattern of J'J (rows with at most 64 entries) for the convexification.
+        let mut jtj: Vec<(usize, usize, usize)> = Vec::new();
+        let mut jtj_pat = Vec::new();
+        if exact && st.convexify_jtj {
+            let mut jrows: Vec<Vec<usize>> = vec![Vec::new(); m];
+            for (k, &(i, _)) in jstruct.iter().enumerate() {
+                jrows[i].push(k);
+            }
+            for (i, row) in jrows.iter().enumerate() {
+                if row.len() > 64 {
+                    continue;
+                }
+                for &ka in row {
+                    for &kb in row {
+                        let (ja, jb) = (jstruct[ka].1, jstruct[kb].1);
+                        if ja <= jb {
+                            jtj.push((ka, kb, i));
+                            jtj_pat.push((ja, jb));
+                        }
+                    }
+                }
+            }
+        }
+        let mut qp = ElasticQp::new(n, m, &jstruct, hs_for_qp, &blocks, &jtj_pat, &xl, &xu, &cls, &cus, st.qp_tol);
+        let mut rho_last = 0.0f64;
+        qp.rebuild_each_solve = st.qp_rebuild;
+        let mut conv = if exact { Some(Convexifier::new(&qp.p_pat, n)) } else { None };
+        let mut bfgs = if exact { None } else { Some(BlockBfgs::new(blocks.clone())) };
+        let mut hv = vec![0.0; hstruct.len()];
+        let hblocks = if exact { nlp.hessian_blocks() } else { Vec::new() };
+        let mut clipped;
+
+        let mut lam: Vec<f64> = match lambda0 {
+            Some(l) => (0..m).map(|i| l[i] * sc.sf / sc.dc[i]).collect(),
+            None => vec![0.0; m],
+        };
+        let mut mu = vec![0.0; n];
+        let mut nu = st.penalty_init;
+        // Least l1 (scaled) violation seen: the point returned when locally infeasible.
+        let mut best = (f64::INFINITY, p.x.clone());
+        let mut best_feas = f64::INFINITY;
+        let (mut acc_count, mut ls_fail, mut inf_count, mut stall) = (0usize, 0usize, 0usize, 0usize);
+        let mut delta_floor = st.delta_min;
+        let (mut qp_iters_total, mut qp_solves) = (0u64, 0usize);
+        let mut rec_prev = (0.0f64, 0.0f64, None::<QpStatus>, 0u32, 0.0f64, false, false);
+        let status;
+        let message;
+        let mut iter = 0usize;
+        let mut d_bd;
+        let mut jcsc = vec![0.0; jpat.nnz()];
+        let mut rho_used;
+        let mut feas_hist: Vec<f64> = Vec::new();
+        let mut act_row: Vec<bool> = vec![false; m];
+        let mut act_bnd: Vec<bool> = vec![false; n];
+
+        loop {
+            // ---- KKT test at the current point ----
+            jcsc.iter_mut().for_each(|v| *v = 0.0);
+            for (k, &s) in jpat.slot.iter().enumerate() {
+                jcsc[s] += p.jv[k];
+            }
+            let (stat, compl, feas) = kkt(&p, &lam, &mu, &jpat, &jcsc, &sc.dc, &xl, &xu, &cls, &cus, &crow);
+            let viol = l1_violation(&p.c, &cls, &cus);
+            if viol < best.0 {
+                best = (viol, p.x.clone());
+                best_feas = feas;
+            }
+            let rec = IterationRecord {
+                iter,
+                objective: p.f / sc.sf,
+                infeasibility: feas,
+                stationarity: stat,
+                complementarity: compl,
+                step: rec_prev.0,
+                step_norm: rec_prev.1,
+                merit: p.f + nu * viol,
+                penalty: nu,
+                eps: self.eps_label,
+                qp_status: rec_prev.2,
+                qp_iterations: rec_prev.3,
+                regularization: rec_prev.4,
+                soc: rec_prev.5,
+                clipped: rec_prev.6,
+                time: t0.elapsed().as_secs_f64(),
+            };
+            if st.verbose {
+                if iter % 20 == 0 {
+                    eprintln!("{}", header());
+                }
+                eprintln!("{}", format_record(&rec));
+            }
+            for o in self.observers.iter_mut() {
+                o.on_iteration(&rec);
+            }
+            log_records.push(rec);
+            let residuals = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
+            if stat <= st.tol && compl <= st.tol && feas <= st.tol {
+                status = SqpStatus::Optimal;
+                message = "scaled KKT conditions satisfied".into();
+                return self.finish(status, message, &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+            }
+            if stat <= st.acceptable_tol && compl <= st.acceptable_tol && feas <= st.acceptable_feas_tol {
+                acc_count += 1;
+                if acc_count >= st.acceptable_iter {
+                    status = SqpStatus::Acceptable;
+                    message = format!("acceptable level reached for {} iterations", acc_count);
+                    return self.finish(status, message, &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                }
+            } else {
+                acc_count = 0;
+            }
+            // Stationary for the merit but still infeasible (e.g. a degenerate constraint whose
+            // gradient vanishes, where the l1 penalty is not exact): raise the penalty.
+            feas_hist.push(feas);
+            if feas > st.tol && iter >= 3 && feas > 0.5 * feas_hist[iter - 3] && stat <= st.acceptable_tol && nu < st.penalty_max {
+                nu = (nu * 100.0).min(st.penalty_max);
+            }
+            if iter >= st.max_iter {
+                return self.finish(SqpStatus::IterationLimit, "iteration limit".into(), &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+            }
+            if t0.elapsed().as_secs_f64() > st.time_limit {
+                return self.finish(SqpStatus::TimeLimit, "time limit".into(), &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+            }
+
+            // ---- Hessian ----
+            qp.p_vals.iter_mut().for_each(|v| *v = 0.0);
+            let mut delta = 0.0;
+            rho_used = 0.0;
+            clipped = false;
+            if exact {
+                let t = Instant::now();
+                let lw: Vec<f64> = (0..m).map(|i| lam[i] * sc.dc[i]).collect();
+                nlp.hessian_values(&p.x, sc.sf, &lw, &mut hv);
+                sc.eval_time += t.elapsed().as_secs_f64();
+                if !finite(&hv) {
+                    return fail("non-finite Hessian", &p, &sc, log_records);
+                }
+                for (k, &s) in qp.hess_slot.iter().enumerate() {
+                    qp.p_vals[s] += hv[k];
+                }
+                let diag = qp.diag_slot.clone();
+                let cv = conv.as_mut().unwrap();
+                let nv = qp.p_pat.colptr[n];
+                rho_used = 0.0;
+                if !cv.is_pd(&qp.p_vals[..nv]) {
+                    if !jtj.is_empty() || n > 0 {
+                        // Augmented-Lagrangian convexification: H + rho (J_A'J_A + I_bounds)
+                        // leaves the QP step on the active set unchanged and is positive
+                        // definite for large rho iff the reduced Hessian is.
+                        let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs());
+                        act_row = (0..m)
+                            .map(|i| cls[i] == cus[i] || dist(p.c[i], cls[i], cus[i]) > 0.0 || near(p.c[i], cls[i]) || near(p.c[i], cus[i]))
+                            .collect();
+                        act_bnd = (0..n).map(|j| near(p.x[j], xl[j]) || near(p.x[j], xu[j])).collect();
+                        let mut rho = if rho_last > 0.0 { (rho_last / 10.0).max(1e-2) } else { 1.0 };
+                        let mut work = qp.p_vals.clone();
+                        while rho <= st.convexify_rho_max {
+                            work.copy_from_slice(&qp.p_vals);
+                            for (t, &(ka, kb, i)) in jtj.iter().enumerate() {
+                                if act_row[i] {
+                                    work[qp.extra_slot[t]] += rho * p.jv[ka] * p.jv[kb];
+                                }
+                            }
+                            for j in 0..n {
+                                if act_bnd[j] {
+                                    work[diag[j]] += rho;
+                                }
+                            }
+                            if cv.is_pd(&work[..nv]) {
+                                rho_used = rho;
+                                break;
+                            }
+                            rho *= 10.0;
+                        }
+                        if rho_used > 0.0 {
+                            qp.p_vals.copy_from_slice(&work);
+                            rho_last = rho_used;
+                        } else {
+                            rho_last = 0.0;
+                        }
+                    }
+                    if rho_used == 0.0 && !hblocks.is_empty() {
+                        let mut hc = hv.clone();
+                        hessian::clip_blocks(&mut hc, &hblocks);
+                        qp.p_vals.iter_mut().for_each(|v| *v = 0.0);
+                        for (k, &s) in qp.hess_slot.iter().enumerate() {
+                            qp.p_vals[s] += hc[k];
+                        }
+                        clipped = true;
+                    }
+                    if rho_used == 0.0 {
+                        delta = cv.convexify(&mut qp.p_vals, &diag, delta_floor);
+                    }
+                }
+            } else {
+                let b = bfgs.as_ref().unwrap();
+                let slots = qp.block_slot.clone();
+                b.write(&mut qp.p_vals, &slots);
+            }
+
+            // ---- QP ----
+            qp.set_jacobian(&p.jv);
+            // With the J'J convexification the QP gets rho/2 ||J_A d - r_A||^2 (r_A the
+            // linearised target of each active row): zero on the linearised active set, so the
+            // step is unchanged there, and it pulls towards feasibility instead of against it.
+            let mut r_row = vec![0.0; m];
+            let mut r_bnd = vec![0.0; n];
+            if rho_used > 0.0 {
+                let mut gq = p.g.clone();
+                for i in 0..m {
+                    if act_row[i] {
+                        let target = if cls[i] == cus[i] {
+                            cls[i]
+                        } else if (p.c[i] - cls[i]).abs() <= (p.c[i] - cus[i]).abs() {
+                            cls[i]
+                        } else {
+                            cus[i]
+                        };
+                        r_row[i] = target - p.c[i];
+                    }
+                }
+                for j in 0..n {
+                    if act_bnd[j] {
+                        let b = if (p.x[j] - xl[j]).abs() <= (p.x[j] - xu[j]).abs() { xl[j] } else { xu[j] };
+                        r_bnd[j] = b - p.x[j];
+                        gq[j] -= rho_used * r_bnd[j];
+                    }
+                }
+                let mut jtr = vec![0.0; n];
+                crate::nlp::csc_tmatvec_add(&jpat, &jcsc, &r_row, &mut jtr);
+                for j in 0..n {
+                    gq[j] -= rho_used * jtr[j];
+                }
+                qp.set_gradient(&gq, nu);
+            } else {
+                qp.set_gradient(&p.g, nu);
+            }
+            qp.set_rhs(&p.x, &xl, &xu, &p.c, &cls, &cus);
+            let mut sol = qp.solve();
+            qp_solves += 1;
+            qp_iters_total += sol.iterations as u64;
+            let mut qp_its = sol.iterations;
+            if sol.status == QpStatus::Failed {
+                // Heavier regularisation, then give up.
+                let extra = (10.0 * delta).max(1.0);
+                for &s in &qp.diag_slot {
+                    qp.p_vals[s] += extra;
+                }
+                delta += extra;
+                if let Some(b) = bfgs.as_mut() {
+                    b.reset();
+                }
+                qp.reset();
+                sol = qp.solve();
+                qp_solves += 1;
+                qp_iters_total += sol.iterations as u64;
+                qp_its += sol.iterations;
+                if sol.status == QpStatus::Failed {
+                    let r = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
+                    return self.finish(SqpStatus::NumericalFailure, "QP subproblem failed repeatedly".into(), &p, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                }
+            }
+            let lin_viol = |d: &[f64]| -> f64 {
+                let mut r = p.c.clone();
+                crate::nlp::csc_matvec_add(&jpat, &jcsc, d, &mut r);
+                l1_violation(&r, &cls, &cus)
+            };
+            let mut lv = lin_viol(&sol.d);
+            // ---- Steering of the penalty ----
+            let thr = 1e-9_f64.max(1e-8 * viol);
+            // The best achievable decrease is at most `viol`: a step already removing the
+            // required fraction of it needs no feasibility QP.
+            if lv > thr && viol > 0.0 && lv > (1.0 - st.steering_fraction) * viol {
+                let nu_inf = st.penalty_max.min((1e4 * nu).max(1e6));
+                qp.set_penalty(nu_inf);
+                let sol_inf = qp.solve();
+                qp_solves += 1;
+                qp_iters_total += sol_inf.iterations as u64;
+                qp_its += sol_inf.iterations;
+                let lv_inf = if sol_inf.status == QpStatus::Failed { lv } else { lin_viol(&sol_inf.d) };
+                if viol - lv_inf <= 1e-6 * viol && feas > st.tol {
+                    inf_count += 1;
+                    if inf_count >= 3 || nu >= st.penalty_max {
+                        let mut pb = p.clone();
+                        pb.x = best.1.clone();
+                        pb.f = sc.values(&pb.x, &mut pb.c);
+                        let r = Residuals { stationarity: stat, infeasibility: best_feas, complementarity: compl };
+                        return self.finish(SqpStatus::LocallyInfeasible, "stationary point of the constraint violation".into(), &pb, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                    }
+                    nu = (nu * 10.0).min(st.penalty_max);
+                    qp.set_penalty(nu);
+                    sol = qp.solve();
+                    qp_solves += 1;
+                    qp_iters_total += sol.iterations as u64;
+                    lv = lin_viol(&sol.d);
+                } else {
+                    inf_count = 0;
+                    while nu < st.penalty_max && lv > viol - st.steering_fraction * (viol - lv_inf) + thr {
+                        nu = (nu * 10.0).min(st.penalty_max);
+                        qp.set_penalty(nu);
+                        let s2 = qp.solve();
+                        qp_solves += 1;
+                        qp_iters_total += s2.iterations as u64;
+                        qp_its += s2.iterations;
+                        if s2.status == QpStatus::Failed {
+                            break;
+                        }
+                        sol = s2;
+                        lv = lin_viol(&sol.d);
+                    }
+                    if st.verbose {
+                        let qv = |d: &[f64]| p.g.iter().zip(d).map(|(a, b)| a * b).sum::<f64>() + 0.5 * sym_quad(&qp.p_pat, &qp.p_vals, d, n);
+                        eprintln!("      steering: viol {viol:.3e} lin_viol {lv:.3e} best {lv_inf:.3e} -> nu {nu:.1e}; model {:.3e} vs {:.3e}; |d| {:.2e} vs {:.2e} status {:?}",
+                            qv(&sol.d), qv(&sol_inf.d), inf_norm(&sol.d), inf_norm(&sol_inf.d), sol.status);
+                    }
+                }
+            } else {
+                inf_count = 0;
+            }
+            // ---- Line search on the l1 merit ----
+            let gd: f64 = p.g.iter().zip(&sol.d).map(|(a, b)| a * b).sum();
+            d_bd = sym_quad(&qp.p_pat, &qp.p_vals, &sol.d, n);
+            // Merit penalty large enough for the step to be a descent direction of the model
+            // (Nocedal & Wright 18.36, with the elastic linearised violation).
+            if viol - lv > 1e-12 * (1.0 + viol) {
+                let need = (gd + 0.5 * d_bd) / (0.9 * (viol - lv));
+                if need > nu {
+                    nu = (need.max(1.5 * nu)).min(st.penalty_max);
+                }
+            }
+            let pred = predicted_reduction(gd, d_bd, nu, viol, lv).max(0.0);
+            let phi0 = p.f + nu * viol;
+            qp.set_penalty(nu);
+            let mut trial = Point { x: vec![0.0; n], f: 0.0, c: vec![0.0; m], g: vec![0.0; n], jv: vec![0.0; p.jv.len()] };
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            let mut used_soc = false;
+            let mut step_dir = sol.d.clone();
+            let mut take_sol = sol.clone();
+            let noise = 1e-13 * (1.0 + phi0.abs());
+            for bt in 0..=st.max_backtracks {
+                for j in 0..n {
+                    trial.x[j] = (p.x[j] + alpha * step_dir[j]).max(xl[j]).min(xu[j]);
+                }
+                trial.f = sc.values(&trial.x, &mut trial.c);
+                let ok_vals = trial.f.is_finite() && finite(&trial.c);
+                let phi = if ok_vals { trial.f + nu * l1_violation(&trial.c, &cls, &cus) } else { f64::INFINITY };
+                if phi <= phi0 - st.armijo * alpha * pred + noise {
+                    accepted = true;
+                    break;
+                }
+                if bt == 0 && st.second_order_correction && ok_vals && m > 0 {
+                    // Second-order correction: c_soc = c(x+d) - J d.
+                    let mut jd = vec![0.0; m];
+                    crate::nlp::csc_matvec_add(&jpat, &jcsc, &sol.d, &mut jd);
+                    let csoc: Vec<f64> = (0..m).map(|i| trial.c[i] - jd[i]).collect();
+                    qp.set_rhs(&p.x, &xl, &xu, &csoc, &cls, &cus);
+                    let ssoc = qp.solve();
+                    qp_solves += 1;
+                    qp_iters_total += ssoc.iterations as u64;
+                    qp_its += ssoc.iterations;
+                    if ssoc.status != QpStatus::Failed {
+                        let mut xs = vec![0.0; n];
+                        for j in 0..n {
+                            xs[j] = (p.x[j] + ssoc.d[j]).max(xl[j]).min(xu[j]);
+                        }
+                        let mut cs = vec![0.0; m];
+                        let fs = sc.values(&xs, &mut cs);
+                        if fs.is_finite() && finite(&cs) {
+                            let phis = fs + nu * l1_violation(&cs, &cls, &cus);
+                            if phis <= phi0 - st.armijo * pred + noise {
+                                trial.x = xs;
+                                trial.f = fs;
+                                trial.c = cs;
+                                step_dir = ssoc.d.clone();
+                                take_sol = QpSolution { lambda: ssoc.lambda, mu: ssoc.mu, ..take_sol };
+                                accepted = true;
+                                used_soc = true;
+                                break;
+                            }
+                        }
+                    }
+                }
+                alpha *= if ok_vals { 0.5 } else { 0.25 };
+            }
+            if !accepted {
+                ls_fail += 1;
+                delta_floor = (delta_floor * 100.0).max(1e-4);
+                if let Some(b) = bfgs.as_mut() {
+                    b.reset();
+                }
+                qp.reset();
+                if ls_fail >= 5 {
+                    let r = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
+                    let s = if stat <= st.acceptable_tol && compl <= st.acceptable_tol && feas <= st.acceptable_feas_tol {
+                        SqpStatus::Acceptable
+                    } else {
+                        SqpStatus::NumericalFailure
+                    };
+                    return self.finish(s, "line search failed repeatedly".into(), &p, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                }
+                rec_prev = (0.0, 0.0, Some(sol.status), qp_its, delta, false, clipped);
+                iter += 1;
+                continue;
+            }
+            ls_fail = 0;
+            delta_floor = (delta_floor / 10.0).max(st.delta_min);
+            sc.derivs(&trial.x, &mut trial.g, &mut trial.jv, &jrow);
+            if !trial.f.is_finite() || !finite(&trial.g) || !finite(&trial.jv) {
+                return fail("non-finite derivatives", &p, &sc, log_records);
+            }
+            let step_norm = (0..n).map(|j| (trial.x[j] - p.x[j]).abs()).fold(0.0, f64::max);
+            // Quasi-Newton update with the new multipliers.
+            if let Some(b) = bfgs.as_mut() {
+                let s: Vec<f64> = (0..n).map(|j| trial.x[j] - p.x[j]).collect();
+                let mut y: Vec<f64> = (0..n).map(|j| trial.g[j] - p.g[j]).collect();
+                // y += (J_new - J_old)' lambda, through the triplets.
+                for (k, &(i, j)) in jstruct.iter().enumerate() {
+                    y[j] += (trial.jv[k] - p.jv[k]) * take_sol.lambda[i];
+                }
+                b.update(&s, &y);
+            }
+            if step_norm <= 1e-14 * (1.0 + inf_norm(&p.x)) {
+                stall += 1;
+            } else {
+                stall = 0;
+            }
+            if rho_used > 0.0 {
+                // Undo the shift rho J_A d that the J'J term puts into the QP multipliers.
+                let mut jd = vec![0.0; m];
+                crate::nlp::csc_matvec_add(&jpat, &jcsc, &step_dir, &mut jd);
+                for i in 0..m {
+                    if act_row[i] {
+                        take_sol.lambda[i] += rho_used * (jd[i] - r_row[i]);
+                    }
+                }
+                for j in 0..n {
+                    if act_bnd[j] {
+                        take_sol.mu[j] += rho_used * (step_dir[j] - r_bnd[j]);
+                    }
+                }
+            }
+            p = trial;
+            lam = take_sol.lambda;
+            mu = take_sol.mu;
+            rec_prev = (alpha, step_norm, Some(sol.status), qp_its, if rho_used > 0.0 { -rho_used } else { delta }, used_soc, clipped);
+            iter += 1;
+            if stall >= 5 {
+                jcsc.iter_mut().for_each(|v| *v = 0.0);
+                for (k, &s) in jpat.slot.iter().enumerate() {
+                    jcsc[s] += p.jv[k];
+                }
+                let (stat, compl, feas) = kkt(&p, &lam, &mu, &jpat, &jcsc, &sc.dc, &xl, &xu, &cls, &cus, &crow);
+                let r = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
+                let s = if stat <= st.acceptable_tol && compl <= st.acceptable_tol && feas <= st.acceptable_feas_tol {
+                    SqpStatus::Acceptable
+                } else {
+                    SqpStatus::NumericalFailure
+                };
+                return self.finish(s, "step stalled".into(), &p, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        status: SqpStatus,
+        message: String,
+        p: &Point,
+        lam: &[f64],
+        mu: &[f64],
+        sc: &Scaled,
+        residuals: Residuals,
+        iterations: usize,
+        qp_iterations: u64,
+        qp_solves: usize,
+        t0: Instant,
+        qp: &ElasticQp,
+        log: Vec<IterationRecord>,
+    ) -> SqpResult {
+        if self.settings.verbose {
+            eprintln!("ctopt-sqp: {:?} ({}) after {} iterations", status, message, iterations);
+        }
+        SqpResult {
+            solver: "ctopt-sqp",
+            status,
+            message,
+            x: p.x.clone(),
+            objective: p.f / sc.sf,
+            lambda: lam.iter().zip(&sc.dc).map(|(l, d)| l * d / sc.sf).collect(),
+            mu: mu.iter().map(|v| v / sc.sf).collect(),
+            residuals,
+            iterations,
+            qp_iterations,
+            qp_solves,
+            time: t0.elapsed().as_secs_f64(),
+            qp_time: qp.time,
+            eval_time: sc.eval_time,
+            log,
+        }
+    }
+}
+
+/// `d' P d` for the leading `n x n` block of an upper-triangular CSC matrix.
+fn sym_quad(p: &CscPattern, vals: &[f64], d: &[f64], n: usize) -> f64 {
+    let mut s = 0.0;
+    for j in 0..n {
+        for k in p.colptr[j]..p.colptr[j + 1] {
+            let i = p.rowval[k];
+            let v = vals[k] * d[i] * d[j];
+            s += if i == j { v } else { 2.0 * v };
+        }
+    }
+    s
+}
+
+/// Scaled stationarity, scaled complementarity and unscaled max violation.
+#[allow(clippy::too_many_arguments)]
+fn kkt(
+    p: &Point,
+    lam: &[f64],
+    mu: &[f64],
+    jpat: &CscPattern,
+    jcsc: &[f64],
+    dc: &[f64],
+    xl: &[f64],
+    xu: &[f64],
+    cls: &[f64],
+    cus: &[f64],
+    crow: &[bool],
+) -> (f64, f64, f64) {
+    let (n, m) = (p.x.len(), p.c.len());
+    let mut r = p.g.clone();
+    csc_tmatvec_add(jpat, jcsc, lam, &mut r);
+    for j in 0..n {
+        r[j] += mu[j];
+    }
+    let smax = 100.0;
+    let lsum: f64 = lam.iter().map(|v| v.abs()).sum::<f64>() + mu.iter().map(|v| v.abs()).sum::<f64>();
+    let sd = (lsum / ((n + m).max(1) as f64)).max(smax) / smax;
+    let stat = inf_norm(&r) / sd;
+    let side = |l: f64, v: f64, lo: f64, hi: f64| -> f64 {
+        if l > 0.0 {
+            if hi.is_finite() { l * (hi - v).abs() } else { l }
+        } else if l < 0.0 {
+            if lo.is_finite() { -l * (v - lo).abs() } else { -l }
+        } else {
+            0.0
+        }
+    };
+    let mut compl: f64 = 0.0;
+    for i in 0..m {
+        if cls[i] != cus[i] {
+            compl = compl.max(side(lam[i], p.c[i], cls[i], cus[i]));
+        }
+    }
+    for j in 0..n {
+        compl = compl.max(side(mu[j], p.x[j], xl[j], xu[j]));
+    }
+    let mut feas: f64 = 0.0;
+    for i in 0..m {
+        let v = dist(p.c[i] / dc[i], cls[i] / dc[i], cus[i] / dc[i]);
+        feas = feas.max(if crow[i] { v.sqrt() } else { v });
+    }
+    for j in 0..n {
+        feas = feas.max(dist(p.x[j], xl[j], xu[j]));
+    }
+    let _ = max_violation;
+    (stat, compl / sd, feas)
+}

@@ -1,0 +1,293 @@
+//! Solving a task and the plan it produces: trajectory, forces, modes, and residuals
+//! recomputed from the trajectory with the robot model alone (not the solver's numbers).
+
+use super::build::Transcription;
+use super::task::{LoadedTask, TaskError};
+use crate::mpcc::{solve_mpcc_observed, MpccSettings, Reformulation, StageSummary};
+use crate::sqp::log::IterationRecord;
+use crate::sqp::{HessianMode, IterationObserverBox};
+use robots::residual::{residual, KnotInputs, ResidualWorkspace};
+use robots::{ContactMode, LimitMode, LimitSide, Model, ModeTolerances, Workspace};
+use serde::{Deserialize, Serialize};
+
+/// Constraint violations of a trajectory, recomputed from `q, v, u, lambda` with the model.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct PlanResiduals {
+    /// max |H(q1)(v1 - v0) + h (C + G - B u - J' lambda)| and max |q0 - q1 + h v1| (eq. 7).
+    pub dynamics: f64,
+    /// max |G_i H_i| over all complementarity pairs (eqs. 13-16, 19), forces in N.
+    pub complementarity: f64,
+    /// max |min(G_i, H_i)| over the same pairs.
+    pub complementarity_min: f64,
+    /// max(0, -phi) over all knots and contacts (m).
+    pub penetration: f64,
+    /// max(0, lambda_x+ + lambda_x- - mu lambda_z) and max(0, -lambda), N.
+    pub friction_cone: f64,
+    /// max(0, -phi_l) over all knots and joint limits.
+    pub joint_limits: f64,
+}
+
+/// The modes of one interval (as in the simulator's rollouts).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct IntervalModes {
+    pub contacts: Vec<ContactMode>,
+    pub limits: Vec<LimitMode>,
+}
+
+/// A planned trajectory, as written to `plan.json`.
+///
+/// States are given at the N knots `t[0..N]`; inputs, forces and modes per interval
+/// `[t_k, t_k+1]` (N - 1 of them): interval k uses the decision variables of knot k+1, as
+/// the backward-Euler dynamics do, so replaying `u[k]` over `[t_k, t_k+1]` from `q[0], v[0]`
+/// reproduces the plan.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Plan {
+    pub task: String,
+    pub model: String,
+    /// "optimal", "acceptable", "locally_infeasible", "iteration_limit", "time_limit",
+    /// "numerical_failure".
+    pub status: String,
+    pub message: String,
+    pub solver: String,
+    pub objective: f64,
+    pub iterations: usize,
+    pub solve_time_s: f64,
+    pub qp_time_s: f64,
+    /// Seconds spent evaluating functions and derivatives.
+    pub eval_time_s: f64,
+    /// The time step (the first one when steps vary).
+    pub h: f64,
+    /// The step of each interval (all equal to `h` unless the task has per-step h, eq. 35).
+    #[serde(default)]
+    pub dt: Vec<f64>,
+    pub t: Vec<f64>,
+    pub coordinates: Vec<String>,
+    pub contacts: Vec<String>,
+    pub q: Vec<Vec<f64>>,
+    pub v: Vec<Vec<f64>>,
+    pub u: Vec<Vec<f64>>,
+    /// Per interval, per contact: `[normal, tangential]` force (N).
+    pub lambda: Vec<Vec<[f64; 2]>>,
+    /// Per interval, per joint limit: force (>= 0, into the range).
+    pub lambda_l: Vec<Vec<f64>>,
+    /// Per interval, per contact: gamma (the sliding speed, eq. 11-12).
+    pub gamma: Vec<Vec<f64>>,
+    pub modes: Vec<IntervalModes>,
+    pub residuals: PlanResiduals,
+    /// Per-stage summaries of the eps schedule (written, not read back).
+    #[serde(default, skip_deserializing)]
+    pub stages: Vec<StageSummary>,
+    /// The SQP iteration log of the final stage (written, not read back).
+    #[serde(default, skip_deserializing)]
+    pub log: Vec<IterationRecord>,
+}
+
+/// Solver settings for a task: the defaults, overridden by the task's `[solver]` table.
+pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
+    let mut s = MpccSettings { eps_schedule: vec![1e-2, 1e-4, 1e-6, 0.0], ..Default::default() };
+    if let Some(sp) = &lt.task.solver {
+        if let Some(e) = &sp.eps_schedule {
+            s.eps_schedule = e.clone();
+        }
+        match sp.reformulation.as_deref() {
+            Some("product") => s.reformulation = Reformulation::Product,
+            Some("penalty") => s.reformulation = Reformulation::Penalty,
+            _ => {}
+        }
+        if let Some(k) = sp.max_iterations {
+            s.sqp.max_iter = k;
+        }
+        if let Some(t) = sp.time_limit {
+            s.sqp.time_limit = t;
+        }
+        if let Some(t) = sp.tolerance {
+            s.sqp.tol = t;
+        }
+        if sp.hessian.as_deref() == Some("bfgs") {
+            s.sqp.hessian = HessianMode::Bfgs;
+        }
+    }
+    s
+}
+
+/// Transcribe, set the guess, solve, and extract the plan.
+pub fn plan(lt: &LoadedTask, settings: &MpccSettings, observer: Option<IterationObserverBox<'_>>) -> Result<Plan, TaskError> {
+    let mut tr = Transcription::new(lt)?;
+    match lt.task.guess.kind.as_str() {
+        "file" => {
+            let path = lt.dir.join(lt.task.guess.file.as_ref().expect("checked"));
+            let (q, v, u) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
+            tr.set_trajectory_guess(&q, &v, u.as_deref()).map_err(|m| lt.invalid("guess.file", m))?;
+        }
+        _ => tr.set_interpolated_guess(lt)?,
+    }
+    let res = solve_mpcc_observed(&tr.builder, settings, observer);
+    let mut p = tr.extract(&res.x);
+    p.task = lt.file.clone();
+    p.status = format!("{:?}", res.status());
+    p.status = snake(&p.status);
+    p.message = res.sqp.message.clone();
+    p.solver = res.sqp.solver.to_string();
+    p.objective = res.objective;
+    p.iterations = res.iterations;
+    p.solve_time_s = res.time;
+    p.qp_time_s = res.sqp.qp_time;
+    p.eval_time_s = res.sqp.eval_time;
+    p.stages = res.stages.clone();
+    p.log = res.sqp.log.clone();
+    Ok(p)
+}
+
+fn snake(s: &str) -> String {
+    let mut o = String::new();
+    for (i, ch) in s.chars().enumerate() {
+        if ch.is_uppercase() && i > 0 {
+            o.push('_');
+        }
+        o.push(ch.to_ascii_lowercase());
+    }
+    o
+}
+
+fn read_guess(path: &std::path::Path) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>, Option<Vec<Vec<f64>>>), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let j: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+    let rows = |key: &str| -> Result<Vec<Vec<f64>>, String> {
+        let a = j.get(key).and_then(|x| x.as_array()).ok_or_else(|| format!("{}: no '{key}' array", path.display()))?;
+        a.iter().map(|r| r.as_array().map(|r| r.iter().filter_map(|x| x.as_f64()).collect()).ok_or_else(|| format!("{}: '{key}' is not a list of lists", path.display()))).collect()
+    };
+    let u = if j.get("u").is_some() { Some(rows("u")?) } else { None };
+    Ok((rows("q")?, rows("v")?, u))
+}
+
+impl Transcription {
+    /// The plan at the original variables `x` (status fields left for the caller).
+    pub fn extract(&self, x: &[f64]) -> Plan {
+        let m = &*self.model;
+        let (nc, nl) = (m.n_contacts(), m.n_limits());
+        let h = self.h_at(x, 0);
+        let get = |b: crate::builder::VarBlock| x[b.range()].to_vec();
+        let nk = self.knots.len();
+        let mut p = Plan {
+            model: m.name.clone(),
+            h,
+            coordinates: m.coordinates().iter().map(|s| s.to_string()).collect(),
+            contacts: m.contacts.iter().map(|c| c.name.clone()).collect(),
+            ..Default::default()
+        };
+        let mut time = 0.0;
+        for (k, kv) in self.knots.iter().enumerate() {
+            if k > 0 {
+                let hk = self.h_at(x, k - 1);
+                p.dt.push(hk);
+                time += hk;
+            }
+            p.t.push(time);
+            p.q.push(get(kv.q));
+            p.v.push(get(kv.v));
+            if k == 0 {
+                continue;
+            }
+            p.u.push(get(kv.u.unwrap()));
+            let c = get(kv.contact.unwrap());
+            let s = self.fscale;
+            p.lambda.push((0..nc).map(|i| [c[i] * s, (c[nc + i] - c[2 * nc + i]) * s]).collect());
+            p.gamma.push((0..nc).map(|i| c[3 * nc + i]).collect());
+            p.lambda_l.push(match kv.limits {
+                Some(l) => get(l).iter().map(|x| x * s).collect(),
+                None => vec![0.0; nl],
+            });
+        }
+        let _ = nk;
+        let (res, modes) = evaluate(m, &p, &ModeTolerances::default());
+        p.residuals = res;
+        p.modes = modes;
+        // Raw impulse split for the complementarity check of the friction directions.
+        p.residuals.complementarity = p.residuals.complementarity.max(self.friction_products(x));
+        p
+    }
+
+    /// max |(gamma +- psi) lambda_x+-| and |(mu lambda_z - lambda_x+ - lambda_x-) gamma|, from the
+    /// split friction variables (the plan keeps only their difference).
+    fn friction_products(&self, x: &[f64]) -> f64 {
+        let m = &*self.model;
+        let (n, nc) = (m.dof(), m.n_contacts());
+        let mut worst: f64 = 0.0;
+        let mut ws = Workspace::<f64>::new(m);
+        let (mut jn, mut jt) = (vec![0.0; n], vec![0.0; n]);
+        for kv in self.knots.iter().skip(1) {
+            let q = &x[kv.q.range()];
+            let v = &x[kv.v.range()];
+            let c = &x[kv.contact.unwrap().range()];
+            ws.update(m, q);
+            for i in 0..nc {
+                m.contact_jacobians(&ws, i, &mut jn, &mut jt);
+                let psi: f64 = jt.iter().zip(v).map(|(a, b)| a * b).sum();
+                let (lz, lp, lm, g) = (c[i] * self.fscale, c[nc + i] * self.fscale, c[2 * nc + i] * self.fscale, c[3 * nc + i]);
+                worst = worst.max(((g + psi) * lp).abs()).max(((g - psi) * lm).abs()).max(((m.contacts[i].mu * lz - lp - lm) * g).abs());
+            }
+        }
+        worst
+    }
+}
+
+/// Recompute a plan's residuals and modes from its trajectory with the robot model.
+pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Vec<IntervalModes>) {
+    let (n, nc, nl) = (m.dof(), m.n_contacts(), m.n_limits());
+    let mut r = PlanResiduals::default();
+    let mut rw = ResidualWorkspace::<f64>::new(m);
+    let mut ws = Workspace::<f64>::new(m);
+    let mut out = vec![0.0; n];
+    let (mut jn, mut jt) = (vec![0.0; n], vec![0.0; n]);
+    let mut modes = Vec::new();
+    let mut phi_l = vec![0.0; nl];
+    for k in 0..p.q.len() {
+        ws.update(m, &p.q[k]);
+        for c in 0..nc {
+            let f = m.contact_frame(&ws, c);
+            r.penetration = r.penetration.max(-f.phi);
+        }
+        m.limit_distances(&p.q[k], &mut phi_l);
+        for x in &phi_l {
+            r.joint_limits = r.joint_limits.max(-x);
+        }
+        if k == 0 {
+            continue;
+        }
+        let j = k - 1;
+        let ln: Vec<f64> = p.lambda[j].iter().map(|l| l[0]).collect();
+        let lt: Vec<f64> = p.lambda[j].iter().map(|l| l[1]).collect();
+        let clutch = vec![0.0; m.clutches.len()];
+        let h = p.dt.get(j).copied().unwrap_or(p.h);
+        let inputs = KnotInputs { q1: &p.q[k], v1: &p.v[k], v0: &p.v[k - 1], u: &p.u[j], lambda_n: &ln, lambda_t: &lt, lambda_l: &p.lambda_l[j], clutch: &clutch, h };
+        residual(m, &mut rw, &inputs, &mut out);
+        for i in 0..n {
+            r.dynamics = r.dynamics.max(out[i].abs()).max((p.q[k - 1][i] - p.q[k][i] + h * p.v[k][i]).abs());
+        }
+        let mut cm = Vec::with_capacity(nc);
+        for c in 0..nc {
+            let f = m.contact_jacobians(&ws, c, &mut jn, &mut jt);
+            let psi: f64 = jt.iter().zip(&p.v[k]).map(|(a, b)| a * b).sum();
+            r.complementarity = r.complementarity.max((f.phi * ln[c]).abs());
+            r.complementarity_min = r.complementarity_min.max(f.phi.min(ln[c]).abs());
+            let mu = m.contacts[c].mu;
+            r.friction_cone = r.friction_cone.max(lt[c].abs() - mu * ln[c]).max(-ln[c]);
+            if let Some(g) = p.gamma.get(j).and_then(|g| g.get(c)) {
+                // Sliding: |lambda_t| = mu lambda_z and gamma = |psi|; sticking: psi = 0.
+                r.complementarity_min = r.complementarity_min.max((g - psi.abs()).abs().min((mu * ln[c] - lt[c].abs()).abs()));
+            }
+            cm.push(ContactMode::classify(ln[c], psi, tol));
+        }
+        let mut lmodes = Vec::with_capacity(nl);
+        for (li, l) in m.limits.iter().enumerate() {
+            let ll = p.lambda_l[j][li];
+            r.complementarity = r.complementarity.max((phi_l[li] * ll).abs());
+            r.complementarity_min = r.complementarity_min.max(phi_l[li].min(ll).abs());
+            let _ = l.side == LimitSide::Lower;
+            lmodes.push(LimitMode::classify(ll, tol));
+        }
+        modes.push(IntervalModes { contacts: cm, limits: lmodes });
+    }
+    r.friction_cone = r.friction_cone.max(0.0);
+    (r, modes)
+}

@@ -1,0 +1,328 @@
+//! The residuals of the transcription, generic over the scalar type so that the solver's
+//! automatic differentiation gives their exact Jacobians and Hessians.
+//!
+//! Forces are decision variables scaled by `fscale` (N): `lambda = fscale * lambda~`.
+
+use crate::ad::{Residual, Scalar};
+use robots::residual::{residual, KnotInputs, ResidualWorkspace};
+use robots::{Model, Workspace};
+use std::sync::Arc;
+
+/// Kinematics of backward Euler (paper eq. 7, first line): `q_k - q_k+1 + h v_k+1 = 0`.
+/// Variables `[q_k, q_k+1, v_k+1, (h)]`.
+#[derive(Clone)]
+pub struct Kinematics {
+    pub n: usize,
+    /// Fixed step, or `None` when h is the last variable.
+    pub h: Option<f64>,
+}
+
+impl Residual for Kinematics {
+    fn n_out(&self) -> usize {
+        self.n
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let n = self.n;
+        let h = match self.h {
+            Some(h) => T::from(h),
+            None => x[3 * n],
+        };
+        for i in 0..n {
+            out[i] = x[i] - x[n + i] + h * x[2 * n + i];
+        }
+    }
+    fn is_linear(&self) -> bool {
+        self.h.is_some()
+    }
+}
+
+/// Manipulator dynamics of backward Euler (paper eq. 7, second line), all terms at k+1.
+/// Variables `[v_k, q_k+1, v_k+1, u_k+1, lambda_z, lambda_x+, lambda_x-, gamma, (lambda_l), (h)]`
+/// of knot k+1 (gamma does not enter; it is bound so the block stays contiguous).
+#[derive(Clone)]
+pub struct Dynamics {
+    pub model: Arc<Model>,
+    pub h: Option<f64>,
+    pub fscale: f64,
+    /// Whether joint-limit impulses are variables.
+    pub limits: bool,
+}
+
+impl Residual for Dynamics {
+    fn n_out(&self) -> usize {
+        self.model.dof()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let m = &*self.model;
+        let (n, nu, nc) = (m.dof(), m.n_inputs(), m.n_contacts());
+        let nl = if self.limits { m.n_limits() } else { 0 };
+        let s = T::from(self.fscale);
+        let mut o = 0;
+        let mut take = |len: usize| {
+            let r = o..o + len;
+            o += len;
+            r
+        };
+        let (iv0, iq1, iv1, iu) = (take(n), take(n), take(n), take(nu));
+        let (iz, ip, im, _ig) = (take(nc), take(nc), take(nc), take(nc));
+        let il = take(nl);
+        let h = match self.h {
+            Some(h) => T::from(h),
+            None => x[o],
+        };
+        let ln: Vec<T> = x[iz].iter().map(|&l| l * s).collect();
+        let lt: Vec<T> = x[ip.clone()].iter().zip(&x[im]).map(|(&a, &b)| (a - b) * s).collect();
+        let ll: Vec<T> = if self.limits { x[il].iter().map(|&l| l * s).collect() } else { vec![T::zero(); m.n_limits()] };
+        let clutch: Vec<T> = vec![T::zero(); m.clutches.len()];
+        let mut rw = ResidualWorkspace::<T>::new(m);
+        let inputs = KnotInputs { q1: &x[iq1], v1: &x[iv1], v0: &x[iv0], u: &x[iu], lambda_n: &ln, lambda_t: &lt, lambda_l: &ll, clutch: &clutch, h };
+        residual(m, &mut rw, &inputs, out);
+    }
+}
+
+/// Signed distances of all contacts, `phi(q)` (eq. 8). Variables `[q]`.
+#[derive(Clone)]
+pub struct Phi {
+    pub model: Arc<Model>,
+    /// Only these contacts (all when empty).
+    pub contacts: Vec<usize>,
+    /// Divide by this (so that clearance and complementarity rows are well scaled).
+    pub scale: f64,
+}
+
+impl Residual for Phi {
+    fn n_out(&self) -> usize {
+        if self.contacts.is_empty() {
+            self.model.n_contacts()
+        } else {
+            self.contacts.len()
+        }
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let m = &*self.model;
+        let mut ws = Workspace::<T>::new(m);
+        ws.update(m, x);
+        let all: Vec<usize> = (0..m.n_contacts()).collect();
+        let list = if self.contacts.is_empty() { &all } else { &self.contacts };
+        for (k, &c) in list.iter().enumerate() {
+            out[k] = m.contact_frame(&ws, c).phi * T::from(1.0 / self.scale);
+        }
+    }
+}
+
+/// `gamma + sign * psi(q, v)` per contact (eqs. 11-12, or 32 with D = +-Jt).
+/// Variables `[q, v, gamma]`.
+#[derive(Clone)]
+pub struct GammaPsi {
+    pub model: Arc<Model>,
+    pub sign: f64,
+}
+
+impl Residual for GammaPsi {
+    fn n_out(&self) -> usize {
+        self.model.n_contacts()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let m = &*self.model;
+        let n = m.dof();
+        let mut ws = Workspace::<T>::new(m);
+        ws.update(m, &x[..n]);
+        let (mut jn, mut jt) = (vec![T::zero(); n], vec![T::zero(); n]);
+        for c in 0..m.n_contacts() {
+            m.contact_jacobians(&ws, c, &mut jn, &mut jt);
+            let mut psi = T::zero();
+            for i in 0..n {
+                psi += jt[i] * x[n + i];
+            }
+            out[c] = x[2 * n + c] + psi * T::from(self.sign);
+        }
+    }
+}
+
+/// The friction cone `mu lambda_z - lambda_x+ - lambda_x-` (eq. 10 / 31).
+/// Variables `[lambda_z, lambda_x+, lambda_x-]`.
+#[derive(Clone)]
+pub struct Cone {
+    pub mu: Vec<f64>,
+}
+
+impl Residual for Cone {
+    fn n_out(&self) -> usize {
+        self.mu.len()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let nc = self.mu.len();
+        for c in 0..nc {
+            out[c] = x[c] * self.mu[c] - x[nc + c] - x[2 * nc + c];
+        }
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// The identity on a block (the `H(x) = lambda` side of a complementarity pair).
+#[derive(Clone)]
+pub struct Identity {
+    pub n: usize,
+}
+
+impl Residual for Identity {
+    fn n_out(&self) -> usize {
+        self.n
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        out[..self.n].copy_from_slice(&x[..self.n]);
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// Joint-limit distances `q - lower` and `upper - q` (eq. 17). Variables `[q]`.
+#[derive(Clone)]
+pub struct LimitPhi {
+    pub model: Arc<Model>,
+}
+
+impl Residual for LimitPhi {
+    fn n_out(&self) -> usize {
+        self.model.n_limits()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        for (k, l) in self.model.limits.iter().enumerate() {
+            out[k] = match l.side {
+                robots::LimitSide::Lower => x[l.joint] - l.value,
+                robots::LimitSide::Upper => T::from(l.value) - x[l.joint],
+            };
+        }
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// Weighted squares `w_i (x_i - target_i)^2`, optionally times h (the last variable).
+#[derive(Clone)]
+pub struct Squares {
+    pub weights: Vec<f64>,
+    pub targets: Vec<f64>,
+    /// Multiply by a fixed h, or by the variable h when `None` and `times_h`.
+    pub times_h: bool,
+    pub h: Option<f64>,
+}
+
+impl Residual for Squares {
+    fn n_out(&self) -> usize {
+        self.weights.len()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let n = self.weights.len();
+        let h = if !self.times_h {
+            T::from(1.0)
+        } else {
+            match self.h {
+                Some(h) => T::from(h),
+                None => x[n],
+            }
+        };
+        for i in 0..n {
+            let d = x[i] - self.targets[i];
+            out[i] = d * d * self.weights[i] * h;
+        }
+    }
+}
+
+/// `w (N - 1) h`: the total time of a variable-step trajectory. Variables `[h]`.
+#[derive(Clone)]
+pub struct TotalTime {
+    pub steps: f64,
+}
+
+impl Residual for TotalTime {
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        out[0] = x[0] * self.steps;
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// Mechanical power of each actuator minus its positive/negative split (eq. 37):
+/// `u_a (b_a . v) - (p+_a - p-_a)`. Variables `[u, v, p+, p-]`.
+#[derive(Clone)]
+pub struct PowerSplit {
+    pub model: Arc<Model>,
+}
+
+impl Residual for PowerSplit {
+    fn n_out(&self) -> usize {
+        self.model.n_inputs()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let m = &*self.model;
+        let (n, nu) = (m.dof(), m.n_inputs());
+        for (a, act) in m.actuators.iter().enumerate() {
+            let mut qd = T::zero();
+            for &(i, g) in &act.gains {
+                qd += x[nu + i] * g;
+            }
+            out[a] = x[a] * qd - (x[nu + n + a] - x[nu + n + nu + a]);
+        }
+    }
+}
+
+/// `sum_i c_i x_i`, optionally times h (the last variable). Variables `[x.., (h)]`.
+#[derive(Clone)]
+pub struct WeightedSum {
+    pub coeffs: Vec<f64>,
+    pub times_h: bool,
+    pub h: Option<f64>,
+}
+
+impl Residual for WeightedSum {
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let n = self.coeffs.len();
+        let mut s = T::zero();
+        for i in 0..n {
+            s += x[i] * self.coeffs[i];
+        }
+        let h = if !self.times_h {
+            T::from(1.0)
+        } else {
+            match self.h {
+                Some(h) => T::from(h),
+                None => x[n],
+            }
+        };
+        out[0] = s * h;
+    }
+    fn is_linear(&self) -> bool {
+        !self.times_h || self.h.is_some()
+    }
+}
+
+/// World x of a contact point (foot placement). Variables `[q]`.
+#[derive(Clone)]
+pub struct ContactX {
+    pub model: Arc<Model>,
+    pub contact: usize,
+}
+
+impl Residual for ContactX {
+    fn n_out(&self) -> usize {
+        1
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let m = &*self.model;
+        let mut ws = Workspace::<T>::new(m);
+        ws.update(m, x);
+        out[0] = m.contact_frame(&ws, self.contact).point_a.x;
+    }
+}

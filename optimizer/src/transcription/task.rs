@@ -1,0 +1,485 @@
+//! The TOML task file: model, knots, time, costs, constraints, guess, solver settings.
+//! Every key is documented in `robots/TASKS.md`; unknown keys and bad values are errors that
+//! name the key.
+
+use robots::Model;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Why a task file could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    #[error("{file}: cannot read: {source}")]
+    Io { file: String, source: std::io::Error },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}: {key}: {message}")]
+    Invalid { file: String, key: String, message: String },
+    #[error("{file}: model: {0}", file = .1)]
+    Model(robots::ModelError, String),
+}
+
+/// A state given in full (a list, one value per coordinate) or in part (by name).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum StateValues {
+    Full(Vec<f64>),
+    Named(BTreeMap<String, f64>),
+}
+
+/// Initial, final or waypoint state constraints.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateSpec {
+    pub q: Option<StateValues>,
+    pub v: Option<StateValues>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WaypointSpec {
+    /// Knot index (0-based).
+    pub knot: usize,
+    pub q: Option<StateValues>,
+    pub v: Option<StateValues>,
+    /// Whether the guess interpolates through this waypoint (default true).
+    #[serde(default = "yes")]
+    pub guess: bool,
+    /// Whether the trajectory must pass through it (default true; false: a guess-only
+    /// waypoint).
+    #[serde(default = "yes")]
+    pub constrain: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// Time discretisation: a fixed step `h`, or a variable step bounded by the total duration.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// Fixed step (s).
+    pub h: Option<f64>,
+    /// Total duration bounds `[min, max]` (s) for a variable step.
+    pub duration: Option<[f64; 2]>,
+    /// Initial guess of the duration (default: the midpoint of `duration`).
+    pub duration_guess: Option<f64>,
+    /// With `duration`: one step h_k per interval, tied pairwise by eq. 35
+    /// (`h_2j-1 + h_2j = h_2j+1 + h_2j+2`), instead of one h for the whole trajectory.
+    #[serde(default)]
+    pub per_step: bool,
+}
+
+/// A quadratic tracking term on one coordinate's position or velocity.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackSpec {
+    pub coordinate: String,
+    /// Track the velocity instead of the position.
+    #[serde(default)]
+    pub velocity: bool,
+    pub target: f64,
+    pub weight: f64,
+    /// Only the final knot (default: knots 1..N-1).
+    #[serde(default)]
+    pub final_only: bool,
+}
+
+/// Costs (paper eq. 6 and the benchmark definition).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CostSpec {
+    /// Weight of `sum_k u_k . u_k` (per-actuator weights in `input_weights`). Default 1.
+    #[serde(default = "one")]
+    pub input: f64,
+    pub input_weights: Option<Vec<f64>>,
+    /// Multiply the input cost by h (`u'u dt`). Default false (the benchmark form).
+    #[serde(default)]
+    pub input_dt: bool,
+    /// rho of `sum (lambda_x+^2 + lambda_x-^2 + gamma^2)`. Default 1e-4.
+    #[serde(default = "rho")]
+    pub friction: f64,
+    /// Weight of the total time. Default 0.
+    #[serde(default)]
+    pub time: f64,
+    #[serde(default)]
+    pub track: Vec<TrackSpec>,
+    /// Mechanical cost of transport (eq. 37): `weight * sum_k sum_i |u_i (B_i' v_k)| h /
+    /// (m g distance)`, the absolute value split exactly into positive and negative power.
+    pub transport: Option<TransportSpec>,
+}
+
+/// The cost of transport term (eq. 37).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransportSpec {
+    pub weight: f64,
+    /// The distance d of eq. 37 (m): the stride the task enforces.
+    pub distance: f64,
+}
+
+/// Periodicity with a symmetry map (eqs. 38-40): the last knot equals the first with the
+/// mirrored coordinates swapped; `free` coordinates (e.g. the forward position) are exempt,
+/// and `stride` adds `q_N-1[coordinate] >= q_0[coordinate] + min`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PeriodicSpec {
+    #[serde(default)]
+    pub mirror: Vec<[String; 2]>,
+    #[serde(default)]
+    pub free: Vec<String>,
+    pub stride: Option<StrideSpec>,
+}
+
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StrideSpec {
+    pub coordinate: String,
+    pub min: f64,
+}
+
+/// A foot-placement region: the contact point's x must lie in `x` over the knots.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RegionSpec {
+    pub contact: String,
+    pub x: [f64; 2],
+    pub knots: [usize; 2],
+}
+
+fn one() -> f64 {
+    1.0
+}
+fn rho() -> f64 {
+    1e-4
+}
+
+impl Default for CostSpec {
+    fn default() -> Self {
+        Self { input: 1.0, input_weights: None, input_dt: false, friction: 1e-4, time: 0.0, track: vec![], transport: None }
+    }
+}
+
+/// Bounds on one coordinate (position or velocity) over a knot range.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoundSpec {
+    pub coordinate: String,
+    #[serde(default)]
+    pub velocity: bool,
+    pub lower: Option<f64>,
+    pub upper: Option<f64>,
+    /// Inclusive knot range `[first, last]`; default all knots.
+    pub knots: Option<[usize; 2]>,
+}
+
+/// `phi_c(q_k) >= min` for a contact over a knot range (e.g. a flight phase).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClearanceSpec {
+    pub contact: String,
+    pub min: f64,
+    pub knots: [usize; 2],
+}
+
+/// Bounds on a contact's normal force over a knot range (force closure, gentle handling).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ForceSpec {
+    pub contact: String,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    pub knots: [usize; 2],
+}
+
+/// The initial guess.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuessSpec {
+    /// "interpolate" (linear in q through start, waypoints and goal; v, u, forces zero) or
+    /// "file" (a plan.json or trajectory JSON with `q`, `v` and optionally `u`).
+    #[serde(default = "interp")]
+    pub kind: String,
+    pub file: Option<PathBuf>,
+    /// Velocities of an interpolated guess: "zero" (default) or "differences".
+    #[serde(default = "zero")]
+    pub velocities: String,
+}
+
+fn interp() -> String {
+    "interpolate".into()
+}
+fn zero() -> String {
+    "zero".into()
+}
+
+impl Default for GuessSpec {
+    fn default() -> Self {
+        Self { kind: interp(), file: None, velocities: zero() }
+    }
+}
+
+/// Solver settings a task may set.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Relaxation schedule `alpha beta <= eps` (default `[1e-2, 1e-4, 1e-6, 0]`).
+    pub eps_schedule: Option<Vec<f64>>,
+    /// "slack" (Fletcher, default), "product" (Anitescu) or "penalty".
+    pub reformulation: Option<String>,
+    pub max_iterations: Option<usize>,
+    pub time_limit: Option<f64>,
+    pub tolerance: Option<f64>,
+    /// "exact" (default) or "bfgs".
+    pub hessian: Option<String>,
+}
+
+/// The whole task file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Task {
+    /// Built-in model name, or path of a model companion file relative to the task file.
+    pub model: String,
+    /// Number of knots N (k = 0..N-1).
+    pub knots: usize,
+    pub time: TimeSpec,
+    /// Override the model's gravity (e.g. 0 for `finger_nogravity`).
+    pub gravity: Option<f64>,
+    /// "complementarity" (default: limit impulses, eqs. 17-19) or "bounds" (plain bounds on q).
+    pub joint_limits: Option<String>,
+    /// Bound |u| by the model's effort limits (default true).
+    pub effort_limits: Option<bool>,
+    #[serde(default)]
+    pub initial: StateSpec,
+    #[serde(rename = "final", default)]
+    pub goal: StateSpec,
+    #[serde(default, rename = "waypoint")]
+    pub waypoints: Vec<WaypointSpec>,
+    #[serde(default)]
+    pub cost: CostSpec,
+    #[serde(default, rename = "bound")]
+    pub bounds: Vec<BoundSpec>,
+    #[serde(default, rename = "clearance")]
+    pub clearances: Vec<ClearanceSpec>,
+    #[serde(default, rename = "force")]
+    pub forces: Vec<ForceSpec>,
+    #[serde(default, rename = "region")]
+    pub regions: Vec<RegionSpec>,
+    pub periodic: Option<PeriodicSpec>,
+    #[serde(default)]
+    pub guess: GuessSpec,
+    #[serde(default)]
+    pub solver: Option<SolverSpec>,
+    /// Free-form description.
+    pub description: Option<String>,
+}
+
+/// A task with its model loaded and every name resolved.
+#[derive(Clone, Debug)]
+pub struct LoadedTask {
+    pub task: Task,
+    pub model: Model,
+    /// The task file (for messages) and its folder (for relative paths).
+    pub file: String,
+    pub dir: PathBuf,
+}
+
+impl Task {
+    /// Read and check a task file.
+    pub fn load(path: &Path) -> Result<LoadedTask, TaskError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io { file: file.clone(), source })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        Self::parse(&text, &file, &dir)
+    }
+
+    /// Parse and check task text; `file` names it in errors, `dir` resolves relative paths.
+    pub fn parse(text: &str, file: &str, dir: &Path) -> Result<LoadedTask, TaskError> {
+        let task: Task = toml::from_str(text).map_err(|e| TaskError::Parse { file: file.into(), message: e.to_string() })?;
+        let mut model = match robots::builtin(&task.model) {
+            Ok(m) => m,
+            Err(robots::ModelError::UnknownBuiltin(_)) => robots::load_model(&dir.join(&task.model)).map_err(|e| TaskError::Model(e, file.into()))?,
+            Err(e) => return Err(TaskError::Model(e, file.into())),
+        };
+        if let Some(g) = task.gravity {
+            if !(g >= 0.0 && g.is_finite()) {
+                return Err(TaskError::Invalid { file: file.into(), key: "gravity".into(), message: format!("{g} is not a finite non-negative number") });
+            }
+            model.gravity = g;
+        }
+        let lt = LoadedTask { task, model, file: file.into(), dir: dir.to_path_buf() };
+        lt.check()?;
+        Ok(lt)
+    }
+}
+
+impl LoadedTask {
+    pub(crate) fn invalid(&self, key: &str, message: impl Into<String>) -> TaskError {
+        TaskError::Invalid { file: self.file.clone(), key: key.into(), message: message.into() }
+    }
+
+    /// Resolve a state spec into per-coordinate optional values.
+    pub fn resolve_state(&self, key: &str, s: &Option<StateValues>) -> Result<Vec<Option<f64>>, TaskError> {
+        let n = self.model.dof();
+        let mut out = vec![None; n];
+        match s {
+            None => {}
+            Some(StateValues::Full(v)) => {
+                if v.len() != n {
+                    return Err(self.invalid(key, format!("has {} values; the model '{}' has {n} coordinates ({})", v.len(), self.model.name, self.model.coordinates().join(", "))));
+                }
+                for (i, x) in v.iter().enumerate() {
+                    out[i] = Some(self.finite(key, *x)?);
+                }
+            }
+            Some(StateValues::Named(m)) => {
+                for (name, x) in m {
+                    let i = self.coordinate(&format!("{key}.{name}"), name)?;
+                    out[i] = Some(self.finite(&format!("{key}.{name}"), *x)?);
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    pub(crate) fn coordinate(&self, key: &str, name: &str) -> Result<usize, TaskError> {
+        self.model.coordinate(name).ok_or_else(|| self.invalid(key, format!("the model has no coordinate '{name}' (it has {})", self.model.coordinates().join(", "))))
+    }
+
+    pub(crate) fn contact(&self, key: &str, name: &str) -> Result<usize, TaskError> {
+        self.model.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
+            self.invalid(key, format!("the model has no contact '{name}' (it has {})", self.model.contacts.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")))
+        })
+    }
+
+    fn finite(&self, key: &str, x: f64) -> Result<f64, TaskError> {
+        if x.is_finite() {
+            Ok(x)
+        } else {
+            Err(self.invalid(key, format!("{x} is not finite")))
+        }
+    }
+
+    fn knot_range(&self, key: &str, r: [usize; 2]) -> Result<(), TaskError> {
+        if r[0] > r[1] || r[1] >= self.task.knots {
+            return Err(self.invalid(key, format!("knots [{}, {}] is not a range within 0..{}", r[0], r[1], self.task.knots - 1)));
+        }
+        Ok(())
+    }
+
+    fn check(&self) -> Result<(), TaskError> {
+        let t = &self.task;
+        if t.knots < 3 {
+            return Err(self.invalid("knots", format!("{} knots; at least 3 are needed", t.knots)));
+        }
+        match (t.time.h, t.time.duration) {
+            (Some(h), None) if h > 0.0 && h.is_finite() => {}
+            (None, Some([a, b])) if a > 0.0 && b >= a && b.is_finite() => {}
+            (Some(h), None) => return Err(self.invalid("time.h", format!("{h} is not a positive step"))),
+            (None, Some(d)) => return Err(self.invalid("time.duration", format!("{d:?} is not a range [min, max] with 0 < min <= max"))),
+            _ => return Err(self.invalid("time", "give exactly one of 'h' (fixed step) and 'duration' ([min, max], variable step)")),
+        }
+        match t.joint_limits.as_deref() {
+            None | Some("complementarity") | Some("bounds") => {}
+            Some(o) => return Err(self.invalid("joint_limits", format!("'{o}' is neither 'complementarity' nor 'bounds'"))),
+        }
+        self.resolve_state("initial.q", &t.initial.q)?;
+        self.resolve_state("initial.v", &t.initial.v)?;
+        self.resolve_state("final.q", &t.goal.q)?;
+        self.resolve_state("final.v", &t.goal.v)?;
+        for (i, w) in t.waypoints.iter().enumerate() {
+            if w.knot >= t.knots {
+                return Err(self.invalid(&format!("waypoint[{i}].knot"), format!("{} is beyond the last knot {}", w.knot, t.knots - 1)));
+            }
+            self.resolve_state(&format!("waypoint[{i}].q"), &w.q)?;
+            self.resolve_state(&format!("waypoint[{i}].v"), &w.v)?;
+        }
+        for (i, b) in t.bounds.iter().enumerate() {
+            let key = format!("bound[{i}]");
+            self.coordinate(&key, &b.coordinate)?;
+            if let Some(r) = b.knots {
+                self.knot_range(&key, r)?;
+            }
+            if let (Some(l), Some(u)) = (b.lower, b.upper) {
+                if l > u {
+                    return Err(self.invalid(&key, format!("lower {l} > upper {u}")));
+                }
+            }
+        }
+        for (i, c) in t.clearances.iter().enumerate() {
+            let key = format!("clearance[{i}]");
+            self.contact(&key, &c.contact)?;
+            self.knot_range(&key, c.knots)?;
+        }
+        for (i, f) in t.forces.iter().enumerate() {
+            let key = format!("force[{i}]");
+            self.contact(&key, &f.contact)?;
+            self.knot_range(&key, f.knots)?;
+            if f.knots[0] == 0 {
+                return Err(self.invalid(&key, "contact forces exist at knots 1..N-1 only"));
+            }
+        }
+        for (i, r) in t.regions.iter().enumerate() {
+            let key = format!("region[{i}]");
+            self.contact(&key, &r.contact)?;
+            self.knot_range(&key, r.knots)?;
+            if r.x[0] > r.x[1] {
+                return Err(self.invalid(&key, format!("x range {:?} is empty", r.x)));
+            }
+        }
+        if let Some(p) = &t.periodic {
+            for (i, [a, b]) in p.mirror.iter().enumerate() {
+                self.coordinate(&format!("periodic.mirror[{i}]"), a)?;
+                self.coordinate(&format!("periodic.mirror[{i}]"), b)?;
+            }
+            for (i, f) in p.free.iter().enumerate() {
+                self.coordinate(&format!("periodic.free[{i}]"), f)?;
+            }
+            if let Some(s) = &p.stride {
+                self.coordinate("periodic.stride", &s.coordinate)?;
+            }
+        }
+        if let Some(tp) = &t.cost.transport {
+            if !(tp.distance > 0.0 && tp.weight >= 0.0) {
+                return Err(self.invalid("cost.transport", "needs weight >= 0 and distance > 0"));
+            }
+        }
+        if t.time.per_step && t.time.duration.is_none() {
+            return Err(self.invalid("time.per_step", "per-step h needs a variable duration"));
+        }
+        for (i, tr) in t.cost.track.iter().enumerate() {
+            self.coordinate(&format!("cost.track[{i}]"), &tr.coordinate)?;
+        }
+        if let Some(w) = &t.cost.input_weights {
+            if w.len() != self.model.n_inputs() {
+                return Err(self.invalid("cost.input_weights", format!("{} weights for {} inputs", w.len(), self.model.n_inputs())));
+            }
+        }
+        match t.guess.kind.as_str() {
+            "interpolate" => {}
+            "file" if t.guess.file.is_some() => {}
+            "file" => return Err(self.invalid("guess.file", "a file guess needs 'file'")),
+            o => return Err(self.invalid("guess.kind", format!("'{o}' is neither 'interpolate' nor 'file'"))),
+        }
+        if let Some(s) = &t.solver {
+            if let Some(r) = &s.reformulation {
+                if !matches!(r.as_str(), "slack" | "product" | "penalty") {
+                    return Err(self.invalid("solver.reformulation", format!("'{r}' is not one of slack, product, penalty")));
+                }
+            }
+            if let Some(h) = &s.hessian {
+                if !matches!(h.as_str(), "exact" | "bfgs") {
+                    return Err(self.invalid("solver.hessian", format!("'{h}' is neither 'exact' nor 'bfgs'")));
+                }
+            }
+            if let Some(e) = &s.eps_schedule {
+                if e.is_empty() || e.iter().any(|x| !(*x >= 0.0 && x.is_finite())) {
+                    return Err(self.invalid("solver.eps_schedule", "must be a non-empty list of non-negative numbers"));
+                }
+            }
+        }
+        Ok(())
+    }
+}

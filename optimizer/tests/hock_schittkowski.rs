@@ -1,0 +1,13 @@
+//! Hock-Schittkowski problems from their standard starting points.
+mod common;
+use optimizer::problems::hs;
+
+macro_rules! hs_tests {
+    ($($name:ident),* $(,)?) => { $( #[test] fn $name() { common::check(hs::$name()); } )* };
+}
+
+hs_tests!(
+    hs006, hs007, hs010, hs011, hs012, hs014, hs015, hs018, hs021, hs022, hs023, hs027, hs028,
+    hs035, hs039, hs040, hs042, hs043, hs048, hs049, hs050, hs051, hs052, hs053, hs060, hs071,
+    hs076, hs077, hs078, hs079, hs080, hs100,
+);
