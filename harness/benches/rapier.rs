@@ -27,7 +27,10 @@ fn main() {
             vec![5.0 * s, -10.0, 2.0, -5.0 * s, -10.0, 2.0]
         })
         .collect();
-    let settings = RapierSettings { substeps: 4, ..Default::default() };
+    let settings = RapierSettings {
+        substeps: 4,
+        ..Default::default()
+    };
     let mut best = f64::INFINITY;
     for run in 0..5 {
         let t0 = Instant::now();
@@ -53,5 +56,8 @@ fn main() {
             deepest
         );
     }
-    println!("rapier replay, flamingo 2 s at h = {h}, 4 substeps: best {:.1} ms", best * 1e3);
+    println!(
+        "rapier replay, flamingo 2 s at h = {h}, 4 substeps: best {:.1} ms",
+        best * 1e3
+    );
 }

@@ -1,3 +1,7 @@
 //! The ctopt harness library: validation by replaying planned inputs in independent simulators.
 
+pub mod regress;
 pub mod replay;
+pub mod validate;
+
+mod io;

@@ -12,7 +12,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "ctopt", version, about = "Contact-implicit trajectory optimization and validation")]
+#[command(
+    name = "ctopt",
+    version,
+    about = "Contact-implicit trajectory optimization and validation"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -34,6 +38,13 @@ enum Command {
     Plan(plan_cmd::PlanArgs),
     /// Simulate a model open loop in the Stewart-Trinkle LCP time-stepper; write JSON.
     Simulate(simulate_cmd::SimulateArgs),
+    /// Validate a plan: replay its inputs in the LCP stepper and rapier, write
+    /// validation.json and validation.mcap; exit 1 if a check fails, 2 for bad input.
+    Validate(harness::validate::cli::ValidateArgs),
+    /// Plan a task, then validate the plan (`ctopt plan` + `ctopt validate`).
+    Run(harness::validate::cli::RunArgs),
+    /// Plan and validate every task of a suite, compare with the baselines, write report.md.
+    Regress(harness::regress::RegressArgs),
 }
 
 #[derive(Subcommand)]
@@ -58,9 +69,20 @@ enum LcpAction {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Model { action: ModelAction::Inspect { model } } => model_cmd::inspect(&model),
-        Command::Lcp { action: LcpAction::Solve { file } } => lcp_cmd::run_solve(&file),
+        Command::Model {
+            action: ModelAction::Inspect { model },
+        } => model_cmd::inspect(&model),
+        Command::Lcp {
+            action: LcpAction::Solve { file },
+        } => lcp_cmd::run_solve(&file),
         Command::Simulate(args) => simulate_cmd::run(&args),
         Command::Plan(args) => plan_cmd::run(&args),
+        Command::Validate(args) => harness::validate::cli::run_validate(&args),
+        Command::Run(args) => harness::validate::cli::run_task(&args, plan_cmd::solve_task),
+        Command::Regress(args) => {
+            harness::regress::run(&args, &|task: &std::path::Path, out: &std::path::Path| {
+                plan_cmd::solve_task(task, out, false, true)
+            })
+        }
     }
 }

@@ -26,7 +26,10 @@ pub fn summary(model: &robots::Model) -> serde_json::Value {
 pub fn inspect(model: &str) -> ExitCode {
     match robots::resolve(model) {
         Ok(m) => {
-            println!("{}", serde_json::to_string_pretty(&summary(&m)).expect("JSON of plain values"));
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&summary(&m)).expect("JSON of plain values")
+            );
             ExitCode::SUCCESS
         }
         Err(e) => {

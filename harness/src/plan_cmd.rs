@@ -36,7 +36,10 @@ pub fn solve_task(task: &Path, out: &Path, verbose: bool, plots: bool) -> Result
             stage += 1;
             last_eps = r.eps;
         }
-        let line = format!("stage {stage} (eps {:.0e})  iter {:>4}  objective {:>12.6e}  infeasibility {:>9.2e}", r.eps, r.iter, r.objective, r.infeasibility);
+        let line = format!(
+            "stage {stage} (eps {:.0e})  iter {:>4}  objective {:>12.6e}  infeasibility {:>9.2e}",
+            r.eps, r.iter, r.objective, r.infeasibility
+        );
         if tty {
             eprint!("\r{line}   ");
         } else if r.iter % 10 == 0 {

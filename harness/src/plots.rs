@@ -26,7 +26,13 @@ fn palette(i: usize) -> RGBColor {
 }
 
 /// Line plot of several named series over time, written atomically.
-fn lines(path: &Path, title: &str, ylabel: &str, t: &[f64], series: &[(String, Vec<f64>)]) -> Result<(), String> {
+fn lines(
+    path: &Path,
+    title: &str,
+    ylabel: &str,
+    t: &[f64],
+    series: &[(String, Vec<f64>)],
+) -> Result<(), String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
@@ -42,7 +48,10 @@ fn lines(path: &Path, title: &str, ylabel: &str, t: &[f64], series: &[(String, V
             (lo, hi) = (-1.0, 1.0);
         }
         let pad = ((hi - lo) * 0.05).max(1e-6);
-        let (t0, t1) = (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(1.0).max(1e-9));
+        let (t0, t1) = (
+            t.first().copied().unwrap_or(0.0),
+            t.last().copied().unwrap_or(1.0).max(1e-9),
+        );
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 18))
             .margin(10)
@@ -50,16 +59,31 @@ fn lines(path: &Path, title: &str, ylabel: &str, t: &[f64], series: &[(String, V
             .y_label_area_size(60)
             .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
             .map_err(|e| e.to_string())?;
-        chart.configure_mesh().x_desc("time (s)").y_desc(ylabel).draw().map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(ylabel)
+            .draw()
+            .map_err(|e| e.to_string())?;
         for (i, (name, s)) in series.iter().enumerate() {
             let c = palette(i);
             chart
-                .draw_series(LineSeries::new(t.iter().copied().zip(s.iter().copied()), c.stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    t.iter().copied().zip(s.iter().copied()),
+                    c.stroke_width(2),
+                ))
                 .map_err(|e| e.to_string())?
                 .label(name.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
+                });
         }
-        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }
     crate::io::write_atomic(path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
@@ -67,7 +91,17 @@ fn lines(path: &Path, title: &str, ylabel: &str, t: &[f64], series: &[(String, V
 
 /// One row per contact and joint limit, one coloured cell per interval (paper Fig. 6).
 fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), String> {
-    let rows: Vec<String> = model.contacts.iter().map(|c| c.name.clone()).chain(model.limits.iter().map(|l| format!("{} {:?}", model.joints[l.joint].name, l.side).to_lowercase())).collect();
+    let rows: Vec<String> = model
+        .contacts
+        .iter()
+        .map(|c| c.name.clone())
+        .chain(
+            model
+                .limits
+                .iter()
+                .map(|l| format!("{} {:?}", model.joints[l.joint].name, l.side).to_lowercase()),
+        )
+        .collect();
     let nk = p.modes.len();
     let mut svg = String::new();
     {
@@ -89,11 +123,23 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
             .disable_mesh()
             .disable_y_axis()
             .x_desc("time (s)")
-            .x_label_formatter(&|x| if *x >= 0.0 { format!("{x:.2}") } else { String::new() })
+            .x_label_formatter(&|x| {
+                if *x >= 0.0 {
+                    format!("{x:.2}")
+                } else {
+                    String::new()
+                }
+            })
             .draw()
             .map_err(|e| e.to_string())?;
         chart
-            .draw_series(rows.iter().enumerate().map(|(i, name)| Text::new(name.clone(), (x0, i as f64 + 0.65), ("sans-serif", 13).into_font())))
+            .draw_series(rows.iter().enumerate().map(|(i, name)| {
+                Text::new(
+                    name.clone(),
+                    (x0, i as f64 + 0.65),
+                    ("sans-serif", 13).into_font(),
+                )
+            }))
             .map_err(|e| e.to_string())?;
         let mut cells = Vec::new();
         for k in 0..nk {
@@ -105,11 +151,18 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
                     ContactMode::SlidingPositive => RGBColor(255, 127, 14),
                     ContactMode::SlidingNegative => RGBColor(214, 39, 40),
                 };
-                cells.push(Rectangle::new([(a, c as f64 + 0.1), (b, c as f64 + 0.9)], col.filled()));
+                cells.push(Rectangle::new(
+                    [(a, c as f64 + 0.1), (b, c as f64 + 0.9)],
+                    col.filled(),
+                ));
             }
             for (l, m) in p.modes[k].limits.iter().enumerate() {
                 let y = (model.n_contacts() + l) as f64;
-                let col = if *m == LimitMode::AtLimit { BLACK } else { WHITE };
+                let col = if *m == LimitMode::AtLimit {
+                    BLACK
+                } else {
+                    WHITE
+                };
                 cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
             }
         }
@@ -123,17 +176,38 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
 pub fn plan_plots(model: &robots::Model, p: &Plan, out: &Path) -> Result<(), String> {
     let n = p.coordinates.len();
     let col = |rows: &[Vec<f64>], i: usize| rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
-    let qs: Vec<(String, Vec<f64>)> = (0..n).map(|i| (p.coordinates[i].clone(), col(&p.q, i))).collect();
+    let qs: Vec<(String, Vec<f64>)> = (0..n)
+        .map(|i| (p.coordinates[i].clone(), col(&p.q, i)))
+        .collect();
     lines(&out.join("states.svg"), "positions q", "q", &p.t, &qs)?;
-    let vs: Vec<(String, Vec<f64>)> = (0..n).map(|i| (p.coordinates[i].clone(), col(&p.v, i))).collect();
+    let vs: Vec<(String, Vec<f64>)> = (0..n)
+        .map(|i| (p.coordinates[i].clone(), col(&p.v, i)))
+        .collect();
     lines(&out.join("velocities.svg"), "velocities v", "v", &p.t, &vs)?;
     let ti = &p.t[1..];
-    let us: Vec<(String, Vec<f64>)> = model.actuators.iter().enumerate().map(|(i, a)| (a.name.clone(), col(&p.u, i))).collect();
-    lines(&out.join("inputs.svg"), "inputs u (held over each interval)", "u", ti, &us)?;
+    let us: Vec<(String, Vec<f64>)> = model
+        .actuators
+        .iter()
+        .enumerate()
+        .map(|(i, a)| (a.name.clone(), col(&p.u, i)))
+        .collect();
+    lines(
+        &out.join("inputs.svg"),
+        "inputs u (held over each interval)",
+        "u",
+        ti,
+        &us,
+    )?;
     let mut fs: Vec<(String, Vec<f64>)> = Vec::new();
     for (c, ct) in model.contacts.iter().enumerate() {
-        fs.push((format!("{} normal", ct.name), p.lambda.iter().map(|l| l[c][0]).collect()));
-        fs.push((format!("{} tangential", ct.name), p.lambda.iter().map(|l| l[c][1]).collect()));
+        fs.push((
+            format!("{} normal", ct.name),
+            p.lambda.iter().map(|l| l[c][0]).collect(),
+        ));
+        fs.push((
+            format!("{} tangential", ct.name),
+            p.lambda.iter().map(|l| l[c][1]).collect(),
+        ));
     }
     lines(&out.join("forces.svg"), "contact forces", "N", ti, &fs)?;
     modes_chart(&out.join("modes.svg"), model, p)

@@ -41,7 +41,10 @@ fn parse_list(s: &str, what: &str, n: usize) -> Result<Vec<f64>, String> {
     let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
     let v = v.map_err(|e| format!("--{what} '{s}': {e}"))?;
     if v.len() != n {
-        return Err(format!("--{what} has {} values; the model needs {n}", v.len()));
+        return Err(format!(
+            "--{what} has {} values; the model needs {n}",
+            v.len()
+        ));
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
         return Err(format!("--{what}: value {i} is not finite"));
@@ -54,17 +57,33 @@ fn inputs(spec: &str, nu: usize) -> Result<InputSchedule, String> {
         return Ok(InputSchedule::Zero);
     }
     if let Some(rest) = spec.strip_prefix("constant:") {
-        return Ok(InputSchedule::Constant(parse_list(rest, "input constant", nu)?));
+        return Ok(InputSchedule::Constant(parse_list(
+            rest,
+            "input constant",
+            nu,
+        )?));
     }
-    let text = std::fs::read_to_string(spec).map_err(|e| format!("--input {spec}: cannot read: {e}"))?;
-    let json: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("--input {spec}: not JSON: {e}"))?;
-    let rows = json.get("u").unwrap_or(&json).as_array().ok_or_else(|| format!("--input {spec}: expected {{\"u\": [[...], ...]}}"))?;
+    let text =
+        std::fs::read_to_string(spec).map_err(|e| format!("--input {spec}: cannot read: {e}"))?;
+    let json: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("--input {spec}: not JSON: {e}"))?;
+    let rows = json
+        .get("u")
+        .unwrap_or(&json)
+        .as_array()
+        .ok_or_else(|| format!("--input {spec}: expected {{\"u\": [[...], ...]}}"))?;
     let mut us = Vec::with_capacity(rows.len());
     for (k, r) in rows.iter().enumerate() {
-        let row: Option<Vec<f64>> = r.as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
+        let row: Option<Vec<f64>> = r
+            .as_array()
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
         match row {
             Some(row) if row.len() == nu && row.iter().all(|x| x.is_finite()) => us.push(row),
-            _ => return Err(format!("--input {spec}: u[{k}] is not a list of {nu} finite numbers")),
+            _ => {
+                return Err(format!(
+                    "--input {spec}: u[{k}] is not a list of {nu} finite numbers"
+                ))
+            }
         }
     }
     if us.is_empty() {
@@ -91,24 +110,56 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
         None => model.home(),
     };
     for s in &a.set {
-        let (name, val) = s.split_once('=').ok_or_else(|| format!("--set '{s}': expected NAME=VALUE"))?;
-        let i = model.coordinate(name).ok_or_else(|| format!("--set '{s}': the model has no coordinate '{name}' (it has {})", model.coordinates().join(", ")))?;
-        q0[i] = val.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("--set '{s}': '{val}' is not a finite number"))?;
+        let (name, val) = s
+            .split_once('=')
+            .ok_or_else(|| format!("--set '{s}': expected NAME=VALUE"))?;
+        let i = model.coordinate(name).ok_or_else(|| {
+            format!(
+                "--set '{s}': the model has no coordinate '{name}' (it has {})",
+                model.coordinates().join(", ")
+            )
+        })?;
+        q0[i] = val
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("--set '{s}': '{val}' is not a finite number"))?;
     }
     let v0 = match &a.v0 {
         Some(s) => parse_list(s, "v0", n)?,
         None => vec![0.0; n],
     };
     if !(a.dt > 0.0 && a.dt.is_finite()) || !(a.duration > 0.0 && a.duration.is_finite()) {
-        return Err(format!("--dt {} and --duration {} must be positive", a.dt, a.duration));
+        return Err(format!(
+            "--dt {} and --duration {} must be positive",
+            a.dt, a.duration
+        ));
     }
     let steps = (a.duration / a.dt).round().max(1.0) as usize;
     let sched = inputs(&a.input, model.n_inputs())?;
     let t0 = std::time::Instant::now();
-    let r = simulate(&model, &q0, &v0, &sched, a.dt, steps, &StepperSettings::default()).map_err(|e| e.to_string())?;
+    let r = simulate(
+        &model,
+        &q0,
+        &v0,
+        &sched,
+        a.dt,
+        steps,
+        &StepperSettings::default(),
+    )
+    .map_err(|e| e.to_string())?;
     let wall = t0.elapsed().as_secs_f64();
     write_json(&a.out, &r)?;
-    let active = r.modes.iter().map(|m| m.contacts.iter().filter(|c| **c != robots::ContactMode::Separated).count()).sum::<usize>();
+    let active = r
+        .modes
+        .iter()
+        .map(|m| {
+            m.contacts
+                .iter()
+                .filter(|c| **c != robots::ContactMode::Separated)
+                .count()
+        })
+        .sum::<usize>();
     let e = r.energies(&model);
     println!(
         "{}: {} steps of {} s in {:.3} ms ({:.0} steps/s); contact-steps active {}; max LCP size {}; pivots {}; energy {:.4} -> {:.4} J; wrote {}",

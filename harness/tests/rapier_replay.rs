@@ -7,7 +7,10 @@ use robots::{builtin, ContactMode, Model, Workspace};
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64) / ((1u64 << 53) as f64)
     }
     fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
@@ -16,28 +19,44 @@ impl Lcg {
 }
 
 fn coord(m: &Model, name: &str) -> usize {
-    m.coordinate(name).unwrap_or_else(|| panic!("no coordinate {name} in {}", m.name))
+    m.coordinate(name)
+        .unwrap_or_else(|| panic!("no coordinate {name} in {}", m.name))
 }
 
 fn settings(substeps: usize) -> RapierSettings {
-    RapierSettings { substeps, ..Default::default() }
+    RapierSettings {
+        substeps,
+        ..Default::default()
+    }
 }
 
 /// RK4 of `robots::dynamics::forward_dynamics` (inputs + passive elements, no contact).
-fn rk4(model: &Model, q0: &[f64], v0: &[f64], u: &[f64], t_end: f64, dt: f64) -> (Vec<f64>, Vec<f64>) {
+fn rk4(
+    model: &Model,
+    q0: &[f64],
+    v0: &[f64],
+    u: &[f64],
+    t_end: f64,
+    dt: f64,
+) -> (Vec<f64>, Vec<f64>) {
     let n = model.dof();
     let b = model.input_matrix();
     let mut ws = Workspace::<f64>::new(model);
     let clutch = vec![1.0; model.clutches.len()];
     let mut f = |q: &[f64], v: &[f64]| -> Vec<f64> {
         ws.update(model, q);
-        let mut tau: Vec<f64> = (0..n).map(|i| (0..u.len()).map(|k| b[(i, k)] * u[k]).sum()).collect();
+        let mut tau: Vec<f64> = (0..n)
+            .map(|i| (0..u.len()).map(|k| b[(i, k)] * u[k]).sum())
+            .collect();
         model.add_passive_forces(&ws, q, v, &clutch, &mut tau);
-        robots::dynamics::forward_dynamics(model, &mut ws, v, &tau).expect("mass matrix positive definite")
+        robots::dynamics::forward_dynamics(model, &mut ws, v, &tau)
+            .expect("mass matrix positive definite")
     };
     let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
     let steps = (t_end / dt).round() as usize;
-    let axpy = |x: &[f64], a: f64, y: &[f64]| -> Vec<f64> { x.iter().zip(y).map(|(x, y)| x + a * y).collect() };
+    let axpy = |x: &[f64], a: f64, y: &[f64]| -> Vec<f64> {
+        x.iter().zip(y).map(|(x, y)| x + a * y).collect()
+    };
     for _ in 0..steps {
         let a1 = f(&q, &v);
         let (q2, v2) = (axpy(&q, dt / 2.0, &v), axpy(&v, dt / 2.0, &a1));
@@ -55,7 +74,10 @@ fn rk4(model: &Model, q0: &[f64], v0: &[f64], u: &[f64], t_end: f64, dt: f64) ->
 }
 
 fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// World poses of the robots bodies from `Workspace::update` and from rapier must agree.
@@ -67,7 +89,15 @@ fn assert_poses_match(sim: &RapierSim, model: &Model, q: &[f64], tol: f64, what:
         let w = ws.pose[i];
         let da = (p[2] - w.angle()).sin().abs();
         let dx = (p[0] - w.p.x).abs().max((p[1] - w.p.z).abs());
-        assert!(da < tol && dx < tol, "{what}: body '{}' rapier {:?} vs robots ({}, {}, {})", model.bodies[i].name, p, w.p.x, w.p.z, w.angle());
+        assert!(
+            da < tol && dx < tol,
+            "{what}: body '{}' rapier {:?} vs robots ({}, {}, {})",
+            model.bodies[i].name,
+            p,
+            w.p.x,
+            w.p.z,
+            w.angle()
+        );
     }
 }
 
@@ -77,8 +107,13 @@ fn spinner_constant_torque_matches_analytic() {
     let mut m = builtin("finger").unwrap();
     m.gravity = 0.0;
     let s = coord(&m, "spinner");
-    m.actuators = vec![robots::Actuator { name: "spin".into(), gains: vec![(s, 1.0)], effort_limit: None }];
-    let inertia = m.bodies[s].inertia + m.bodies[s].mass * (m.bodies[s].com[0].powi(2) + m.bodies[s].com[1].powi(2));
+    m.actuators = vec![robots::Actuator {
+        name: "spin".into(),
+        gains: vec![(s, 1.0)],
+        effort_limit: None,
+    }];
+    let inertia = m.bodies[s].inertia
+        + m.bodies[s].mass * (m.bodies[s].com[0].powi(2) + m.bodies[s].com[1].powi(2));
     let tau = 0.002;
     let (h, n) = (0.01, 50);
     let q0 = vec![0.0; m.dof()];
@@ -88,15 +123,26 @@ fn spinner_constant_torque_matches_analytic() {
         let t = tr.t[k];
         let exact = 0.5 * tau / inertia * t * t;
         worst = worst.max((tr.q[k][s] - exact).abs());
-        assert!((tr.v[k][s] - tau / inertia * t).abs() < 1e-6, "spinner rate at t = {t}: {} vs {}", tr.v[k][s], tau / inertia * t);
+        assert!(
+            (tr.v[k][s] - tau / inertia * t).abs() < 1e-6,
+            "spinner rate at t = {t}: {} vs {}",
+            tr.v[k][s],
+            tau / inertia * t
+        );
     }
     assert!(worst < 1e-4, "spinner angle error {worst}");
     // The fingers stay put (no coupling, no contact).
     for c in ["proximal", "distal"] {
         assert!(tr.q[n][coord(&m, c)].abs() < 1e-9);
     }
-    assert!(tr.contact_modes.iter().all(|r| r[0] == ContactMode::Separated));
-    eprintln!("spinner: max angle error {worst:.2e} rad over {} s", n as f64 * h);
+    assert!(tr
+        .contact_modes
+        .iter()
+        .all(|r| r[0] == ContactMode::Separated));
+    eprintln!(
+        "spinner: max angle error {worst:.2e} rad over {} s",
+        n as f64 * h
+    );
 }
 
 /// Replay constant inputs without contact and compare with RK4 of the robots dynamics.
@@ -104,16 +150,39 @@ fn compare_free_flight(m: &Model, q0: &[f64], v0: &[f64], u: &[f64], tol: f64) -
     let (h, n) = (0.01, 20);
     let tr = replay(m, q0, v0, &vec![u.to_vec(); n], h, &settings(20)).unwrap();
     for (k, row) in tr.lambda_n.iter().enumerate() {
-        assert!(row.iter().all(|&l| l == 0.0), "{}: unexpected contact in knot {k}: {row:?}", m.name);
-        assert!(tr.limit_modes[k].iter().all(|&l| l == robots::LimitMode::Free), "{}: a joint limit engaged in knot {k}", m.name);
+        assert!(
+            row.iter().all(|&l| l == 0.0),
+            "{}: unexpected contact in knot {k}: {row:?}",
+            m.name
+        );
+        assert!(
+            tr.limit_modes[k]
+                .iter()
+                .all(|&l| l == robots::LimitMode::Free),
+            "{}: a joint limit engaged in knot {k}",
+            m.name
+        );
     }
     let (q, v) = rk4(m, q0, v0, u, h * n as f64, 1e-4);
     let dq = max_abs_diff(&tr.q[n], &q);
     let dv = max_abs_diff(&tr.v[n], &v);
     let moved = max_abs_diff(&tr.q[n], q0);
-    eprintln!("{}: |q - q_rk4| = {dq:.2e}, |v - v_rk4| = {dv:.2e} (moved {moved:.3})", m.name);
-    assert!(moved > 50.0 * tol, "{}: the test does not move the robot enough ({moved})", m.name);
-    assert!(dq < tol, "{}: final q differs from RK4 by {dq}\nrapier {:?}\nrk4    {:?}", m.name, tr.q[n], q);
+    eprintln!(
+        "{}: |q - q_rk4| = {dq:.2e}, |v - v_rk4| = {dv:.2e} (moved {moved:.3})",
+        m.name
+    );
+    assert!(
+        moved > 50.0 * tol,
+        "{}: the test does not move the robot enough ({moved})",
+        m.name
+    );
+    assert!(
+        dq < tol,
+        "{}: final q differs from RK4 by {dq}\nrapier {:?}\nrk4    {:?}",
+        m.name,
+        tr.q[n],
+        q
+    );
     dq
 }
 
@@ -184,27 +253,44 @@ fn gripper_and_hopper_and_finger_in_the_air_match_robots_dynamics() {
 #[test]
 fn brick_drops_and_comes_to_rest() {
     let m = builtin("brick").unwrap();
-    let (x, z, p) = (coord(&m, "base_x"), coord(&m, "base_z"), coord(&m, "base_pitch"));
+    let (x, z, p) = (
+        coord(&m, "base_x"),
+        coord(&m, "base_z"),
+        coord(&m, "base_pitch"),
+    );
     let mut q0 = vec![0.0; 3];
     q0[z] = 0.3;
     let n = 100;
     let tr = replay(&m, &q0, &[0.0; 3], &vec![vec![0.0]; n], 0.01, &settings(4)).unwrap();
     let (qf, vf) = (&tr.q[n], &tr.v[n]);
-    eprintln!("brick rest: q = {qf:?}, v = {vf:?}, lambda_n = {:?}", tr.lambda_n[n - 1]);
+    eprintln!(
+        "brick rest: q = {qf:?}, v = {vf:?}, lambda_n = {:?}",
+        tr.lambda_n[n - 1]
+    );
     assert!((qf[z] - 0.1).abs() < 1e-3, "rest height {}", qf[z]);
     assert!(qf[p].abs() < 1e-3 && qf[x].abs() < 1e-3, "rest pose {qf:?}");
     assert!(vf.iter().all(|v| v.abs() < 1e-3), "rest velocity {vf:?}");
     let total: f64 = tr.lambda_n[n - 1].iter().sum();
     assert!((total - 9.81).abs() < 0.05 * 9.81, "normal force {total}");
     for c in 0..2 {
-        assert!(tr.lambda_n[n - 1][c] > 0.3 * 9.81, "corner {c} carries too little: {:?}", tr.lambda_n[n - 1]);
+        assert!(
+            tr.lambda_n[n - 1][c] > 0.3 * 9.81,
+            "corner {c} carries too little: {:?}",
+            tr.lambda_n[n - 1]
+        );
     }
     assert_eq!(tr.contact_modes[n - 1], vec![ContactMode::Sticking; 2]);
     // The impulses stop the fall: total normal impulse = weight impulse + momentum change.
     let jn: f64 = tr.lambda_n.iter().flatten().sum::<f64>() * 0.01;
     let dp = momentum(&m, &tr.q[n], &tr.v[n])[1] - momentum(&m, &tr.q[0], &tr.v[0])[1];
-    eprintln!("brick drop: normal impulse {jn:.4}, weight impulse {:.4}, dp {dp:.2e}", 9.81 * 0.01 * n as f64);
-    assert!((jn - 9.81 * 0.01 * n as f64 - dp).abs() < 1e-3, "impulse balance");
+    eprintln!(
+        "brick drop: normal impulse {jn:.4}, weight impulse {:.4}, dp {dp:.2e}",
+        9.81 * 0.01 * n as f64
+    );
+    assert!(
+        (jn - 9.81 * 0.01 * n as f64 - dp).abs() < 1e-3,
+        "impulse balance"
+    );
     // In flight first: separated.
     assert_eq!(tr.contact_modes[0], vec![ContactMode::Separated; 2]);
 }
@@ -212,12 +298,18 @@ fn brick_drops_and_comes_to_rest() {
 #[test]
 fn brick_on_a_profile_terrain_rests_at_its_half_height() {
     let mut m = builtin("brick").unwrap();
-    m.terrain = robots::Terrain::Profile { points: vec![[-1.0, 0.05], [-0.5, 0.05], [-0.5, 0.0], [2.0, 0.0]] };
+    m.terrain = robots::Terrain::Profile {
+        points: vec![[-1.0, 0.05], [-0.5, 0.05], [-0.5, 0.0], [2.0, 0.0]],
+    };
     let mut q0 = vec![0.0; 3];
     q0[1] = 0.2;
     let n = 80;
     let tr = replay(&m, &q0, &[0.0; 3], &vec![vec![0.0]; n], 0.01, &settings(4)).unwrap();
-    assert!((tr.q[n][1] - 0.1).abs() < 1e-3 && tr.q[n][2].abs() < 1e-3, "{:?}", tr.q[n]);
+    assert!(
+        (tr.q[n][1] - 0.1).abs() < 1e-3 && tr.q[n][2].abs() < 1e-3,
+        "{:?}",
+        tr.q[n]
+    );
 }
 
 #[test]
@@ -233,13 +325,28 @@ fn pushed_brick_slides_with_coulomb_friction() {
     let expected = (f - mu * 9.81) / 1.0;
     let (k0, k1) = (20, n);
     let a = (tr.v[k1][x] - tr.v[k0][x]) / (tr.t[k1] - tr.t[k0]);
-    eprintln!("brick slide: a = {a:.4} (expected {expected:.4}), lambda {:?} {:?}", tr.lambda_n[n - 1], tr.lambda_t[n - 1]);
-    assert!((a - expected).abs() < 0.01 * expected, "acceleration {a} vs {expected}");
+    eprintln!(
+        "brick slide: a = {a:.4} (expected {expected:.4}), lambda {:?} {:?}",
+        tr.lambda_n[n - 1],
+        tr.lambda_t[n - 1]
+    );
+    assert!(
+        (a - expected).abs() < 0.01 * expected,
+        "acceleration {a} vs {expected}"
+    );
     for k in 5..n {
-        assert_eq!(tr.contact_modes[k], vec![ContactMode::SlidingPositive; 2], "knot {k}");
+        assert_eq!(
+            tr.contact_modes[k],
+            vec![ContactMode::SlidingPositive; 2],
+            "knot {k}"
+        );
         let ln: f64 = tr.lambda_n[k].iter().sum();
         let lt: f64 = tr.lambda_t[k].iter().sum();
-        assert!((lt + mu * ln).abs() < 0.02 * mu * ln, "knot {k}: friction {lt} vs -mu lambda_n {}", -mu * ln);
+        assert!(
+            (lt + mu * ln).abs() < 0.02 * mu * ln,
+            "knot {k}: friction {lt} vs -mu lambda_n {}",
+            -mu * ln
+        );
         assert!((ln - 9.81).abs() < 0.02 * 9.81, "knot {k}: normal {ln}");
     }
     assert!((tr.q[n][z] - 0.1).abs() < 1e-3);
@@ -284,7 +391,11 @@ fn state_round_trip_and_body_poses_for_every_builtin() {
             let mut sim = RapierSim::new(&m, &q, &v, &RapierSettings::default()).unwrap();
             let dq = max_abs_diff(&sim.q, &q);
             let dv = max_abs_diff(&sim.v, &v);
-            assert!(dq < 1e-9 && dv < 1e-9, "{name}: round trip |dq| = {dq:e}, |dv| = {dv:e}\n{:?}\n{q:?}", sim.q);
+            assert!(
+                dq < 1e-9 && dv < 1e-9,
+                "{name}: round trip |dq| = {dq:e}, |dv| = {dv:e}\n{:?}\n{q:?}",
+                sim.q
+            );
             assert_poses_match(&sim, &m, &q, 1e-9, &format!("{name} at build"));
             let u = vec![0.1; m.n_inputs()];
             for k in 0..10 {
@@ -311,23 +422,56 @@ fn bad_inputs_give_typed_errors() {
         RapierError::BadLength { what, .. } | RapierError::NotFinite { what, .. } => what,
         other => panic!("unexpected error {other}"),
     };
-    assert_eq!(what(replay(&m, &q0[..n - 1], &v0, &u, 0.01, &s).unwrap_err()), "q0");
-    assert_eq!(what(replay(&m, &q0, &v0[..2], &u, 0.01, &s).unwrap_err()), "v0");
+    assert_eq!(
+        what(replay(&m, &q0[..n - 1], &v0, &u, 0.01, &s).unwrap_err()),
+        "q0"
+    );
+    assert_eq!(
+        what(replay(&m, &q0, &v0[..2], &u, 0.01, &s).unwrap_err()),
+        "v0"
+    );
     let mut bad = u.clone();
     bad[1] = vec![0.0; 5];
-    assert_eq!(what(replay(&m, &q0, &v0, &bad, 0.01, &s).unwrap_err()), "inputs[1]");
+    assert_eq!(
+        what(replay(&m, &q0, &v0, &bad, 0.01, &s).unwrap_err()),
+        "inputs[1]"
+    );
     let mut bad = u.clone();
     bad[2][3] = f64::NAN;
-    assert_eq!(what(replay(&m, &q0, &v0, &bad, 0.01, &s).unwrap_err()), "inputs[2][3]");
+    assert_eq!(
+        what(replay(&m, &q0, &v0, &bad, 0.01, &s).unwrap_err()),
+        "inputs[2][3]"
+    );
     let mut qn = q0.clone();
     qn[4] = f64::INFINITY;
-    assert_eq!(what(replay(&m, &qn, &v0, &u, 0.01, &s).unwrap_err()), "q0[4]");
-    assert!(matches!(replay(&m, &q0, &v0, &u, 0.0, &s), Err(RapierError::BadSetting(_))));
-    assert!(matches!(replay(&m, &q0, &v0, &u, 0.01, &RapierSettings { substeps: 0, ..s.clone() }), Err(RapierError::BadSetting(_))));
+    assert_eq!(
+        what(replay(&m, &qn, &v0, &u, 0.01, &s).unwrap_err()),
+        "q0[4]"
+    );
+    assert!(matches!(
+        replay(&m, &q0, &v0, &u, 0.0, &s),
+        Err(RapierError::BadSetting(_))
+    ));
+    assert!(matches!(
+        replay(
+            &m,
+            &q0,
+            &v0,
+            &u,
+            0.01,
+            &RapierSettings {
+                substeps: 0,
+                ..s.clone()
+            }
+        ),
+        Err(RapierError::BadSetting(_))
+    ));
     // A blow-up is reported with its knot.
     let huge = vec![vec![1e12; 6]; 3];
     match replay(&m, &q0, &v0, &huge, 0.01, &s) {
-        Err(RapierError::Diverged { knot, time, .. }) => assert!(knot == 0 && time > 0.0 && time <= 0.01),
+        Err(RapierError::Diverged { knot, time, .. }) => {
+            assert!(knot == 0 && time > 0.0 && time <= 0.01)
+        }
         other => panic!("expected a blow-up, got {other:?}"),
     }
     // Unrepresentable models are typed errors too.
@@ -338,13 +482,18 @@ fn bad_inputs_give_typed_errors() {
         }
     }
     match RapierSim::new(&tiny, &vec![0.0; tiny.dof()], &vec![0.0; tiny.dof()], &s) {
-        Err(RapierError::Unsupported { element, .. }) => assert!(element.contains("right_mid_ball"), "{element}"),
+        Err(RapierError::Unsupported { element, .. }) => {
+            assert!(element.contains("right_mid_ball"), "{element}")
+        }
         other => panic!("expected Unsupported, got {:?}", other.err()),
     }
     let mut cl = builtin("finger").unwrap();
     cl.clutches = vec!["c".into()];
     cl.elements[0].clutch = Some(0);
-    assert!(matches!(RapierSim::new(&cl, &[0.0; 3], &[0.0; 3], &s), Err(RapierError::Unsupported { .. })));
+    assert!(matches!(
+        RapierSim::new(&cl, &[0.0; 3], &[0.0; 3], &s),
+        Err(RapierError::Unsupported { .. })
+    ));
 }
 
 // Joint limits are enforced and reported.
@@ -356,12 +505,27 @@ fn joint_limit_is_enforced_and_reported() {
     let d = coord(&m, "distal");
     let q0 = vec![0.0, 1.5, 0.0];
     let n = 60;
-    let tr = replay(&m, &q0, &[0.0; 3], &vec![vec![0.0, 1.0]; n], 0.01, &settings(4)).unwrap();
+    let tr = replay(
+        &m,
+        &q0,
+        &[0.0; 3],
+        &vec![vec![0.0, 1.0]; n],
+        0.01,
+        &settings(4),
+    )
+    .unwrap();
     let upper = m.joints[d].upper.unwrap();
     let qd = tr.q[n][d];
-    eprintln!("distal against limit {upper}: q = {qd}, modes {:?}", tr.limit_modes[n - 1]);
+    eprintln!(
+        "distal against limit {upper}: q = {qd}, modes {:?}",
+        tr.limit_modes[n - 1]
+    );
     assert!((qd - upper).abs() < 2e-3, "distal {qd} vs limit {upper}");
-    let k = m.limits.iter().position(|l| l.joint == d && l.side == robots::LimitSide::Upper).unwrap();
+    let k = m
+        .limits
+        .iter()
+        .position(|l| l.joint == d && l.side == robots::LimitSide::Upper)
+        .unwrap();
     assert_eq!(tr.limit_modes[n - 1][k], robots::LimitMode::AtLimit);
     assert_eq!(tr.limit_modes[0][k], robots::LimitMode::Free);
     let kp = m.limits.iter().position(|l| l.joint == p).unwrap();
@@ -401,7 +565,11 @@ fn flamingo_landing_contact_impulses_balance_momentum() {
     let (h, n) = (0.01, 40);
     let u = vec![vec![8.0, -15.0, 3.0, 8.0, -15.0, 3.0]; n];
     let tr = replay(&m, &q0, &v0, &u, h, &settings(4)).unwrap();
-    let landed = tr.contact_modes.iter().position(|r| r.iter().any(|&x| x != ContactMode::Separated)).expect("the feet land");
+    let landed = tr
+        .contact_modes
+        .iter()
+        .position(|r| r.iter().any(|&x| x != ContactMode::Separated))
+        .expect("the feet land");
     assert!(landed > 0, "in the air at first");
     let mass = m.total_mass();
     let p0 = momentum(&m, &tr.q[0], &tr.v[0]);
@@ -412,8 +580,14 @@ fn flamingo_landing_contact_impulses_balance_momentum() {
     let dz = p1[1] - p0[1] - (jn - mass * m.gravity * t);
     let dx = p1[0] - p0[0] - jt;
     eprintln!("flamingo landing: vertical impulse {jn:.3} N s, weight {:.3} N s, momentum residual ({dx:.2e}, {dz:.2e})", mass * m.gravity * t);
-    assert!(jn > 0.3 * mass * m.gravity * t, "the ground carries the robot: {jn}");
-    assert!(dz.abs() < 0.01 * jn && dx.abs() < 0.01 * jn, "momentum residual ({dx}, {dz}) vs impulse {jn}");
+    assert!(
+        jn > 0.3 * mass * m.gravity * t,
+        "the ground carries the robot: {jn}"
+    );
+    assert!(
+        dz.abs() < 0.01 * jn && dx.abs() < 0.01 * jn,
+        "momentum residual ({dx}, {dz}) vs impulse {jn}"
+    );
 }
 
 // Disc and ellipse contacts touch where the robots geometry says, and only model pairs collide.
@@ -434,7 +608,15 @@ fn finger_tip_touches_the_ellipse_where_robots_says() {
     let mut g = vec![0.0; 3];
     robots::dynamics::bias(&m, &mut ws, &[0.0; 3], &mut g);
     let n = 50;
-    let tr = replay(&m, &q0, &[0.0; 3], &vec![vec![g[0] + 0.2, g[1]]; n], 0.01, &settings(4)).unwrap();
+    let tr = replay(
+        &m,
+        &q0,
+        &[0.0; 3],
+        &vec![vec![g[0] + 0.2, g[1]]; n],
+        0.01,
+        &settings(4),
+    )
+    .unwrap();
     let mut touching = 0;
     let mut worst: f64 = f64::INFINITY;
     for k in 0..n {
@@ -443,10 +625,17 @@ fn finger_tip_touches_the_ellipse_where_robots_says() {
         worst = worst.min(phi);
         if tr.lambda_n[k][0] > 0.05 {
             touching += 1;
-            assert!(phi.abs() < 5e-4, "knot {k}: pressing with {} N at phi = {phi}", tr.lambda_n[k][0]);
+            assert!(
+                phi.abs() < 5e-4,
+                "knot {k}: pressing with {} N at phi = {phi}",
+                tr.lambda_n[k][0]
+            );
         }
     }
-    eprintln!("finger tip: {touching} knots pressing, deepest phi {worst:.2e}, spinner turned to {:.3}", tr.q[n][2]);
+    eprintln!(
+        "finger tip: {touching} knots pressing, deepest phi {worst:.2e}, spinner turned to {:.3}",
+        tr.q[n][2]
+    );
     assert!(touching > 10, "the tip should press on the ellipse");
     assert!(worst > -2e-3, "penetration {worst}");
 }
@@ -462,15 +651,37 @@ fn gripper_ball_rests_on_the_ground_and_fingers_ignore_each_other() {
     q0[coord(&m, "wrist_right")] = 0.9;
     q0[coord(&m, "wrist_left")] = -0.9;
     let n = 60;
-    let tr = replay(&m, &q0, &vec![0.0; m.dof()], &vec![vec![60.0, 10.0, 0.0, 0.0, 0.0]; n], 0.01, &settings(4)).unwrap();
-    let ball_ground = m.contacts.iter().position(|c| c.name == "ball_ground").unwrap();
+    let tr = replay(
+        &m,
+        &q0,
+        &vec![0.0; m.dof()],
+        &vec![vec![60.0, 10.0, 0.0, 0.0, 0.0]; n],
+        0.01,
+        &settings(4),
+    )
+    .unwrap();
+    let ball_ground = m
+        .contacts
+        .iter()
+        .position(|c| c.name == "ball_ground")
+        .unwrap();
     let ln = tr.lambda_n[n - 1][ball_ground];
-    eprintln!("gripper ball: z = {:.5}, lambda_n = {ln:.3}", tr.q[n][coord(&m, "ball_z")]);
+    eprintln!(
+        "gripper ball: z = {:.5}, lambda_n = {ln:.3}",
+        tr.q[n][coord(&m, "ball_z")]
+    );
     assert!((tr.q[n][coord(&m, "ball_z")] - 0.1).abs() < 1e-3);
-    assert!((ln - 1.8 * 9.81).abs() < 0.02 * 1.8 * 9.81, "ball weight {ln}");
+    assert!(
+        (ln - 1.8 * 9.81).abs() < 0.02 * 1.8 * 9.81,
+        "ball weight {ln}"
+    );
     for (c, ct) in m.contacts.iter().enumerate() {
         if c != ball_ground {
-            assert!(tr.lambda_n.iter().all(|r| r[c] == 0.0), "contact {} should never be active", ct.name);
+            assert!(
+                tr.lambda_n.iter().all(|r| r[c] == 0.0),
+                "contact {} should never be active",
+                ct.name
+            );
         }
     }
 }
@@ -484,10 +695,24 @@ fn hopper_stands_on_its_foot() {
     q0[coord(&m, "z")] = 0.5;
     let n = 100;
     // The leg force carries the body (1 kg); no hip torque.
-    let tr = replay(&m, &q0, &vec![0.0; m.dof()], &vec![vec![0.0, 9.81]; n], 0.01, &settings(4)).unwrap();
+    let tr = replay(
+        &m,
+        &q0,
+        &vec![0.0; m.dof()],
+        &vec![vec![0.0, 9.81]; n],
+        0.01,
+        &settings(4),
+    )
+    .unwrap();
     let qf = &tr.q[n];
-    eprintln!("hopper standing: q = {qf:?}, lambda_n = {:?}", tr.lambda_n[n - 1]);
-    assert!((qf[coord(&m, "z")] - 0.5).abs() < 2e-3 && (qf[coord(&m, "r")] - 0.5).abs() < 2e-3, "{qf:?}");
+    eprintln!(
+        "hopper standing: q = {qf:?}, lambda_n = {:?}",
+        tr.lambda_n[n - 1]
+    );
+    assert!(
+        (qf[coord(&m, "z")] - 0.5).abs() < 2e-3 && (qf[coord(&m, "r")] - 0.5).abs() < 2e-3,
+        "{qf:?}"
+    );
     assert!((tr.lambda_n[n - 1][0] - 1.1 * 9.81).abs() < 0.02 * 1.1 * 9.81);
     assert_eq!(tr.contact_modes[n - 1][0], ContactMode::Sticking);
 }
@@ -499,16 +724,34 @@ fn limited_floating_base_is_mirrored_and_its_limit_holds() {
     let mut m = builtin("brick").unwrap();
     let z = coord(&m, "base_z");
     m.joints[z].lower = Some(0.2);
-    m.limits.push(robots::JointLimit { joint: z, side: robots::LimitSide::Lower, value: 0.2 });
+    m.limits.push(robots::JointLimit {
+        joint: z,
+        side: robots::LimitSide::Lower,
+        value: 0.2,
+    });
     let n = 60;
-    let tr = replay(&m, &[0.0, 0.3, 0.0], &[0.1, 0.0, 0.5], &vec![vec![0.0]; n], 0.01, &settings(4)).unwrap();
+    let tr = replay(
+        &m,
+        &[0.0, 0.3, 0.0],
+        &[0.1, 0.0, 0.5],
+        &vec![vec![0.0]; n],
+        0.01,
+        &settings(4),
+    )
+    .unwrap();
     let qf = &tr.q[n];
     assert!((qf[z] - 0.2).abs() < 1e-4, "brick held at {}", qf[z]);
     assert_eq!(tr.limit_modes[n - 1], vec![robots::LimitMode::AtLimit]);
     assert_eq!(tr.limit_modes[0], vec![robots::LimitMode::Free]);
-    assert!(tr.lambda_n.iter().flatten().all(|&l| l == 0.0), "the ground is never reached");
+    assert!(
+        tr.lambda_n.iter().flatten().all(|&l| l == 0.0),
+        "the ground is never reached"
+    );
     // Free flight part: x and pitch keep their velocities.
-    assert!((qf[0] - 0.1 * 0.6).abs() < 1e-9 && (qf[2] - 0.5 * 0.6).abs() < 1e-9, "{qf:?}");
+    assert!(
+        (qf[0] - 0.1 * 0.6).abs() < 1e-9 && (qf[2] - 0.5 * 0.6).abs() < 1e-9,
+        "{qf:?}"
+    );
 }
 
 // The point brick (two mirrored prismatic joints, massless slider) slides like the brick.
@@ -517,15 +760,46 @@ fn pushed_point_brick_slides_with_coulomb_friction() {
     let m = builtin("brick_pt").unwrap();
     let (x, z) = (coord(&m, "x"), coord(&m, "z"));
     let (h, n) = (0.01, 100);
-    let tr = replay(&m, &[0.0, 0.0], &[0.0, 0.0], &vec![vec![8.0]; n], h, &settings(4)).unwrap();
+    let tr = replay(
+        &m,
+        &[0.0, 0.0],
+        &[0.0, 0.0],
+        &vec![vec![8.0]; n],
+        h,
+        &settings(4),
+    )
+    .unwrap();
     let expected = 8.0 - m.contacts[0].mu * 9.81;
     let a = (tr.v[n][x] - tr.v[20][x]) / (tr.t[n] - tr.t[20]);
-    assert!((a - expected).abs() < 0.01 * expected, "acceleration {a} vs {expected}");
+    assert!(
+        (a - expected).abs() < 0.01 * expected,
+        "acceleration {a} vs {expected}"
+    );
     assert!(tr.q[n][z].abs() < 1e-3, "height {}", tr.q[n][z]);
-    assert!(tr.contact_modes[5..].iter().all(|r| r[0] == ContactMode::SlidingPositive));
+    assert!(tr.contact_modes[5..]
+        .iter()
+        .all(|r| r[0] == ContactMode::SlidingPositive));
     // Below the friction cone it sticks.
-    let tr = replay(&m, &[0.0, 0.0], &[0.0, 0.0], &vec![vec![3.0]; n], h, &settings(4)).unwrap();
-    assert!(tr.q[n][x].abs() < 1e-4, "stuck brick moved to {}", tr.q[n][x]);
-    assert!((tr.lambda_t[n - 1][0] + 3.0).abs() < 0.01, "static friction {}", tr.lambda_t[n - 1][0]);
-    assert!(tr.contact_modes[5..].iter().all(|r| r[0] == ContactMode::Sticking));
+    let tr = replay(
+        &m,
+        &[0.0, 0.0],
+        &[0.0, 0.0],
+        &vec![vec![3.0]; n],
+        h,
+        &settings(4),
+    )
+    .unwrap();
+    assert!(
+        tr.q[n][x].abs() < 1e-4,
+        "stuck brick moved to {}",
+        tr.q[n][x]
+    );
+    assert!(
+        (tr.lambda_t[n - 1][0] + 3.0).abs() < 0.01,
+        "static friction {}",
+        tr.lambda_t[n - 1][0]
+    );
+    assert!(tr.contact_modes[5..]
+        .iter()
+        .all(|r| r[0] == ContactMode::Sticking));
 }

@@ -20,7 +20,18 @@ fn main() {
         _ => {}
     }
     let r = solve_mpcc(&p.builder, &st);
-    for s in &r.stages { println!("{:?}", s); }
-    if r.x.len() < 20 { println!("x={:?}", r.x); }
-    println!("{} {:?} f={:.10} f*={} viol={:e}", p.name, r.status(), r.objective, p.fstar, p.eval_violation(&r.x));
+    for s in &r.stages {
+        println!("{:?}", s);
+    }
+    if r.x.len() < 20 {
+        println!("x={:?}", r.x);
+    }
+    println!(
+        "{} {:?} f={:.10} f*={} viol={:e}",
+        p.name,
+        r.status(),
+        r.objective,
+        p.fstar,
+        p.eval_violation(&r.x)
+    );
 }

@@ -119,8 +119,11 @@ fn jac_chunk<R: Residual, const K: usize>(
 
 fn hess_small<R: Residual, const K: usize>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {
     let n = x.len();
-    let xd: Vec<Dual2SVec64<K>> =
-        x.iter().enumerate().map(|(j, &v)| Dual2SVec64::<K>::from_re(v).derivative(j)).collect();
+    let xd: Vec<Dual2SVec64<K>> = x
+        .iter()
+        .enumerate()
+        .map(|(j, &v)| Dual2SVec64::<K>::from_re(v).derivative(j))
+        .collect();
     let mut o = vec![Dual2SVec64::<K>::from_re(0.0); r.n_out()];
     r.eval(&xd, &mut o);
     hess[..n * n].iter_mut().for_each(|h| *h = 0.0);

@@ -40,7 +40,10 @@ impl VarBlock {
     /// A sub-block.
     pub fn slice(&self, r: Range<usize>) -> VarBlock {
         assert!(r.end <= self.len && r.start <= r.end);
-        VarBlock { start: self.start + r.start, len: r.end - r.start }
+        VarBlock {
+            start: self.start + r.start,
+            len: r.end - r.start,
+        }
     }
 }
 
@@ -162,7 +165,10 @@ impl ProgramBuilder {
     }
     /// Adds a block of `len` free variables with initial value 0.
     pub fn add_variables(&mut self, name: &str, len: usize) -> VarBlock {
-        let b = VarBlock { start: self.x0.len(), len };
+        let b = VarBlock {
+            start: self.x0.len(),
+            len,
+        };
         self.xl.extend(std::iter::repeat_n(f64::NEG_INFINITY, len));
         self.xu.extend(std::iter::repeat_n(f64::INFINITY, len));
         self.x0.extend(std::iter::repeat_n(0.0, len));
@@ -196,7 +202,11 @@ impl ProgramBuilder {
         (&self.xl, &self.xu)
     }
     fn bind<R: Residual>(&self, name: &str, blocks: &[VarBlock], r: R) -> Binding {
-        Binding { name: name.to_string(), vars: vars_of(blocks), res: erase(r) }
+        Binding {
+            name: name.to_string(),
+            vars: vars_of(blocks),
+            res: erase(r),
+        }
     }
     /// Adds the cost `sum_i r_i(x)` over the given blocks.
     pub fn add_cost<R: Residual>(&mut self, blocks: &[VarBlock], r: R) -> CostId {
@@ -236,7 +246,11 @@ impl ProgramBuilder {
         assert_eq!(lb.len(), r.n_out(), "lb length");
         assert_eq!(ub.len(), r.n_out(), "ub length");
         let binding = self.bind(name, blocks, r);
-        self.constraints.push(Constraint { binding, lb: lb.to_vec(), ub: ub.to_vec() });
+        self.constraints.push(Constraint {
+            binding,
+            lb: lb.to_vec(),
+            ub: ub.to_vec(),
+        });
         ConstraintId(self.constraints.len() - 1)
     }
     /// Adds `r(x) = 0`.
@@ -258,7 +272,10 @@ impl ProgramBuilder {
         lb: &[f64],
         ub: &[f64],
     ) -> ConstraintId {
-        let r = Affine { a: a.to_vec(), b: vec![0.0; lb.len()] };
+        let r = Affine {
+            a: a.to_vec(),
+            b: vec![0.0; lb.len()],
+        };
         assert_eq!(a.len(), lb.len() * vars_of(blocks).len());
         self.add_named_constraint("linear", blocks, r, lb, ub)
     }
@@ -271,15 +288,26 @@ impl ProgramBuilder {
         h_blocks: &[VarBlock],
         h: H,
     ) -> ComplementarityId {
-        assert_eq!(g.n_out(), h.n_out(), "G and H must have the same number of outputs");
+        assert_eq!(
+            g.n_out(),
+            h.n_out(),
+            "G and H must have the same number of outputs"
+        );
         let gv = vars_of(g_blocks);
         let ng = gv.len();
         let nh = vars_of(h_blocks).len();
         let c = Complementarity {
             name: format!("compl{}", self.complementarities.len()),
             g_minus: erase(MinusSlack { r: g.clone(), ng }),
-            h_minus: erase(MinusSlack { r: h.clone(), ng: nh }),
-            product: erase(Product { g: g.clone(), h: h.clone(), ng }),
+            h_minus: erase(MinusSlack {
+                r: h.clone(),
+                ng: nh,
+            }),
+            product: erase(Product {
+                g: g.clone(),
+                h: h.clone(),
+                ng,
+            }),
             g: self.bind("G", g_blocks, g),
             h: self.bind("H", h_blocks, h),
         };
@@ -353,10 +381,17 @@ impl ProgramBuilder {
                         };
                         if form == Reformulation::Slack {
                             eps_rows.push(rows.len());
-                            rows.push(Constraint { binding: b, lb: vec![-inf], ub: vec![0.0] });
+                            rows.push(Constraint {
+                                binding: b,
+                                lb: vec![-inf],
+                                ub: vec![0.0],
+                            });
                         } else {
                             penalty_costs.push(costs.len());
-                            costs.push(Cost { binding: b, weight: 1.0 });
+                            costs.push(Cost {
+                                binding: b,
+                                weight: 1.0,
+                            });
                         }
                     }
                     comps.push((a0..a0 + p, b0..b0 + p));
@@ -364,8 +399,16 @@ impl ProgramBuilder {
                 Reformulation::Product => {
                     let z = vec![0.0; p];
                     let infs = vec![inf; p];
-                    rows.push(Constraint { binding: c.g.clone(), lb: z.clone(), ub: infs.clone() });
-                    rows.push(Constraint { binding: c.h.clone(), lb: z, ub: infs });
+                    rows.push(Constraint {
+                        binding: c.g.clone(),
+                        lb: z.clone(),
+                        ub: infs.clone(),
+                    });
+                    rows.push(Constraint {
+                        binding: c.h.clone(),
+                        lb: z,
+                        ub: infs,
+                    });
                     let mut vars = c.g.vars.clone();
                     vars.extend(c.h.vars.iter().copied());
                     eps_rows.push(rows.len());
@@ -381,7 +424,17 @@ impl ProgramBuilder {
                 }
             }
         }
-        Program::assemble(xl, xu, x0, costs, rows, eps_rows, penalty_costs, self.complementarities.clone(), comps)
+        Program::assemble(
+            xl,
+            xu,
+            x0,
+            costs,
+            rows,
+            eps_rows,
+            penalty_costs,
+            self.complementarities.clone(),
+            comps,
+        )
     }
 }
 
@@ -431,7 +484,11 @@ fn scatter_local_hessian(vars: &[usize], h: &[f64], w: f64, out: &mut [f64]) {
     for a in 0..n {
         for b in 0..=a {
             // Two local entries landing on one global diagonal count twice.
-            let f = if a != b && vars[a] == vars[b] { 2.0 } else { 1.0 };
+            let f = if a != b && vars[a] == vars[b] {
+                2.0
+            } else {
+                1.0
+            };
             out[k] = w * f * h[a * n + b];
             k += 1;
         }
@@ -593,7 +650,10 @@ impl Nlp for Program {
         x.copy_from_slice(&self.x0);
     }
     fn objective(&self, x: &[f64]) -> f64 {
-        self.costs.iter().map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>()).sum()
+        self.costs
+            .iter()
+            .map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>())
+            .sum()
     }
     fn gradient(&self, x: &[f64], g: &mut [f64]) {
         g.iter_mut().for_each(|v| *v = 0.0);
@@ -637,8 +697,17 @@ impl Nlp for Program {
             let b = &c.binding;
             let nl = b.vars.len();
             let w = vec![1.0; b.n_out()];
-            let h = if sigma * c.weight == 0.0 { vec![0.0; nl * nl] } else { b.hessian(x, &w) };
-            scatter_local_hessian(&b.vars, &h, sigma * c.weight, &mut vals[off..off + nl * (nl + 1) / 2]);
+            let h = if sigma * c.weight == 0.0 {
+                vec![0.0; nl * nl]
+            } else {
+                b.hessian(x, &w)
+            };
+            scatter_local_hessian(
+                &b.vars,
+                &h,
+                sigma * c.weight,
+                &mut vals[off..off + nl * (nl + 1) / 2],
+            );
         }
         for (k, r) in self.rows.iter().enumerate() {
             let off = self.hess_off_row[k];
@@ -648,7 +717,11 @@ impl Nlp for Program {
             let b = &r.binding;
             let nl = b.vars.len();
             let w = &lambda[self.row0[k]..self.row0[k] + b.n_out()];
-            let h = if w.iter().all(|&v| v == 0.0) { vec![0.0; nl * nl] } else { b.hessian(x, w) };
+            let h = if w.iter().all(|&v| v == 0.0) {
+                vec![0.0; nl * nl]
+            } else {
+                b.hessian(x, w)
+            };
             scatter_local_hessian(&b.vars, &h, 1.0, &mut vals[off..off + nl * (nl + 1) / 2]);
         }
     }
@@ -662,12 +735,18 @@ impl Nlp for Program {
         let mut out = Vec::new();
         for (k, c) in self.costs.iter().enumerate() {
             if self.hess_off_cost[k] != usize::MAX {
-                out.push(HessianBlock { offset: self.hess_off_cost[k], vars: c.binding.vars.clone() });
+                out.push(HessianBlock {
+                    offset: self.hess_off_cost[k],
+                    vars: c.binding.vars.clone(),
+                });
             }
         }
         for (k, r) in self.rows.iter().enumerate() {
             if self.hess_off_row[k] != usize::MAX {
-                out.push(HessianBlock { offset: self.hess_off_row[k], vars: r.binding.vars.clone() });
+                out.push(HessianBlock {
+                    offset: self.hess_off_row[k],
+                    vars: r.binding.vars.clone(),
+                });
             }
         }
         out

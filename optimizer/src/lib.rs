@@ -33,7 +33,9 @@ pub mod transcription;
 
 pub use ad::{Affine, AnyResidual, Residual, Scalar};
 pub use builder::{ComplementarityId, ConstraintId, CostId, Program, ProgramBuilder, VarBlock};
-pub use mpcc::{solve_mpcc, solve_mpcc_observed, MpccResult, MpccSettings, Reformulation, StageSummary};
+pub use mpcc::{
+    solve_mpcc, solve_mpcc_observed, MpccResult, MpccSettings, Reformulation, StageSummary,
+};
 pub use nlp::Nlp;
 pub use sqp::log::{IterationObserver, IterationRecord};
 pub use sqp::{HessianMode, Residuals, SqpResult, SqpSettings, SqpSolver, SqpStatus};

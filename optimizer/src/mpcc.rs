@@ -45,8 +45,9 @@ pub struct MpccSettings {
     /// After the schedule, re-solve with the branch fixed at degenerate pairs that are not
     /// strongly stationary (or when the solve did not reach `Optimal`). Default true.
     pub branch_polish: bool,
-    /// Before the final (`eps = 0`) solve, fix each pair's branch from the relaxed solution
-    /// (the smaller of `alpha_i, beta_i` to 0), making the last solve a regular NLP; wrong
+    /// Before the final (`eps = 0`) solve, fix the branch of each clearly separated pair
+    /// (`max >= 10 min` at the relaxed solution: the smaller of `alpha_i, beta_i` to 0), making
+    /// the last solve regular where the relaxation has decided; wrong
     /// branches are flipped by the polish step using the bound multipliers.
     pub fix_branches: bool,
     /// Settings of each SQP solve (the final one uses `sqp.tol`).
@@ -111,7 +112,10 @@ impl MpccResult {
 }
 
 fn original_objective(b: &ProgramBuilder, x: &[f64]) -> f64 {
-    b.costs.iter().map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>()).sum()
+    b.costs
+        .iter()
+        .map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>())
+        .sum()
 }
 
 /// Solves the program built by `builder` with the configured reformulation and schedule.
@@ -157,14 +161,23 @@ pub fn solve_mpcc_observed(
             st.tol = settings.intermediate_tol.max(st.tol);
             st.acceptable_feas_tol = st.acceptable_feas_tol.max(st.tol);
         }
-        if final_stage && k > 0 && settings.fix_branches && settings.reformulation != Reformulation::Product && lam.is_some() {
+        if final_stage
+            && k > 0
+            && settings.fix_branches
+            && settings.reformulation != Reformulation::Product
+            && lam.is_some()
+        {
             // Fix each pair's branch from the relaxed solution (the smaller slack to 0): the
             // last solve is then a regular NLP; the polish below flips wrong branches.
             for (ar, br) in prog.slack_ranges.clone() {
                 for (ja, jb) in ar.zip(br) {
-                    let j = if x[ja] >= x[jb] { jb } else { ja };
-                    prog.set_variable_bounds(j, 0.0, 0.0);
-                    x[j] = 0.0;
+                    // Only clearly separated pairs: ambiguous ones (both ~sqrt(eps)) stay free.
+                    let (hi, lo) = (x[ja].max(x[jb]), x[ja].min(x[jb]));
+                    if hi > 0.0 && hi >= 10.0 * lo {
+                        let j = if x[ja] >= x[jb] { jb } else { ja };
+                        prog.set_variable_bounds(j, 0.0, 0.0);
+                        x[j] = 0.0;
+                    }
                 }
             }
         }
@@ -185,7 +198,10 @@ pub fn solve_mpcc_observed(
             complementarity: compl,
             time: ts.elapsed().as_secs_f64(),
         });
-        let usable = matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable | SqpStatus::IterationLimit);
+        let usable = matches!(
+            res.status,
+            SqpStatus::Optimal | SqpStatus::Acceptable | SqpStatus::IterationLimit
+        );
         if usable {
             x.copy_from_slice(&res.x);
             lam = Some(res.lambda.clone());
@@ -266,7 +282,8 @@ pub fn solve_mpcc_observed(
                 time: ts.elapsed().as_secs_f64(),
             });
             let better = res.status == SqpStatus::Optimal
-                && (!optimal || res.objective <= sqp.objective + 1e-8 * (1.0 + sqp.objective.abs()));
+                && (!optimal
+                    || res.objective <= sqp.objective + 1e-8 * (1.0 + sqp.objective.abs()));
             if better {
                 sqp = res;
             } else {

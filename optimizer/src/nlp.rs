@@ -105,7 +105,13 @@ impl CscPattern {
         for c in 0..ncols {
             colptr[c + 1] += colptr[c];
         }
-        Self { nrows, ncols, colptr, rowval, slot }
+        Self {
+            nrows,
+            ncols,
+            colptr,
+            rowval,
+            slot,
+        }
     }
 
     /// Number of stored entries.

@@ -6,7 +6,10 @@ use optimizer::*;
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
     }
 }
@@ -46,7 +49,12 @@ fn check_nlp(name: &str, nlp: &dyn Nlp, rng: &mut Lcg) {
         xp[j] += h;
         xm[j] -= h;
         let fd = (nlp.objective(&xp) - nlp.objective(&xm)) / (2.0 * h);
-        assert!((fd - g[j]).abs() <= 1e-6 * (1.0 + fd.abs()), "{name}: grad[{j}] {} vs fd {}", g[j], fd);
+        assert!(
+            (fd - g[j]).abs() <= 1e-6 * (1.0 + fd.abs()),
+            "{name}: grad[{j}] {} vs fd {}",
+            g[j],
+            fd
+        );
     }
     // Jacobian (triplets summed into a dense matrix for the check).
     let js = nlp.jacobian_structure().to_vec();
@@ -65,7 +73,12 @@ fn check_nlp(name: &str, nlp: &dyn Nlp, rng: &mut Lcg) {
         nlp.constraints(&xm, &mut cm);
         for i in 0..m {
             let fd = (cp[i] - cm[i]) / (2.0 * h);
-            assert!((fd - jd[i * n + j]).abs() <= 1e-6 * (1.0 + fd.abs()), "{name}: J[{i},{j}] {} vs fd {}", jd[i * n + j], fd);
+            assert!(
+                (fd - jd[i * n + j]).abs() <= 1e-6 * (1.0 + fd.abs()),
+                "{name}: J[{i},{j}] {} vs fd {}",
+                jd[i * n + j],
+                fd
+            );
         }
     }
     // Lagrangian Hessian against second differences of L = sigma f + lambda'c.
@@ -95,7 +108,12 @@ fn check_nlp(name: &str, nlp: &dyn Nlp, rng: &mut Lcg) {
                 lag(&y)
             };
             let fd = (e(h2, h2) - e(h2, -h2) - e(-h2, h2) + e(-h2, -h2)) / (4.0 * h2 * h2);
-            assert!((fd - hd[i * n + j]).abs() <= 1e-4 * (1.0 + fd.abs()), "{name}: H[{i},{j}] {} vs fd {}", hd[i * n + j], fd);
+            assert!(
+                (fd - hd[i * n + j]).abs() <= 1e-4 * (1.0 + fd.abs()),
+                "{name}: H[{i},{j}] {} vs fd {}",
+                hd[i * n + j],
+                fd
+            );
         }
     }
 }
@@ -103,7 +121,14 @@ fn check_nlp(name: &str, nlp: &dyn Nlp, rng: &mut Lcg) {
 #[test]
 fn hs_residuals_match_finite_differences() {
     let mut rng = Lcg(42);
-    for p in [hs::hs077(), hs::hs080(), hs::hs100(), hs::hs071(), hs::hs040(), hs::hs007()] {
+    for p in [
+        hs::hs077(),
+        hs::hs080(),
+        hs::hs100(),
+        hs::hs071(),
+        hs::hs040(),
+        hs::hs007(),
+    ] {
         for rep in 0..3 {
             let prog = p.builder.build(Reformulation::Slack);
             check_nlp(&format!("{} #{rep}", p.name), &prog, &mut rng);
@@ -114,8 +139,18 @@ fn hs_residuals_match_finite_differences() {
 #[test]
 fn mpcc_reformulations_match_finite_differences() {
     let mut rng = Lcg(7);
-    for form in [Reformulation::Slack, Reformulation::Product, Reformulation::Penalty] {
-        for p in [macmpec::scholtes1(), macmpec::desilva(), macmpec::bard1(), macmpec::jr1(), macmpec::scholtes5()] {
+    for form in [
+        Reformulation::Slack,
+        Reformulation::Product,
+        Reformulation::Penalty,
+    ] {
+        for p in [
+            macmpec::scholtes1(),
+            macmpec::desilva(),
+            macmpec::bard1(),
+            macmpec::jr1(),
+            macmpec::scholtes5(),
+        ] {
             let mut prog = p.builder.build(form);
             prog.set_penalty(3.0);
             prog.set_eps(1e-3);
@@ -141,7 +176,12 @@ fn large_residual_uses_chunked_derivatives() {
     b.set_initial(x, &init);
     b.add_cost(&[x], Big);
     // The same block twice: duplicated indices must be summed.
-    b.add_constraint(&[x.slice(0..20), x.slice(10..30)], Big, &[0.0, 0.0], &[1.0, 1.0]);
+    b.add_constraint(
+        &[x.slice(0..20), x.slice(10..30)],
+        Big,
+        &[0.0, 0.0],
+        &[1.0, 1.0],
+    );
     let prog = b.build(Reformulation::Slack);
     check_nlp("big", &prog, &mut rng);
 }

@@ -5,10 +5,19 @@ use optimizer::transcription::{Task, Transcription};
 use std::path::Path;
 
 fn task_path(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../robots")
+        .join(name)
 }
 
-const TASKS: &[&str] = &["brick_pt.toml", "brick_blk.toml", "hopper.toml", "finger_spin.toml", "finger_nogravity.toml", "gripper_lift.toml"];
+const TASKS: &[&str] = &[
+    "brick_pt.toml",
+    "brick_blk.toml",
+    "hopper.toml",
+    "finger_spin.toml",
+    "finger_nogravity.toml",
+    "gripper_lift.toml",
+];
 
 #[test]
 fn every_shipped_task_loads_and_transcribes() {
@@ -18,9 +27,15 @@ fn every_shipped_task_loads_and_transcribes() {
         tr.set_interpolated_guess(&lt).unwrap();
         let n = lt.model.dof();
         let (nu, nc) = (lt.model.n_inputs(), lt.model.n_contacts());
-        let nl = if tr.limits_as_complementarity { lt.model.n_limits() } else { 0 };
+        let nl = if tr.limits_as_complementarity {
+            lt.model.n_limits()
+        } else {
+            0
+        };
         let per_knot = 2 * n + nu + 4 * nc + nl;
-        let expect = lt.task.knots * 2 * n + (lt.task.knots - 1) * (per_knot - 2 * n) + tr.h_var.map_or(0, |_| 1);
+        let expect = lt.task.knots * 2 * n
+            + (lt.task.knots - 1) * (per_knot - 2 * n)
+            + tr.h_var.map_or(0, |_| 1);
         assert_eq!(tr.builder.num_vars(), expect, "{name}: variable count");
     }
 }
@@ -28,7 +43,10 @@ fn every_shipped_task_loads_and_transcribes() {
 #[test]
 fn the_benchmark_tasks_are_the_benchmark_problems() {
     let b = Task::load(&task_path("brick_pt.toml")).unwrap();
-    assert_eq!((b.task.knots, b.task.time.h, b.model.dof()), (30, Some(0.05), 2));
+    assert_eq!(
+        (b.task.knots, b.task.time.h, b.model.dof()),
+        (30, Some(0.05), 2)
+    );
     let h = Task::load(&task_path("hopper.toml")).unwrap();
     assert_eq!((h.task.knots, h.task.time.h), (40, Some(0.05)));
     assert_eq!(h.task.clearances[0].knots, [18, 22]);
@@ -41,7 +59,13 @@ fn the_gripper_grasp_waypoint_touches_the_ball_with_three_fingers() {
     let lt = Task::load(&task_path("gripper_lift.toml")).unwrap();
     let m = &lt.model;
     let wp = &lt.task.waypoints[0];
-    let q: Vec<f64> = lt.resolve_state("waypoint[0].q", &wp.q).unwrap().iter().zip(m.home()).map(|(a, h)| a.unwrap_or(h)).collect();
+    let q: Vec<f64> = lt
+        .resolve_state("waypoint[0].q", &wp.q)
+        .unwrap()
+        .iter()
+        .zip(m.home())
+        .map(|(a, h)| a.unwrap_or(h))
+        .collect();
     let mut ws = robots::Workspace::<f64>::new(m);
     ws.update(m, &q);
     for c in ["right_mid_ball", "right_tip_ball", "left_tip_ball"] {
@@ -50,12 +74,20 @@ fn the_gripper_grasp_waypoint_touches_the_ball_with_three_fingers() {
         assert!(phi.abs() < 1e-4, "{c}: phi = {phi} at the grasp");
     }
     // At the start the fingers are clear of the ball and the ground; the ball rests.
-    let q0: Vec<f64> = lt.resolve_state("initial.q", &lt.task.initial.q).unwrap().iter().map(|a| a.unwrap()).collect();
+    let q0: Vec<f64> = lt
+        .resolve_state("initial.q", &lt.task.initial.q)
+        .unwrap()
+        .iter()
+        .map(|a| a.unwrap())
+        .collect();
     ws.update(m, &q0);
     for (i, c) in m.contacts.iter().enumerate() {
         let phi = m.contact_frame(&ws, i).phi;
         if c.name == "ball_ground" {
-            assert!(phi.abs() < 1e-12, "the ball does not rest on the ground: {phi}");
+            assert!(
+                phi.abs() < 1e-12,
+                "the ball does not rest on the ground: {phi}"
+            );
         } else {
             assert!(phi > 0.05, "{}: phi = {phi} at the start", c.name);
         }
@@ -67,16 +99,40 @@ fn a_bad_task_names_the_key() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
     let good = std::fs::read_to_string(task_path("hopper.toml")).unwrap();
     let cases = [
-        (good.replace("knots = 40", "knots = 40\nkonts = 3"), "unknown field `konts`"),
-        (good.replace("contact = \"foot\"", "contact = \"toe\""), "clearance[0]: the model has no contact 'toe'"),
-        (good.replace("knots = [18, 22]", "knots = [18, 52]"), "clearance[0]: knots [18, 52]"),
-        (good.replace("h = 0.05", "h = -0.05"), "time.h: -0.05 is not a positive step"),
-        (good.replace("q = [0.0, 0.5, 0.0, 0.0, 0.5]", "q = [0.0, 0.5]"), "initial.q: has 2 values"),
-        (good.replace("model = \"hopper\"", "model = \"kangaroo\""), "kangaroo"),
-        (good.replace("[solver]", "[solver]\nhessian = \"magic\""), "solver.hessian: 'magic'"),
+        (
+            good.replace("knots = 40", "knots = 40\nkonts = 3"),
+            "unknown field `konts`",
+        ),
+        (
+            good.replace("contact = \"foot\"", "contact = \"toe\""),
+            "clearance[0]: the model has no contact 'toe'",
+        ),
+        (
+            good.replace("knots = [18, 22]", "knots = [18, 52]"),
+            "clearance[0]: knots [18, 52]",
+        ),
+        (
+            good.replace("h = 0.05", "h = -0.05"),
+            "time.h: -0.05 is not a positive step",
+        ),
+        (
+            good.replace("q = [0.0, 0.5, 0.0, 0.0, 0.5]", "q = [0.0, 0.5]"),
+            "initial.q: has 2 values",
+        ),
+        (
+            good.replace("model = \"hopper\"", "model = \"kangaroo\""),
+            "kangaroo",
+        ),
+        (
+            good.replace("[solver]", "[solver]\nhessian = \"magic\""),
+            "solver.hessian: 'magic'",
+        ),
     ];
     for (text, want) in cases {
-        let e = Task::parse(&text, "bad.toml", &dir).map(|_| ()).unwrap_err().to_string();
+        let e = Task::parse(&text, "bad.toml", &dir)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
         assert!(e.contains(want), "'{e}' does not say '{want}'");
         assert!(e.starts_with("bad.toml"), "'{e}' does not name the file");
     }

@@ -46,12 +46,23 @@ fn main() {
     let n = model.dof();
     let mut q = model.home();
     q[1] = 0.85;
-    let qs: Vec<Vec<f64>> = (0..64).map(|k| q.iter().enumerate().map(|(i, x)| x - 0.01 * ((i + k) % 7) as f64).collect()).collect();
+    let qs: Vec<Vec<f64>> = (0..64)
+        .map(|k| {
+            q.iter()
+                .enumerate()
+                .map(|(i, x)| x - 0.01 * ((i + k) % 7) as f64)
+                .collect()
+        })
+        .collect();
     let v: Vec<f64> = (0..n).map(|i| 0.1 * i as f64 - 0.3).collect();
     let mut ws = Workspace::<f64>::new(&model);
     let mut h = nalgebra::DMatrix::zeros(n, n);
     let mut b = vec![0.0; n];
-    println!("Spring Flamingo: {n} coordinates, {} contacts, {} inputs", model.n_contacts(), model.n_inputs());
+    println!(
+        "Spring Flamingo: {n} coordinates, {} contacts, {} inputs",
+        model.n_contacts(),
+        model.n_inputs()
+    );
     time("H(q) (composite rigid body)", 1_000_000, |i| {
         ws.update(&model, &qs[i % 64]);
         mass_matrix(&model, &mut ws, &mut h);
@@ -72,9 +83,23 @@ fn main() {
     let mut blocks = KnotJacobianBlocks::new(&model);
     let (u, ln, lt, ll) = (vec![1.0; 6], vec![30.0; 4], vec![1.0; 4], vec![0.0; 12]);
     let nvars = 3 * n + 6 + 2 * 4 + 12 + 1;
-    time(&format!("knot residual + Jacobian ({nvars} variables, eq. 7)"), 100_000, |i| {
-        let x = KnotInputs { q1: &qs[i % 64], v1: &v, v0: &v, u: &u, lambda_n: &ln, lambda_t: &lt, lambda_l: &ll, clutch: &[], h: 0.05 };
-        jac.evaluate(&model, &x, &mut blocks);
-        black_box(&blocks);
-    });
+    time(
+        &format!("knot residual + Jacobian ({nvars} variables, eq. 7)"),
+        100_000,
+        |i| {
+            let x = KnotInputs {
+                q1: &qs[i % 64],
+                v1: &v,
+                v0: &v,
+                u: &u,
+                lambda_n: &ln,
+                lambda_t: &lt,
+                lambda_l: &ll,
+                clutch: &[],
+                h: 0.05,
+            };
+            jac.evaluate(&model, &x, &mut blocks);
+            black_box(&blocks);
+        },
+    );
 }

@@ -31,6 +31,14 @@ pub fn builtin_names() -> Vec<&'static str> {
 
 /// Load a built-in model by name.
 pub fn builtin(name: &str) -> Result<Model, ModelError> {
-    let (n, toml, urdf) = BUILTIN.iter().find(|b| b.0 == name).ok_or_else(|| ModelError::UnknownBuiltin(name.to_string()))?;
-    load_model_from_strings(toml, &format!("robots/models/{n}/{n}.toml"), urdf, &format!("robots/models/{n}/{n}.urdf"))
+    let (n, toml, urdf) = BUILTIN
+        .iter()
+        .find(|b| b.0 == name)
+        .ok_or_else(|| ModelError::UnknownBuiltin(name.to_string()))?;
+    load_model_from_strings(
+        toml,
+        &format!("robots/models/{n}/{n}.toml"),
+        urdf,
+        &format!("robots/models/{n}/{n}.urdf"),
+    )
 }

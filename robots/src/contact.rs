@@ -35,12 +35,25 @@ impl Model {
                 let (d, c, n) = self.terrain.signed_distance(pa);
                 (d, c, n, None)
             }
-            Surface::Disc { body, center, radius } => {
+            Surface::Disc {
+                body,
+                center,
+                radius,
+            } => {
                 let cb = ws.point(*body, *center);
                 let r = pa.sub(cb);
                 let len = r.norm();
-                let n = if len.value() > 0.0 { r.scale(T::one() / len) } else { Vec2::new(T::zero(), T::one()) };
-                (len - T::c(*radius), cb.add(n.scale(T::c(*radius))), n, *body)
+                let n = if len.value() > 0.0 {
+                    r.scale(T::one() / len)
+                } else {
+                    Vec2::new(T::zero(), T::one())
+                };
+                (
+                    len - T::c(*radius),
+                    cb.add(n.scale(T::c(*radius))),
+                    n,
+                    *body,
+                )
             }
             Surface::Ellipse { body, frame, a, b } => {
                 let e = match body {
@@ -64,7 +77,13 @@ impl Model {
 
     /// Normal and tangent Jacobian rows of contact `c` (each of length dof), and its frame.
     /// `jn` is exactly d phi / d q; `jt . v` is the relative tangential velocity psi.
-    pub fn contact_jacobians<T: Scalar>(&self, ws: &Workspace<T>, c: usize, jn: &mut [T], jt: &mut [T]) -> ContactFrame<T> {
+    pub fn contact_jacobians<T: Scalar>(
+        &self,
+        ws: &Workspace<T>,
+        c: usize,
+        jn: &mut [T],
+        jt: &mut [T],
+    ) -> ContactFrame<T> {
         let f = self.contact_frame(ws, c);
         let body_a = Some(self.contacts[c].body);
         for x in jn.iter_mut() {

@@ -43,7 +43,13 @@ pub fn mass_matrix<T: Scalar>(model: &Model, ws: &mut Workspace<T>, h: &mut DMat
 
 /// Inverse dynamics by recursive Newton-Euler: `tau = H(q) a + C(q, v) + G(q)`
 /// (passive elements, inputs and contacts excluded); `ws` must be updated at q.
-pub fn inverse_dynamics<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], a: &[T], tau: &mut [T]) {
+pub fn inverse_dynamics<T: Scalar>(
+    model: &Model,
+    ws: &mut Workspace<T>,
+    v: &[T],
+    a: &[T],
+    tau: &mut [T],
+) {
     rnea(model, ws, v, Some(a), tau)
 }
 
@@ -55,7 +61,10 @@ pub fn bias<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], out: &mut 
 fn rnea<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], a: Option<&[T]>, tau: &mut [T]) {
     let n = model.dof();
     // Gravity enters as an upward acceleration of the world (Featherstone's trick).
-    let a0 = Motion { w: T::zero(), v: Vec2::new(T::zero(), T::c(model.gravity)) };
+    let a0 = Motion {
+        w: T::zero(),
+        v: Vec2::new(T::zero(), T::c(model.gravity)),
+    };
     for i in 0..n {
         let (vp, ap) = match model.joints[i].parent {
             Some(p) => (ws.vel[p], ws.acc[p]),
@@ -109,7 +118,12 @@ pub fn potential_energy<T: Scalar>(model: &Model, ws: &Workspace<T>) -> T {
 
 /// Forward dynamics `vdot = H^-1 (tau - C - G)` in f64 (for checks and explicit rollouts).
 /// Returns `None` if H is not positive definite.
-pub fn forward_dynamics(model: &Model, ws: &mut Workspace<f64>, v: &[f64], tau: &[f64]) -> Option<Vec<f64>> {
+pub fn forward_dynamics(
+    model: &Model,
+    ws: &mut Workspace<f64>,
+    v: &[f64],
+    tau: &[f64],
+) -> Option<Vec<f64>> {
     let n = model.dof();
     let mut h = DMatrix::zeros(n, n);
     mass_matrix(model, ws, &mut h);

@@ -20,13 +20,23 @@ impl Model {
     pub fn element_length<T: Scalar>(&self, ws: &Workspace<T>, q: &[T], e: usize) -> T {
         match &self.elements[e].kind {
             ElementKind::Joint { joint } => q[*joint],
-            ElementKind::PointToPoint { a, b } => ws.point(a.body, a.point).sub(ws.point(b.body, b.point)).norm(),
+            ElementKind::PointToPoint { a, b } => ws
+                .point(a.body, a.point)
+                .sub(ws.point(b.body, b.point))
+                .norm(),
         }
     }
 
     /// Adds the generalized forces of every passive element to `tau` (which is not cleared).
     /// `clutch[k]` is the engagement in [0, 1] of clutch `k`.
-    pub fn add_passive_forces<T: Scalar>(&self, ws: &Workspace<T>, q: &[T], v: &[T], clutch: &[T], tau: &mut [T]) {
+    pub fn add_passive_forces<T: Scalar>(
+        &self,
+        ws: &Workspace<T>,
+        q: &[T],
+        v: &[T],
+        clutch: &[T],
+        tau: &mut [T],
+    ) {
         for el in &self.elements {
             let engage = match el.clutch {
                 Some(k) => clutch[k],
@@ -50,15 +60,27 @@ impl Model {
     }
 
     fn stretch<T: Scalar>(&self, ws: &Workspace<T>, el: &ForceElement, v: &[T]) -> Stretch<T> {
-        let ElementKind::PointToPoint { a, b } = &el.kind else { unreachable!("joint element has no stretch") };
+        let ElementKind::PointToPoint { a, b } = &el.kind else {
+            unreachable!("joint element has no stretch")
+        };
         let pa = ws.point(a.body, a.point);
         let pb = ws.point(b.body, b.point);
         let r = pa.sub(pb);
         let len = r.norm();
-        let dir = if len.value() > 0.0 { r.scale(T::one() / len) } else { Vec2::new(T::one(), T::zero()) };
+        let dir = if len.value() > 0.0 {
+            r.scale(T::one() / len)
+        } else {
+            Vec2::new(T::one(), T::zero())
+        };
         let va = ws.point_velocity(self, a.body, pa, v);
         let vb = ws.point_velocity(self, b.body, pb, v);
-        Stretch { d: len - T::c(el.rest), dd: va.sub(vb).dot(dir), dir, pa, pb }
+        Stretch {
+            d: len - T::c(el.rest),
+            dd: va.sub(vb).dot(dir),
+            dir,
+            pa,
+            pb,
+        }
     }
 
     /// Elastic potential energy stored in the (unclutched or engaged) elements.

@@ -17,8 +17,16 @@ pub fn ellipse_closest<T: Scalar>(a: f64, b: f64, p: Vec2<T>) -> (Vec2<T>, Vec2<
         return (Vec2::new(c.z, c.x), Vec2::new(n.z, n.x));
     }
     let (e0, e1) = (a, b);
-    let sx = if p.x.value() < 0.0 { -T::one() } else { T::one() };
-    let sz = if p.z.value() < 0.0 { -T::one() } else { T::one() };
+    let sx = if p.x.value() < 0.0 {
+        -T::one()
+    } else {
+        T::one()
+    };
+    let sz = if p.z.value() < 0.0 {
+        -T::one()
+    } else {
+        T::one()
+    };
     let y0 = p.x * sx;
     let y1 = p.z * sz;
     let (y0f, y1f) = (y0.value(), y1.value());
@@ -112,7 +120,11 @@ impl Terrain {
                 for w in points.windows(2) {
                     let (p, q) = (w[0], w[1]);
                     if x >= p[0] && x <= q[0] {
-                        let z = if q[0] > p[0] { p[1] + (q[1] - p[1]) * (x - p[0]) / (q[0] - p[0]) } else { p[1].max(q[1]) };
+                        let z = if q[0] > p[0] {
+                            p[1] + (q[1] - p[1]) * (x - p[0]) / (q[0] - p[0])
+                        } else {
+                            p[1].max(q[1])
+                        };
                         h = h.max(z);
                     }
                 }
@@ -145,7 +157,11 @@ fn profile_distance<T: Scalar>(points: &[[f64; 2]], p: Vec2<T>, h: f64) -> (T, V
     let mut consider = |a: [f64; 2], b: [f64; 2]| {
         let d = [b[0] - a[0], b[1] - a[1]];
         let l2 = d[0] * d[0] + d[1] * d[1];
-        let t = if l2 > 0.0 { (((px - a[0]) * d[0] + (pz - a[1]) * d[1]) / l2).clamp(0.0, 1.0) } else { 0.0 };
+        let t = if l2 > 0.0 {
+            (((px - a[0]) * d[0] + (pz - a[1]) * d[1]) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
         let c = [a[0] + t * d[0], a[1] + t * d[1]];
         let dist = ((px - c[0]).powi(2) + (pz - c[1]).powi(2)).sqrt();
         if dist < best.0 {

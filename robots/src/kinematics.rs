@@ -50,11 +50,18 @@ impl<T: Scalar> Workspace<T> {
                     let sg = T::c(sign);
                     self.pose[i] = jf.compose(&Pose::new(q[i] * sg, Vec2::zero()));
                     let o = jf.p;
-                    self.s[i] = Motion { w: sg, v: Vec2::new(o.z * sg, -o.x * sg) };
+                    self.s[i] = Motion {
+                        w: sg,
+                        v: Vec2::new(o.z * sg, -o.x * sg),
+                    };
                 }
                 JointKind::Prismatic { axis } => {
                     let d = jf.rotate(Vec2::from_f64(axis));
-                    self.pose[i] = Pose { cos: jf.cos, sin: jf.sin, p: jf.p.add(d.scale(q[i])) };
+                    self.pose[i] = Pose {
+                        cos: jf.cos,
+                        sin: jf.sin,
+                        p: jf.p.add(d.scale(q[i])),
+                    };
                     self.s[i] = Motion { w: T::zero(), v: d };
                 }
             }
@@ -80,7 +87,13 @@ impl<T: Scalar> Workspace<T> {
 
     /// Jacobian of the body-fixed point currently at world position `r` on `body`:
     /// column `j` of `jac` receives `d r / d q_j` (zero for joints that do not move it).
-    pub fn point_jacobian(&self, model: &Model, body: Option<usize>, r: Vec2<T>, jac: &mut [Vec2<T>]) {
+    pub fn point_jacobian(
+        &self,
+        model: &Model,
+        body: Option<usize>,
+        r: Vec2<T>,
+        jac: &mut [Vec2<T>],
+    ) {
         for c in jac.iter_mut() {
             *c = Vec2::zero();
         }
@@ -110,7 +123,13 @@ impl<T: Scalar> Workspace<T> {
     }
 
     /// Velocity of the body-fixed point at world `r` on `body`.
-    pub fn point_velocity(&self, model: &Model, body: Option<usize>, r: Vec2<T>, v: &[T]) -> Vec2<T> {
+    pub fn point_velocity(
+        &self,
+        model: &Model,
+        body: Option<usize>,
+        r: Vec2<T>,
+        v: &[T],
+    ) -> Vec2<T> {
         let mut out = Vec2::zero();
         let mut b = body;
         while let Some(i) = b {

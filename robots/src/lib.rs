@@ -16,10 +16,10 @@ pub mod elements;
 pub mod error;
 pub mod geometry;
 pub mod kinematics;
-pub mod residual;
 pub mod loader;
 pub mod model;
 pub mod modes;
+pub mod residual;
 pub mod scalar;
 pub mod spatial;
 
@@ -37,7 +37,9 @@ pub use spatial::{Force, Inertia, Motion, Pose, Vec2};
 pub fn resolve(name_or_path: &str) -> Result<Model, ModelError> {
     match builtin(name_or_path) {
         Ok(m) => Ok(m),
-        Err(ModelError::UnknownBuiltin(_)) if std::path::Path::new(name_or_path).exists() || name_or_path.ends_with(".toml") => {
+        Err(ModelError::UnknownBuiltin(_))
+            if std::path::Path::new(name_or_path).exists() || name_or_path.ends_with(".toml") =>
+        {
             load_model(std::path::Path::new(name_or_path))
         }
         Err(e) => Err(e),

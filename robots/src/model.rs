@@ -22,19 +22,28 @@ pub struct Frame {
 }
 
 impl Frame {
-    pub const IDENTITY: Frame = Frame { angle: 0.0, xz: [0.0, 0.0] };
+    pub const IDENTITY: Frame = Frame {
+        angle: 0.0,
+        xz: [0.0, 0.0],
+    };
     /// `self * other` (apply `other` first).
     pub fn compose(&self, o: &Frame) -> Frame {
         let (s, c) = self.angle.sin_cos();
         Frame {
             angle: self.angle + o.angle,
-            xz: [self.xz[0] + c * o.xz[0] - s * o.xz[1], self.xz[1] + s * o.xz[0] + c * o.xz[1]],
+            xz: [
+                self.xz[0] + c * o.xz[0] - s * o.xz[1],
+                self.xz[1] + s * o.xz[0] + c * o.xz[1],
+            ],
         }
     }
     /// Map a point of this frame into the parent frame.
     pub fn apply(&self, p: [f64; 2]) -> [f64; 2] {
         let (s, c) = self.angle.sin_cos();
-        [self.xz[0] + c * p[0] - s * p[1], self.xz[1] + s * p[0] + c * p[1]]
+        [
+            self.xz[0] + c * p[0] - s * p[1],
+            self.xz[1] + s * p[0] + c * p[1],
+        ]
     }
 }
 
@@ -85,10 +94,14 @@ pub struct Actuator {
 /// The ground the robot stands on: flat, or a polyline profile (steps, gaps).
 #[derive(Clone, Debug, PartialEq)]
 pub enum Terrain {
-    Flat { height: f64 },
+    Flat {
+        height: f64,
+    },
     /// Vertices `(x, z)` with non-decreasing x, traversed left to right; solid below.
     /// Vertical segments (equal x) make steps; beyond the ends the terrain continues flat.
-    Profile { points: Vec<[f64; 2]> },
+    Profile {
+        points: Vec<[f64; 2]>,
+    },
 }
 
 /// The surface a contact point touches.
@@ -97,9 +110,18 @@ pub enum Surface {
     /// The model's terrain.
     Ground,
     /// A disc fixed to a body (or the world).
-    Disc { body: Option<usize>, center: [f64; 2], radius: f64 },
+    Disc {
+        body: Option<usize>,
+        center: [f64; 2],
+        radius: f64,
+    },
     /// An ellipse with semi-axes `(a, b)` along its own x and z, placed by `frame`.
-    Ellipse { body: Option<usize>, frame: Frame, a: f64, b: f64 },
+    Ellipse {
+        body: Option<usize>,
+        frame: Frame,
+        a: f64,
+        b: f64,
+    },
 }
 
 /// A possible contact: a point (a disc if `radius > 0`) on a body against a surface.

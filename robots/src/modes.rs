@@ -38,7 +38,10 @@ pub struct ModeTolerances {
 
 impl Default for ModeTolerances {
     fn default() -> Self {
-        Self { force: 1e-6, slip: 1e-4 }
+        Self {
+            force: 1e-6,
+            slip: 1e-4,
+        }
     }
 }
 

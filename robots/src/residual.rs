@@ -44,12 +44,24 @@ pub struct ResidualWorkspace<T> {
 impl<T: Scalar> ResidualWorkspace<T> {
     pub fn new(model: &Model) -> Self {
         let n = model.dof();
-        Self { ws: Workspace::new(model), mass: DMatrix::zeros(n, n), bias: vec![T::zero(); n], jn: vec![T::zero(); n], jt: vec![T::zero(); n], passive: vec![T::zero(); n] }
+        Self {
+            ws: Workspace::new(model),
+            mass: DMatrix::zeros(n, n),
+            bias: vec![T::zero(); n],
+            jn: vec![T::zero(); n],
+            jt: vec![T::zero(); n],
+            passive: vec![T::zero(); n],
+        }
     }
 }
 
 /// Evaluate the knot residual into `out` (length dof). Allocation-free.
-pub fn residual<T: Scalar>(model: &Model, rw: &mut ResidualWorkspace<T>, x: &KnotInputs<T>, out: &mut [T]) {
+pub fn residual<T: Scalar>(
+    model: &Model,
+    rw: &mut ResidualWorkspace<T>,
+    x: &KnotInputs<T>,
+    out: &mut [T],
+) {
     let n = model.dof();
     rw.ws.update(model, x.q1);
     mass_matrix(model, &mut rw.ws, &mut rw.mass);
@@ -90,7 +102,14 @@ pub fn residual<T: Scalar>(model: &Model, rw: &mut ResidualWorkspace<T>, x: &Kno
 }
 
 /// The velocity-dependent part of the residual's force term: `C(q, v) + G(q) - tau_passive`.
-pub fn velocity_terms<T: Scalar>(model: &Model, rw: &mut ResidualWorkspace<T>, q: &[T], v: &[T], clutch: &[T], out: &mut [T]) {
+pub fn velocity_terms<T: Scalar>(
+    model: &Model,
+    rw: &mut ResidualWorkspace<T>,
+    q: &[T],
+    v: &[T],
+    clutch: &[T],
+    out: &mut [T],
+) {
     let n = model.dof();
     rw.ws.update(model, q);
     bias(model, &mut rw.ws, v, &mut rw.bias);
@@ -167,7 +186,14 @@ impl<const W: usize> KnotJacobian<W> {
             buf: vec![z; n],
             q1: vec![z; n],
             v1: vec![z; n],
-            rest: vec![z; model.n_inputs() + 2 * model.n_contacts() + model.n_limits() + model.clutches.len() + n],
+            rest: vec![
+                z;
+                model.n_inputs()
+                    + 2 * model.n_contacts()
+                    + model.n_limits()
+                    + model.clutches.len()
+                    + n
+            ],
         })
     }
 
@@ -176,10 +202,19 @@ impl<const W: usize> KnotJacobian<W> {
         let n = model.dof();
         for i in 0..n {
             self.q1[i] = DualSVec64::from_re(x.q1[i]);
-            self.q1[i].eps = num_dual::Derivative::derivative_generic(nalgebra::Const::<W>, nalgebra::Const::<1>, i);
+            self.q1[i].eps = num_dual::Derivative::derivative_generic(
+                nalgebra::Const::<W>,
+                nalgebra::Const::<1>,
+                i,
+            );
             self.v1[i] = DualSVec64::from_re(x.v1[i]);
         }
-        let (nu, nc, nl, ncl) = (model.n_inputs(), model.n_contacts(), model.n_limits(), model.clutches.len());
+        let (nu, nc, nl, ncl) = (
+            model.n_inputs(),
+            model.n_contacts(),
+            model.n_limits(),
+            model.clutches.len(),
+        );
         let rest = &mut self.rest;
         let mut k = 0;
         let mut lift = |src: &[f64]| {
@@ -190,7 +225,14 @@ impl<const W: usize> KnotJacobian<W> {
             }
             s
         };
-        let (iu, in_, it, il, ic, iv0) = (lift(x.u), lift(x.lambda_n), lift(x.lambda_t), lift(x.lambda_l), lift(x.clutch), lift(x.v0));
+        let (iu, in_, it, il, ic, iv0) = (
+            lift(x.u),
+            lift(x.lambda_n),
+            lift(x.lambda_t),
+            lift(x.lambda_l),
+            lift(x.clutch),
+            lift(x.v0),
+        );
         let xi = KnotInputs {
             q1: &self.q1,
             v1: &self.v1,
@@ -205,7 +247,9 @@ impl<const W: usize> KnotJacobian<W> {
         residual(model, &mut self.rw, &xi, &mut self.buf);
         for i in 0..n {
             out.residual[i] = self.buf[i].re;
-            let d = self.buf[i].eps.unwrap_generic(nalgebra::Const::<W>, nalgebra::Const::<1>);
+            let d = self.buf[i]
+                .eps
+                .unwrap_generic(nalgebra::Const::<W>, nalgebra::Const::<1>);
             for j in 0..n {
                 out.d_q1[(i, j)] = d[j];
             }
@@ -213,12 +257,25 @@ impl<const W: usize> KnotJacobian<W> {
         // Velocity block: constant q1 (cheap, derivative-free duals), seeded v1.
         for i in 0..n {
             self.q1[i] = DualSVec64::from_re(x.q1[i]);
-            self.v1[i].eps = num_dual::Derivative::derivative_generic(nalgebra::Const::<W>, nalgebra::Const::<1>, i);
+            self.v1[i].eps = num_dual::Derivative::derivative_generic(
+                nalgebra::Const::<W>,
+                nalgebra::Const::<1>,
+                i,
+            );
         }
         let clutch = &self.rest[ic..ic + ncl];
-        velocity_terms(model, &mut self.rw, &self.q1, &self.v1, clutch, &mut self.buf);
+        velocity_terms(
+            model,
+            &mut self.rw,
+            &self.q1,
+            &self.v1,
+            clutch,
+            &mut self.buf,
+        );
         for i in 0..n {
-            let d = self.buf[i].eps.unwrap_generic(nalgebra::Const::<W>, nalgebra::Const::<1>);
+            let d = self.buf[i]
+                .eps
+                .unwrap_generic(nalgebra::Const::<W>, nalgebra::Const::<1>);
             for j in 0..n {
                 out.d_v1[(i, j)] = x.h * d[j];
             }
@@ -236,7 +293,11 @@ impl<const W: usize> KnotJacobian<W> {
             for j in 0..n {
                 hdv += rf.mass[(i, j)] * (x.v1[j] - x.v0[j]);
             }
-            out.d_h[i] = if x.h != 0.0 { (out.residual[i] - hdv) / x.h } else { 0.0 };
+            out.d_h[i] = if x.h != 0.0 {
+                (out.residual[i] - hdv) / x.h
+            } else {
+                0.0
+            };
         }
         out.d_u.fill(0.0);
         for (k, a) in model.actuators.iter().enumerate() {

@@ -27,5 +27,8 @@ impl<T: RealField + Copy + DualStruct<Real = f64>> Scalar for T {}
 /// `sin` and `cos` of an angle, through `RealField` (unambiguous for dual numbers).
 #[inline(always)]
 pub fn sin_cos<T: Scalar>(a: T) -> (T, T) {
-    (nalgebra::ComplexField::sin(a), nalgebra::ComplexField::cos(a))
+    (
+        nalgebra::ComplexField::sin(a),
+        nalgebra::ComplexField::cos(a),
+    )
 }

@@ -72,7 +72,11 @@ pub struct Pose<T> {
 
 impl<T: Scalar> Pose<T> {
     pub fn identity() -> Self {
-        Self { cos: T::one(), sin: T::zero(), p: Vec2::zero() }
+        Self {
+            cos: T::one(),
+            sin: T::zero(),
+            p: Vec2::zero(),
+        }
     }
     pub fn new(angle: T, p: Vec2<T>) -> Self {
         let (s, c) = crate::scalar::sin_cos(angle);
@@ -81,7 +85,10 @@ impl<T: Scalar> Pose<T> {
     /// Rotate a vector by this pose's rotation.
     #[inline(always)]
     pub fn rotate(&self, r: Vec2<T>) -> Vec2<T> {
-        Vec2::new(self.cos * r.x - self.sin * r.z, self.sin * r.x + self.cos * r.z)
+        Vec2::new(
+            self.cos * r.x - self.sin * r.z,
+            self.sin * r.x + self.cos * r.z,
+        )
     }
     /// Map a point from this frame to the parent frame.
     #[inline(always)]
@@ -92,7 +99,10 @@ impl<T: Scalar> Pose<T> {
     #[inline(always)]
     pub fn inverse_apply(&self, r: Vec2<T>) -> Vec2<T> {
         let d = r.sub(self.p);
-        Vec2::new(self.cos * d.x + self.sin * d.z, -self.sin * d.x + self.cos * d.z)
+        Vec2::new(
+            self.cos * d.x + self.sin * d.z,
+            -self.sin * d.x + self.cos * d.z,
+        )
     }
     /// `self * other`: first `other`, then `self`.
     #[inline(always)]
@@ -126,25 +136,40 @@ pub struct Force<T> {
 impl<T: Scalar> Motion<T> {
     #[inline(always)]
     pub fn zero() -> Self {
-        Self { w: T::zero(), v: Vec2::zero() }
+        Self {
+            w: T::zero(),
+            v: Vec2::zero(),
+        }
     }
     #[inline(always)]
     pub fn add(self, o: Self) -> Self {
-        Self { w: self.w + o.w, v: self.v.add(o.v) }
+        Self {
+            w: self.w + o.w,
+            v: self.v.add(o.v),
+        }
     }
     #[inline(always)]
     pub fn scale(self, s: T) -> Self {
-        Self { w: self.w * s, v: self.v.scale(s) }
+        Self {
+            w: self.w * s,
+            v: self.v.scale(s),
+        }
     }
     /// Spatial cross product for motions, `self x m` (Featherstone's `crm`).
     #[inline(always)]
     pub fn cross_motion(self, m: Self) -> Self {
-        Self { w: T::zero(), v: m.v.perp().scale(self.w).sub(self.v.perp().scale(m.w)) }
+        Self {
+            w: T::zero(),
+            v: m.v.perp().scale(self.w).sub(self.v.perp().scale(m.w)),
+        }
     }
     /// Spatial cross product for forces, `self x* f` (Featherstone's `crf`).
     #[inline(always)]
     pub fn cross_force(self, f: Force<T>) -> Force<T> {
-        Force { n: self.v.cross(f.f), f: f.f.perp().scale(self.w) }
+        Force {
+            n: self.v.cross(f.f),
+            f: f.f.perp().scale(self.w),
+        }
     }
     /// Power pairing `m . f`.
     #[inline(always)]
@@ -161,11 +186,17 @@ impl<T: Scalar> Motion<T> {
 impl<T: Scalar> Force<T> {
     #[inline(always)]
     pub fn zero() -> Self {
-        Self { n: T::zero(), f: Vec2::zero() }
+        Self {
+            n: T::zero(),
+            f: Vec2::zero(),
+        }
     }
     #[inline(always)]
     pub fn add(self, o: Self) -> Self {
-        Self { n: self.n + o.n, f: self.f.add(o.f) }
+        Self {
+            n: self.n + o.n,
+            f: self.f.add(o.f),
+        }
     }
     /// A pure force `f` acting at world point `r`.
     #[inline(always)]
@@ -185,17 +216,29 @@ pub struct Inertia<T> {
 
 impl<T: Scalar> Inertia<T> {
     pub fn zero() -> Self {
-        Self { m: T::zero(), h: Vec2::zero(), io: T::zero() }
+        Self {
+            m: T::zero(),
+            h: Vec2::zero(),
+            io: T::zero(),
+        }
     }
     /// A body of mass `m` and centroidal inertia `ic` with its centre of mass at world `c`.
     #[inline(always)]
     pub fn from_com(m: f64, ic: f64, c: Vec2<T>) -> Self {
         let mt = T::c(m);
-        Self { m: mt, h: c.scale(mt), io: T::c(ic) + mt * c.dot(c) }
+        Self {
+            m: mt,
+            h: c.scale(mt),
+            io: T::c(ic) + mt * c.dot(c),
+        }
     }
     #[inline(always)]
     pub fn add(self, o: Self) -> Self {
-        Self { m: self.m + o.m, h: self.h.add(o.h), io: self.io + o.io }
+        Self {
+            m: self.m + o.m,
+            h: self.h.add(o.h),
+            io: self.io + o.io,
+        }
     }
     /// The momentum-like product `I m`.
     #[inline(always)]

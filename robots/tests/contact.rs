@@ -32,7 +32,13 @@ fn normal_jacobian_is_the_gradient_of_phi_for_every_contact_of_every_model() {
                     let mut qm = q.clone();
                     qm[k] -= e;
                     let fd = (phi(&model, &qp, c) - phi(&model, &qm, c)) / (2.0 * e);
-                    assert!((jn[k] - fd).abs() < 1e-6, "{} contact {}: Jn[{k}] = {} vs dphi/dq = {fd} at {q:?}", model.name, model.contacts[c].name, jn[k]);
+                    assert!(
+                        (jn[k] - fd).abs() < 1e-6,
+                        "{} contact {}: Jn[{k}] = {} vs dphi/dq = {fd} at {q:?}",
+                        model.name,
+                        model.contacts[c].name,
+                        jn[k]
+                    );
                 }
             }
         }
@@ -74,7 +80,13 @@ fn tangent_jacobian_gives_the_relative_sliding_velocity_of_the_material_points()
                 let qp: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a + e * b).collect();
                 let qm: Vec<f64> = q.iter().zip(&v).map(|(a, b)| a - e * b).collect();
                 let vel = rel(&qp).sub(rel(&qm)).scale(1.0 / (2.0 * e));
-                assert!((psi - vel.dot(f.tangent)).abs() < 1e-6, "{} {}: psi {psi} vs {}", model.name, model.contacts[c].name, vel.dot(f.tangent));
+                assert!(
+                    (psi - vel.dot(f.tangent)).abs() < 1e-6,
+                    "{} {}: psi {psi} vs {}",
+                    model.name,
+                    model.contacts[c].name,
+                    vel.dot(f.tangent)
+                );
             }
         }
     }
@@ -116,20 +128,44 @@ fn brute_force_ellipse(a: f64, b: f64, p: [f64; 2]) -> f64 {
 #[test]
 fn point_ellipse_distance_matches_brute_force_inside_and_out() {
     let mut rng = Rng::new(13);
-    for &(a, b) in &[(0.12, 0.06), (0.06, 0.12), (1.0, 1.0), (2.0, 0.05), (0.3, 0.29)] {
+    for &(a, b) in &[
+        (0.12, 0.06),
+        (0.06, 0.12),
+        (1.0, 1.0),
+        (2.0, 0.05),
+        (0.3, 0.29),
+    ] {
         for _ in 0..200 {
-            let p = [rng.uniform(-2.0 * a, 2.0 * a), rng.uniform(-2.0 * b, 2.0 * b)];
+            let p = [
+                rng.uniform(-2.0 * a, 2.0 * a),
+                rng.uniform(-2.0 * b, 2.0 * b),
+            ];
             let (d, c, nrm) = ellipse_signed_distance(a, b, Vec2::new(p[0], p[1]));
             let bf = brute_force_ellipse(a, b, p);
-            assert!((d - bf).abs() < 1e-9 * (1.0 + a), "ellipse {a}x{b} at {p:?}: {d} vs brute force {bf}");
-            assert!(((c.x / a).powi(2) + (c.z / b).powi(2) - 1.0).abs() < 1e-12, "closest point off the ellipse");
+            assert!(
+                (d - bf).abs() < 1e-9 * (1.0 + a),
+                "ellipse {a}x{b} at {p:?}: {d} vs brute force {bf}"
+            );
+            assert!(
+                ((c.x / a).powi(2) + (c.z / b).powi(2) - 1.0).abs() < 1e-12,
+                "closest point off the ellipse"
+            );
             assert!((nrm.norm() - 1.0).abs() < 1e-12);
         }
         // Points on the axes and at the centre, the degenerate cases of the iteration.
-        for p in [[0.0, 0.0], [0.5 * a, 0.0], [0.0, 0.5 * b], [3.0 * a, 0.0], [0.0, -3.0 * b]] {
+        for p in [
+            [0.0, 0.0],
+            [0.5 * a, 0.0],
+            [0.0, 0.5 * b],
+            [3.0 * a, 0.0],
+            [0.0, -3.0 * b],
+        ] {
             let (d, _, _) = ellipse_signed_distance(a, b, Vec2::new(p[0], p[1]));
             let bf = brute_force_ellipse(a, b, p);
-            assert!((d - bf).abs() < 1e-9, "ellipse {a}x{b} at {p:?}: {d} vs {bf}");
+            assert!(
+                (d - bf).abs() < 1e-9,
+                "ellipse {a}x{b} at {p:?}: {d} vs {bf}"
+            );
         }
     }
 }
@@ -144,24 +180,41 @@ fn ellipse_distance_has_exact_first_and_second_derivatives() {
         if p[0].abs() < 1e-3 || p[1].abs() < 1e-3 {
             continue;
         }
-        let pd = Vec2::new(D2::from_re(p[0]).derivative(0), D2::from_re(p[1]).derivative(1));
+        let pd = Vec2::new(
+            D2::from_re(p[0]).derivative(0),
+            D2::from_re(p[1]).derivative(1),
+        );
         let (d, _, _) = ellipse_signed_distance(a, b, pd);
-        let g = d.v1.unwrap_generic(nalgebra::Const::<1>, nalgebra::Const::<2>);
-        let h = d.v2.unwrap_generic(nalgebra::Const::<2>, nalgebra::Const::<2>);
+        let g =
+            d.v1.unwrap_generic(nalgebra::Const::<1>, nalgebra::Const::<2>);
+        let h =
+            d.v2.unwrap_generic(nalgebra::Const::<2>, nalgebra::Const::<2>);
         let f = |x: f64, z: f64| ellipse_signed_distance(a, b, Vec2::new(x, z)).0;
         let e = 1e-5;
         let gx = (f(p[0] + e, p[1]) - f(p[0] - e, p[1])) / (2.0 * e);
         let gz = (f(p[0], p[1] + e) - f(p[0], p[1] - e)) / (2.0 * e);
-        assert!((g[0] - gx).abs() < 1e-7 && (g[1] - gz).abs() < 1e-7, "gradient {g:?} vs ({gx}, {gz})");
+        assert!(
+            (g[0] - gx).abs() < 1e-7 && (g[1] - gz).abs() < 1e-7,
+            "gradient {g:?} vs ({gx}, {gz})"
+        );
         let grad = |x: f64, z: f64| {
             let pd = Vec2::new(D2::from_re(x).derivative(0), D2::from_re(z).derivative(1));
-            ellipse_signed_distance(a, b, pd).0.v1.unwrap_generic(nalgebra::Const::<1>, nalgebra::Const::<2>)
+            ellipse_signed_distance(a, b, pd)
+                .0
+                .v1
+                .unwrap_generic(nalgebra::Const::<1>, nalgebra::Const::<2>)
         };
         let hx = (grad(p[0] + e, p[1]) - grad(p[0] - e, p[1])) / (2.0 * e);
         let hz = (grad(p[0], p[1] + e) - grad(p[0], p[1] - e)) / (2.0 * e);
         for k in 0..2 {
-            assert!((h[(0, k)] - hx[k]).abs() < 1e-4 * (1.0 + hx[k].abs()), "Hessian row x {h:?} vs {hx:?} at {p:?}");
-            assert!((h[(1, k)] - hz[k]).abs() < 1e-4 * (1.0 + hz[k].abs()), "Hessian row z {h:?} vs {hz:?} at {p:?}");
+            assert!(
+                (h[(0, k)] - hx[k]).abs() < 1e-4 * (1.0 + hx[k].abs()),
+                "Hessian row x {h:?} vs {hx:?} at {p:?}"
+            );
+            assert!(
+                (h[(1, k)] - hz[k]).abs() < 1e-4 * (1.0 + hz[k].abs()),
+                "Hessian row z {h:?} vs {hz:?} at {p:?}"
+            );
         }
     }
 }
@@ -169,9 +222,21 @@ fn ellipse_distance_has_exact_first_and_second_derivatives() {
 #[test]
 fn terrain_profile_distance_matches_brute_force_over_steps_and_gaps() {
     // A 20 cm step up, then a gap 0.3 m wide and 0.5 m deep.
-    let t = Terrain::Profile { points: vec![[0.0, 0.0], [0.0, 0.2], [1.0, 0.2], [1.0, -0.3], [1.3, -0.3], [1.3, 0.2], [3.0, 0.2]] };
+    let t = Terrain::Profile {
+        points: vec![
+            [0.0, 0.0],
+            [0.0, 0.2],
+            [1.0, 0.2],
+            [1.0, -0.3],
+            [1.3, -0.3],
+            [1.3, 0.2],
+            [3.0, 0.2],
+        ],
+    };
     let segs: Vec<([f64; 2], [f64; 2])> = {
-        let Terrain::Profile { points } = &t else { unreachable!() };
+        let Terrain::Profile { points } = &t else {
+            unreachable!()
+        };
         let mut s = vec![([-10.0, 0.0], points[0])];
         s.extend(points.windows(2).map(|w| (w[0], w[1])));
         s.push((points[points.len() - 1], [10.0, 0.2]));
@@ -192,7 +257,10 @@ fn terrain_profile_distance_matches_brute_force_over_steps_and_gaps() {
         let above = p[1] >= t.height(p[0]);
         let (d, _, _) = t.signed_distance(Vec2::new(p[0], p[1]));
         let expect = if above { brute } else { -brute };
-        assert!((d - expect).abs() < 1e-12, "terrain at {p:?}: {d} vs {expect}");
+        assert!(
+            (d - expect).abs() < 1e-12,
+            "terrain at {p:?}: {d} vs {expect}"
+        );
     }
     assert_eq!(t.height(0.5), 0.2);
     assert_eq!(t.height(1.1), -0.3);
@@ -209,9 +277,17 @@ fn joint_limit_distances_are_positive_inside_the_range() {
     let mut phi = vec![0.0; model.n_limits()];
     model.limit_distances(&q, &mut phi);
     for (k, l) in model.limits.iter().enumerate() {
-        assert!(phi[k] >= 0.0, "limit {k} of joint {} violated at home", model.joints[l.joint].name);
+        assert!(
+            phi[k] >= 0.0,
+            "limit {k} of joint {} violated at home",
+            model.joints[l.joint].name
+        );
         if l.joint == knee {
-            let expect = if l.side == robots::LimitSide::Upper { 0.5 } else { -0.5 + std::f64::consts::PI };
+            let expect = if l.side == robots::LimitSide::Upper {
+                0.5
+            } else {
+                -0.5 + std::f64::consts::PI
+            };
             assert!((phi[k] - expect).abs() < 1e-6, "knee limit phi {}", phi[k]);
         }
     }
@@ -247,7 +323,8 @@ rest = 0.4
 stiffness = [30.0]
 clutch = "knee_clutch"
 "#;
-    robots::load_model_from_strings(toml, "springy.toml", urdf, "springy.urdf").expect("spring model loads")
+    robots::load_model_from_strings(toml, "springy.toml", urdf, "springy.urdf")
+        .expect("spring model loads")
 }
 
 #[test]
@@ -282,7 +359,12 @@ fn spring_tendon_and_clutch_forces_are_minus_the_gradient_of_their_energy() {
         let mut th = vec![0.0; 2];
         model.add_passive_forces(&ws, &q, &[0.0, 0.0], &[0.5], &mut th);
         for k in 0..2 {
-            assert_close(th[k], 0.5 * (t0[k] + t1[k]), 1e-12, "clutch engagement is linear");
+            assert_close(
+                th[k],
+                0.5 * (t0[k] + t1[k]),
+                1e-12,
+                "clutch engagement is linear",
+            );
         }
     }
 }
@@ -292,7 +374,11 @@ fn tendons_only_pull() {
     let model = spring_model();
     // Find a configuration where the cable is slack and one where it is taut.
     let mut ws = Workspace::<f64>::new(&model);
-    let cable = model.elements.iter().position(|e| e.name == "cable").unwrap();
+    let cable = model
+        .elements
+        .iter()
+        .position(|e| e.name == "cable")
+        .unwrap();
     let mut found = (false, false);
     let mut rng = Rng::new(17);
     for _ in 0..500 {
@@ -307,11 +393,17 @@ fn tendons_only_pull() {
         let mut tau = vec![0.0; 2];
         only_cable.add_passive_forces(&ws, &q, &[0.0, 0.0], &[0.0], &mut tau);
         if l < 0.5 {
-            assert!(tau.iter().all(|t| *t == 0.0), "slack tendon pushes: {tau:?}");
+            assert!(
+                tau.iter().all(|t| *t == 0.0),
+                "slack tendon pushes: {tau:?}"
+            );
             found.0 = true;
         } else {
             found.1 = true;
         }
     }
-    assert!(found.0 && found.1, "sampled both slack and taut configurations");
+    assert!(
+        found.0 && found.1,
+        "sampled both slack and taut configurations"
+    );
 }

@@ -35,7 +35,15 @@ fn h_from_jacobians(model: &Model, q: &[f64]) -> DMatrix<f64> {
     for (i, b) in model.bodies.iter().enumerate() {
         let c = ws.point(Some(i), b.com);
         ws.point_jacobian(model, Some(i), c, &mut jac);
-        let jw: Vec<f64> = (0..n).map(|j| if model.is_ancestor(j, i) { ws.s[j].w } else { 0.0 }).collect();
+        let jw: Vec<f64> = (0..n)
+            .map(|j| {
+                if model.is_ancestor(j, i) {
+                    ws.s[j].w
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         for r in 0..n {
             for s in 0..n {
                 h[(r, s)] += b.mass * jac[r].dot(jac[s]) + b.inertia * jw[r] * jw[s];
@@ -56,11 +64,20 @@ fn mass_matrix_is_symmetric_positive_definite_and_matches_body_jacobians() {
             for r in 0..model.dof() {
                 for s in 0..model.dof() {
                     assert_eq!(h[(r, s)], h[(s, r)], "{}: H not symmetric", model.name);
-                    assert_close(h[(r, s)], h2[(r, s)], 1e-12, &format!("{} H[{r},{s}]", model.name));
+                    assert_close(
+                        h[(r, s)],
+                        h2[(r, s)],
+                        1e-12,
+                        &format!("{} H[{r},{s}]", model.name),
+                    );
                 }
             }
             let eig = h.clone().symmetric_eigen();
-            assert!(eig.eigenvalues.min() > 0.0, "{}: H not positive definite at {q:?}", model.name);
+            assert!(
+                eig.eigenvalues.min() > 0.0,
+                "{}: H not positive definite at {q:?}",
+                model.name
+            );
         }
     }
 }
@@ -70,7 +87,9 @@ fn dh_dq(model: &Model, q: &[f64]) -> Vec<DMatrix<f64>> {
     let n = model.dof();
     (0..n)
         .map(|k| {
-            let qd: Vec<num_dual::Dual64> = (0..n).map(|i| num_dual::Dual64::new(q[i], if i == k { 1.0 } else { 0.0 })).collect();
+            let qd: Vec<num_dual::Dual64> = (0..n)
+                .map(|i| num_dual::Dual64::new(q[i], if i == k { 1.0 } else { 0.0 }))
+                .collect();
             h_of(model, &qd).map(|x| x.eps)
         })
         .collect()
@@ -89,7 +108,9 @@ fn bias_equals_christoffel_terms_plus_gravity_gradient() {
             let dh = dh_dq(&model, &q);
             let g: Vec<f64> = (0..n)
                 .map(|k| {
-                    let qd: Vec<num_dual::Dual64> = (0..n).map(|i| num_dual::Dual64::new(q[i], if i == k { 1.0 } else { 0.0 })).collect();
+                    let qd: Vec<num_dual::Dual64> = (0..n)
+                        .map(|i| num_dual::Dual64::new(q[i], if i == k { 1.0 } else { 0.0 }))
+                        .collect();
                     let mut ws = Workspace::new(&model);
                     ws.update(&model, &qd);
                     potential_energy(&model, &ws).eps
@@ -119,10 +140,13 @@ fn skew_symmetry_of_hdot_minus_two_c() {
         for _ in 0..10 {
             let q = random_q(&model, &mut rng);
             let v = rng.vec(n, -2.0, 2.0);
-            let qd: Vec<num_dual::Dual64> = (0..n).map(|i| num_dual::Dual64::new(q[i], v[i])).collect();
+            let qd: Vec<num_dual::Dual64> =
+                (0..n).map(|i| num_dual::Dual64::new(q[i], v[i])).collect();
             let hdot = h_of(&model, &qd).map(|x| x.eps);
             let c = bias_of(&model, &q, &v);
-            let lhs = (0..n).map(|i| (0..n).map(|j| v[i] * hdot[(i, j)] * v[j]).sum::<f64>()).sum::<f64>();
+            let lhs = (0..n)
+                .map(|i| (0..n).map(|j| v[i] * hdot[(i, j)] * v[j]).sum::<f64>())
+                .sum::<f64>();
             let rhs = 2.0 * (0..n).map(|i| v[i] * c[i]).sum::<f64>();
             assert_close(lhs, rhs, 1e-10, &format!("{} skew symmetry", model.name));
         }
@@ -147,7 +171,12 @@ fn inverse_dynamics_is_h_times_a_plus_bias_and_kinetic_energy_is_quadratic_form(
         let mut quad = 0.0;
         for i in 0..n {
             let ha: f64 = (0..n).map(|j| h[(i, j)] * a[j]).sum();
-            assert_close(tau[i], ha + b[i], 1e-11, &format!("{} tau[{i}]", model.name));
+            assert_close(
+                tau[i],
+                ha + b[i],
+                1e-11,
+                &format!("{} tau[{i}]", model.name),
+            );
             quad += 0.5 * v[i] * (0..n).map(|j| h[(i, j)] * v[j]).sum::<f64>();
         }
         assert_close(ke, quad, 1e-12, &format!("{} kinetic energy", model.name));
@@ -164,7 +193,13 @@ fn double_pendulum(m1: f64, m2: f64, l1: f64, l2: f64) -> Model {
   <link name="b"><inertial><origin xyz="0 0 -{l2}"/><mass value="{m2}"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
 </robot>"#
     );
-    robots::load_model_from_strings("urdf = \"dp.urdf\"\nbase = \"fixed\"\n", "dp.toml", &urdf, "dp.urdf").expect("double pendulum loads")
+    robots::load_model_from_strings(
+        "urdf = \"dp.urdf\"\nbase = \"fixed\"\n",
+        "dp.toml",
+        &urdf,
+        "dp.urdf",
+    )
+    .expect("double pendulum loads")
 }
 
 #[test]
@@ -200,7 +235,13 @@ fn hopper_and_bricks_match_the_benchmark_equations() {
     let (mb, mf, ib, il, g) = (1.0, 0.1, 0.05, 0.05, 9.81);
     let mut rng = Rng::new(6);
     for _ in 0..20 {
-        let q = vec![rng.uniform(-1.0, 1.0), rng.uniform(0.2, 1.0), rng.uniform(-0.5, 0.5), rng.uniform(-1.0, 1.0), rng.uniform(0.3, 0.7)];
+        let q = vec![
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(0.2, 1.0),
+            rng.uniform(-0.5, 0.5),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(0.3, 0.7),
+        ];
         let v = rng.vec(5, -2.0, 2.0);
         let (s, c, r) = (q[3].sin(), q[3].cos(), q[4]);
         let m = [
@@ -219,7 +260,13 @@ fn hopper_and_bricks_match_the_benchmark_equations() {
         let (td, rd) = (v[3], v[4]);
         let ax = 2.0 * rd * td * c - r * td * td * s;
         let az = 2.0 * rd * td * s + r * td * td * c;
-        let cg = [mf * ax, mf * az + (mb + mf) * g, 0.0, mf * (r * c * ax + r * s * az) + mf * g * r * s, mf * (s * ax - c * az) - mf * g * c];
+        let cg = [
+            mf * ax,
+            mf * az + (mb + mf) * g,
+            0.0,
+            mf * (r * c * ax + r * s * az) + mf * g * r * s,
+            mf * (s * ax - c * az) - mf * g * c,
+        ];
         let b = bias_of(&hopper, &q, &v);
         for i in 0..5 {
             assert_close(b[i], cg[i], 1e-12, &format!("hopper CG[{i}]"));
@@ -234,24 +281,39 @@ fn hopper_and_bricks_match_the_benchmark_equations() {
             assert_close(jn[i], jn_ref[i], 1e-13, "hopper Jn");
             assert_close(jt[i], jt_ref[i], 1e-13, "hopper Jt");
         }
-        assert_eq!(hopper.input_matrix(), DMatrix::from_row_slice(5, 2, &[0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 1.0]));
+        assert_eq!(
+            hopper.input_matrix(),
+            DMatrix::from_row_slice(5, 2, &[0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 1.0])
+        );
     }
     let brick = robots::builtin("brick").unwrap();
     for _ in 0..20 {
-        let q = vec![rng.uniform(-1.0, 1.0), rng.uniform(0.0, 1.0), rng.uniform(-3.0, 3.0)];
+        let q = vec![
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(0.0, 1.0),
+            rng.uniform(-3.0, 3.0),
+        ];
         let h = h_of(&brick, &q);
         let i_ref = (0.4f64.powi(2) + 0.2f64.powi(2)) / 12.0;
         let expect = DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 1.0, i_ref]));
         assert!((h - expect).abs().max() < 1e-12, "brick M");
         let b = bias_of(&brick, &q, &rng.vec(3, -2.0, 2.0));
-        assert!((b[0]).abs() < 1e-12 && (b[1] - 9.81).abs() < 1e-12 && b[2].abs() < 1e-12, "brick CG {b:?}");
+        assert!(
+            (b[0]).abs() < 1e-12 && (b[1] - 9.81).abs() < 1e-12 && b[2].abs() < 1e-12,
+            "brick CG {b:?}"
+        );
         let mut ws = Workspace::<f64>::new(&brick);
         ws.update(&brick, &q);
         let th = q[2];
         for (k, p) in [[-0.2, -0.1], [0.2, -0.1]].iter().enumerate() {
             let (mut jn, mut jt) = (vec![0.0; 3], vec![0.0; 3]);
             let f = brick.contact_jacobians(&ws, k, &mut jn, &mut jt);
-            assert_close(f.phi, q[1] + p[0] * th.sin() + p[1] * th.cos(), 1e-13, "brick phi");
+            assert_close(
+                f.phi,
+                q[1] + p[0] * th.sin() + p[1] * th.cos(),
+                1e-13,
+                "brick phi",
+            );
             let jn_ref = [0.0, 1.0, p[0] * th.cos() - p[1] * th.sin()];
             let jt_ref = [1.0, 0.0, -p[0] * th.sin() - p[1] * th.cos()];
             for i in 0..3 {
@@ -267,17 +329,24 @@ fn rk4_energy_drift(model: &Model, q0: Vec<f64>, v0: Vec<f64>, h: f64, steps: us
     let mut ws = Workspace::<f64>::new(model);
     let energy = |q: &[f64], v: &[f64], ws: &mut Workspace<f64>| {
         ws.update(model, q);
-        kinetic_energy(model, ws, v) + potential_energy(model, ws) + model.elastic_energy(ws, q, &[])
+        kinetic_energy(model, ws, v)
+            + potential_energy(model, ws)
+            + model.elastic_energy(ws, q, &[])
     };
     let f = |q: &[f64], v: &[f64], ws: &mut Workspace<f64>| -> (Vec<f64>, Vec<f64>) {
         ws.update(model, q);
         let mut tau = vec![0.0; n];
         model.add_passive_forces(ws, q, v, &[], &mut tau);
-        (v.to_vec(), robots::dynamics::forward_dynamics(model, ws, v, &tau).expect("H positive definite"))
+        (
+            v.to_vec(),
+            robots::dynamics::forward_dynamics(model, ws, v, &tau).expect("H positive definite"),
+        )
     };
     let (mut q, mut v) = (q0, v0);
     let e0 = energy(&q, &v, &mut ws);
-    let axpy = |x: &[f64], a: f64, d: &[f64]| -> Vec<f64> { x.iter().zip(d).map(|(x, d)| x + a * d).collect() };
+    let axpy = |x: &[f64], a: f64, d: &[f64]| -> Vec<f64> {
+        x.iter().zip(d).map(|(x, d)| x + a * d).collect()
+    };
     let mut worst: f64 = 0.0;
     for _ in 0..steps {
         let (k1q, k1v) = f(&q, &v, &mut ws);
@@ -302,7 +371,10 @@ fn passive_frictionless_models_conserve_energy() {
         let q = random_q(&model, &mut rng);
         let v = rng.vec(model.dof(), -1.0, 1.0);
         let drift = rk4_energy_drift(&model, q, v, 1e-3, 1000);
-        assert!(drift < 1e-7, "{name}: relative energy drift {drift:e} over 1 s");
+        assert!(
+            drift < 1e-7,
+            "{name}: relative energy drift {drift:e} over 1 s"
+        );
     }
     let dp = double_pendulum(1.0, 1.0, 1.0, 1.0);
     let drift = rk4_energy_drift(&dp, vec![2.0, -1.0], vec![0.0, 0.0], 1e-3, 2000);
@@ -317,8 +389,11 @@ fn dual_number_jacobian_of_the_bias_matches_central_differences() {
         let q = random_q(&model, &mut rng);
         let v = rng.vec(n, -1.0, 1.0);
         for k in 0..n {
-            let qd: Vec<num_dual::Dual64> = (0..n).map(|i| num_dual::Dual64::new(q[i], if i == k { 1.0 } else { 0.0 })).collect();
-            let vd: Vec<num_dual::Dual64> = v.iter().map(|&x| num_dual::Dual64::from_re(x)).collect();
+            let qd: Vec<num_dual::Dual64> = (0..n)
+                .map(|i| num_dual::Dual64::new(q[i], if i == k { 1.0 } else { 0.0 }))
+                .collect();
+            let vd: Vec<num_dual::Dual64> =
+                v.iter().map(|&x| num_dual::Dual64::from_re(x)).collect();
             let mut ws = Workspace::new(&model);
             ws.update(&model, &qd);
             let mut b = vec![num_dual::Dual64::from_re(0.0); n];
@@ -331,7 +406,12 @@ fn dual_number_jacobian_of_the_bias_matches_central_differences() {
             let (bp, bm) = (bias_of(&model, &qp, &v), bias_of(&model, &qm, &v));
             for i in 0..n {
                 let fd = (bp[i] - bm[i]) / (2.0 * e);
-                assert!((b[i].eps - fd).abs() <= 1e-6 * (1.0 + fd.abs()), "{}: d bias[{i}]/dq[{k}] = {} vs {fd}", model.name, b[i].eps);
+                assert!(
+                    (b[i].eps - fd).abs() <= 1e-6 * (1.0 + fd.abs()),
+                    "{}: d bias[{i}]/dq[{k}] = {} vs {fd}",
+                    model.name,
+                    b[i].eps
+                );
             }
         }
     }
@@ -356,12 +436,16 @@ fn second_derivatives_of_kinetic_energy_match_differences_of_exact_gradients() {
         let mut ws = Workspace::new(&model);
         ws.update(&model, &qd);
         let t = kinetic_energy(&model, &mut ws, &vd);
-        let hess = t.v2.unwrap_generic(nalgebra::Const::<9>, nalgebra::Const::<9>);
+        let hess =
+            t.v2.unwrap_generic(nalgebra::Const::<9>, nalgebra::Const::<9>);
         let grad = |qq: &[f64]| -> Vec<f64> {
             (0..n)
                 .map(|k| {
-                    let qd: Vec<num_dual::Dual64> = (0..n).map(|i| num_dual::Dual64::new(qq[i], if i == k { 1.0 } else { 0.0 })).collect();
-                    let vd: Vec<num_dual::Dual64> = v.iter().map(|&x| num_dual::Dual64::from_re(x)).collect();
+                    let qd: Vec<num_dual::Dual64> = (0..n)
+                        .map(|i| num_dual::Dual64::new(qq[i], if i == k { 1.0 } else { 0.0 }))
+                        .collect();
+                    let vd: Vec<num_dual::Dual64> =
+                        v.iter().map(|&x| num_dual::Dual64::from_re(x)).collect();
                     let mut ws = Workspace::new(&model);
                     ws.update(&model, &qd);
                     kinetic_energy(&model, &mut ws, &vd).eps
@@ -377,7 +461,12 @@ fn second_derivatives_of_kinetic_energy_match_differences_of_exact_gradients() {
             let (gp, gm) = (grad(&qp), grad(&qm));
             for i in 0..n {
                 let fd = (gp[i] - gm[i]) / (2.0 * e);
-                assert!((hess[(i, k)] - fd).abs() <= 1e-6 * (1.0 + fd.abs()), "{}: d2T/dq{i}dq{k} = {} vs {fd}", model.name, hess[(i, k)]);
+                assert!(
+                    (hess[(i, k)] - fd).abs() <= 1e-6 * (1.0 + fd.abs()),
+                    "{}: d2T/dq{i}dq{k} = {} vs {fd}",
+                    model.name,
+                    hess[(i, k)]
+                );
             }
         }
     }

@@ -16,18 +16,29 @@ fn every_shipped_model_loads_with_the_papers_counts() {
     ];
     for (name, dof, nu, nc) in expect {
         let m = robots::builtin(name).unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!((m.dof(), m.n_inputs(), m.n_contacts()), (dof, nu, nc), "{name}");
+        assert_eq!(
+            (m.dof(), m.n_inputs(), m.n_contacts()),
+            (dof, nu, nc),
+            "{name}"
+        );
     }
     let f = robots::builtin("flamingo").unwrap();
     assert!((f.total_mass() - (12.0 + 2.0 * (0.4598 + 0.306 + 0.3466))).abs() < 1e-12);
-    assert_eq!(&f.coordinates()[..4], &["base_x", "base_z", "base_pitch", "left_hip"]);
+    assert_eq!(
+        &f.coordinates()[..4],
+        &["base_x", "base_z", "base_pitch", "left_hip"]
+    );
     // Standing on flat ground at the IHMC standing height, the soles touch the ground.
     let mut q = f.home();
     q[1] = 0.42 + 0.42 + 0.04;
     let mut ws = robots::Workspace::<f64>::new(&f);
     ws.update(&f, &q);
     for c in 0..4 {
-        assert!(f.contact_frame(&ws, c).phi.abs() < 1e-12, "{} not on the ground", f.contacts[c].name);
+        assert!(
+            f.contact_frame(&ws, c).phi.abs() < 1e-12,
+            "{} not on the ground",
+            f.contacts[c].name
+        );
     }
 }
 
@@ -35,7 +46,8 @@ fn every_shipped_model_loads_with_the_papers_counts() {
 fn the_shipped_files_load_from_disk_too() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models");
     for name in robots::builtin::builtin_names() {
-        let m = robots::load_model(&dir.join(name).join(format!("{name}.toml"))).unwrap_or_else(|e| panic!("{e}"));
+        let m = robots::load_model(&dir.join(name).join(format!("{name}.toml")))
+            .unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(m.name, name);
     }
 }
@@ -68,16 +80,49 @@ fn a_good_model_loads() {
 #[test]
 fn malformed_urdf_elements_are_named_in_the_error() {
     let cases: Vec<(String, &str)> = vec![
-        (GOOD_URDF.replace("</robot>", "<link name=\"arm\"/></robot>"), "link 'arm' is defined more than once"),
-        (GOOD_URDF.replace("<child link=\"arm\"/>", "<child link=\"hand\"/>"), "link 'hand', which does not exist"),
-        (GOOD_URDF.replace("<axis xyz=\"0 -1 0\"/>", "<axis xyz=\"0 0 1\"/>"), "joint 'j' is not planar"),
-        (GOOD_URDF.replace("<origin xyz=\"0 0 0\"/><axis", "<origin xyz=\"0 0 0\" rpy=\"0.3 0 0\"/><axis"), "joint 'j' is not planar"),
-        (GOOD_URDF.replace("<mass value=\"1\"/>", "<mass value=\"-1\"/>"), "link 'arm': mass -1 is not positive"),
-        (GOOD_URDF.replace("iyy=\"0.05\"", "iyy=\"-0.05\""), "link 'arm': pitch inertia iyy = -0.05 is not positive"),
-        (GOOD_URDF.replace("<mass value=\"1\"/>", "<mass value=\"NaN\"/>"), "link 'arm': mass is not a finite number"),
-        (GOOD_URDF.replace("lower=\"-1\"", "lower=\"2\""), "joint 'j': limit lower = 2 exceeds upper = 1"),
-        (GOOD_URDF.replace("type=\"revolute\"", "type=\"spherical\""), "joint 'j' is not planar"),
-        ("<robot name=\"r\"><link name=\"a\"/>".to_string(), "malformed URDF"),
+        (
+            GOOD_URDF.replace("</robot>", "<link name=\"arm\"/></robot>"),
+            "link 'arm' is defined more than once",
+        ),
+        (
+            GOOD_URDF.replace("<child link=\"arm\"/>", "<child link=\"hand\"/>"),
+            "link 'hand', which does not exist",
+        ),
+        (
+            GOOD_URDF.replace("<axis xyz=\"0 -1 0\"/>", "<axis xyz=\"0 0 1\"/>"),
+            "joint 'j' is not planar",
+        ),
+        (
+            GOOD_URDF.replace(
+                "<origin xyz=\"0 0 0\"/><axis",
+                "<origin xyz=\"0 0 0\" rpy=\"0.3 0 0\"/><axis",
+            ),
+            "joint 'j' is not planar",
+        ),
+        (
+            GOOD_URDF.replace("<mass value=\"1\"/>", "<mass value=\"-1\"/>"),
+            "link 'arm': mass -1 is not positive",
+        ),
+        (
+            GOOD_URDF.replace("iyy=\"0.05\"", "iyy=\"-0.05\""),
+            "link 'arm': pitch inertia iyy = -0.05 is not positive",
+        ),
+        (
+            GOOD_URDF.replace("<mass value=\"1\"/>", "<mass value=\"NaN\"/>"),
+            "link 'arm': mass is not a finite number",
+        ),
+        (
+            GOOD_URDF.replace("lower=\"-1\"", "lower=\"2\""),
+            "joint 'j': limit lower = 2 exceeds upper = 1",
+        ),
+        (
+            GOOD_URDF.replace("type=\"revolute\"", "type=\"spherical\""),
+            "joint 'j' is not planar",
+        ),
+        (
+            "<robot name=\"r\"><link name=\"a\"/>".to_string(),
+            "malformed URDF",
+        ),
         (
             r#"<robot name="r"><link name="a"/><link name="b"/>
             <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
@@ -96,28 +141,61 @@ fn malformed_urdf_elements_are_named_in_the_error() {
     for (urdf, want) in cases {
         let e = err(GOOD_TOML, &urdf);
         assert!(e.contains(want), "error '{e}' does not say '{want}'");
-        assert!(e.starts_with("r.urdf") || e.starts_with("r.toml"), "error '{e}' does not name the file");
+        assert!(
+            e.starts_with("r.urdf") || e.starts_with("r.toml"),
+            "error '{e}' does not name the file"
+        );
     }
 }
 
 #[test]
 fn malformed_companion_files_are_named_in_the_error() {
     let cases: Vec<(String, &str)> = vec![
-        (GOOD_TOML.replace("link = \"arm\"", "link = \"leg\""), "contact 'tip': unknown link 'leg'"),
-        (GOOD_TOML.replace("mu = 0.5", "mu = -0.5"), "contact 'tip': mu = -0.5 is negative"),
-        (GOOD_TOML.replace("mu = 0.5", "mu = nan"), "contact 'tip': mu is not a finite number"),
-        (GOOD_TOML.replace("mu = 0.5", "mu = 0.5\nfriction = 2"), "unknown field `friction`"),
-        (GOOD_TOML.replace("base = \"planar\"", "base = \"floating\""), "base: 'floating' is neither"),
-        (GOOD_TOML.replace("type = \"ground\"", "type = \"lava\""), "surface type 'lava'"),
-        (format!("{GOOD_TOML}[[actuator]]\nname = \"m\"\njoint = \"elbow\"\n"), "actuator 'm': unknown joint 'elbow'"),
-        (format!("{GOOD_TOML}[[element]]\nname = \"s\"\njoint = \"j\"\ndamping = -1\n"), "element 's': damping -1 is negative"),
-        (format!("{GOOD_TOML}[terrain]\ntype = \"profile\"\npoints = [[1, 0], [0, 0]]\n"), "terrain: points[1] has x = 0"),
+        (
+            GOOD_TOML.replace("link = \"arm\"", "link = \"leg\""),
+            "contact 'tip': unknown link 'leg'",
+        ),
+        (
+            GOOD_TOML.replace("mu = 0.5", "mu = -0.5"),
+            "contact 'tip': mu = -0.5 is negative",
+        ),
+        (
+            GOOD_TOML.replace("mu = 0.5", "mu = nan"),
+            "contact 'tip': mu is not a finite number",
+        ),
+        (
+            GOOD_TOML.replace("mu = 0.5", "mu = 0.5\nfriction = 2"),
+            "unknown field `friction`",
+        ),
+        (
+            GOOD_TOML.replace("base = \"planar\"", "base = \"floating\""),
+            "base: 'floating' is neither",
+        ),
+        (
+            GOOD_TOML.replace("type = \"ground\"", "type = \"lava\""),
+            "surface type 'lava'",
+        ),
+        (
+            format!("{GOOD_TOML}[[actuator]]\nname = \"m\"\njoint = \"elbow\"\n"),
+            "actuator 'm': unknown joint 'elbow'",
+        ),
+        (
+            format!("{GOOD_TOML}[[element]]\nname = \"s\"\njoint = \"j\"\ndamping = -1\n"),
+            "element 's': damping -1 is negative",
+        ),
+        (
+            format!("{GOOD_TOML}[terrain]\ntype = \"profile\"\npoints = [[1, 0], [0, 0]]\n"),
+            "terrain: points[1] has x = 0",
+        ),
         ("urdf = 3".to_string(), "malformed companion file"),
     ];
     for (toml, want) in cases {
         let e = err(&toml, GOOD_URDF);
         assert!(e.contains(want), "error '{e}' does not say '{want}'");
-        assert!(e.starts_with("r.toml") || e.starts_with("r.urdf"), "error '{e}' does not name the file");
+        assert!(
+            e.starts_with("r.toml") || e.starts_with("r.urdf"),
+            "error '{e}' does not name the file"
+        );
     }
 }
 
@@ -131,7 +209,9 @@ fn a_joint_that_moves_nothing_is_reported() {
 
 #[test]
 fn missing_files_and_unknown_builtins_are_errors_not_panics() {
-    let e = robots::load_model(std::path::Path::new("/nonexistent/model.toml")).unwrap_err().to_string();
+    let e = robots::load_model(std::path::Path::new("/nonexistent/model.toml"))
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("/nonexistent/model.toml: cannot read"), "{e}");
     let e = robots::builtin("atlas").unwrap_err().to_string();
     assert!(e.contains("unknown built-in model 'atlas'"), "{e}");

@@ -34,7 +34,17 @@ impl Knot {
         }
     }
     fn inputs(&self) -> KnotInputs<'_, f64> {
-        KnotInputs { q1: &self.q1, v1: &self.v1, v0: &self.v0, u: &self.u, lambda_n: &self.ln, lambda_t: &self.lt, lambda_l: &self.ll, clutch: &self.cl, h: self.h }
+        KnotInputs {
+            q1: &self.q1,
+            v1: &self.v1,
+            v0: &self.v0,
+            u: &self.u,
+            lambda_n: &self.ln,
+            lambda_t: &self.lt,
+            lambda_l: &self.ll,
+            clutch: &self.cl,
+            h: self.h,
+        }
     }
 }
 
@@ -61,28 +71,66 @@ fn knot_jacobian_blocks_match_central_differences() {
             }
             let e = 1e-6;
             // Perturb one variable of one group, compare a column of the matching block.
-            let check = |name: &str, len: usize, get: &dyn Fn(&mut Knot) -> &mut Vec<f64>, col: &dyn Fn(usize, usize) -> f64| {
+            let check = |name: &str,
+                         len: usize,
+                         get: &dyn Fn(&mut Knot) -> &mut Vec<f64>,
+                         col: &dyn Fn(usize, usize) -> f64| {
                 for j in 0..len {
-                    let mut kp = Knot { q1: k.q1.clone(), v1: k.v1.clone(), v0: k.v0.clone(), u: k.u.clone(), ln: k.ln.clone(), lt: k.lt.clone(), ll: k.ll.clone(), cl: k.cl.clone(), h: k.h };
-                    let mut km = Knot { q1: k.q1.clone(), v1: k.v1.clone(), v0: k.v0.clone(), u: k.u.clone(), ln: k.ln.clone(), lt: k.lt.clone(), ll: k.ll.clone(), cl: k.cl.clone(), h: k.h };
+                    let mut kp = Knot {
+                        q1: k.q1.clone(),
+                        v1: k.v1.clone(),
+                        v0: k.v0.clone(),
+                        u: k.u.clone(),
+                        ln: k.ln.clone(),
+                        lt: k.lt.clone(),
+                        ll: k.ll.clone(),
+                        cl: k.cl.clone(),
+                        h: k.h,
+                    };
+                    let mut km = Knot {
+                        q1: k.q1.clone(),
+                        v1: k.v1.clone(),
+                        v0: k.v0.clone(),
+                        u: k.u.clone(),
+                        ln: k.ln.clone(),
+                        lt: k.lt.clone(),
+                        ll: k.ll.clone(),
+                        cl: k.cl.clone(),
+                        h: k.h,
+                    };
                     get(&mut kp)[j] += e;
                     get(&mut km)[j] -= e;
                     let (rp, rm) = (eval(&model, &kp), eval(&model, &km));
                     for i in 0..n {
                         let fd = (rp[i] - rm[i]) / (2.0 * e);
                         let exact = col(i, j);
-                        assert!((exact - fd).abs() < 1e-6 * (1.0 + fd.abs()), "{}: d r[{i}] / d {name}[{j}] = {exact} vs {fd}", model.name);
+                        assert!(
+                            (exact - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                            "{}: d r[{i}] / d {name}[{j}] = {exact} vs {fd}",
+                            model.name
+                        );
                     }
                 }
             };
             check("q1", n, &|k| &mut k.q1, &|i, j| blocks.d_q1[(i, j)]);
             check("v1", n, &|k| &mut k.v1, &|i, j| blocks.d_v1[(i, j)]);
             check("v0", n, &|k| &mut k.v0, &|i, j| blocks.d_v0[(i, j)]);
-            check("u", model.n_inputs(), &|k| &mut k.u, &|i, j| blocks.d_u[(i, j)]);
-            check("lambda_n", model.n_contacts(), &|k| &mut k.ln, &|i, j| blocks.d_lambda_n[(i, j)]);
-            check("lambda_t", model.n_contacts(), &|k| &mut k.lt, &|i, j| blocks.d_lambda_t[(i, j)]);
-            check("lambda_l", model.n_limits(), &|k| &mut k.ll, &|i, j| blocks.d_lambda_l[(i, j)]);
-            let mut kp = Knot { h: k.h + e, ..Knot::random(&model, &mut Rng::new(0)) };
+            check("u", model.n_inputs(), &|k| &mut k.u, &|i, j| {
+                blocks.d_u[(i, j)]
+            });
+            check("lambda_n", model.n_contacts(), &|k| &mut k.ln, &|i, j| {
+                blocks.d_lambda_n[(i, j)]
+            });
+            check("lambda_t", model.n_contacts(), &|k| &mut k.lt, &|i, j| {
+                blocks.d_lambda_t[(i, j)]
+            });
+            check("lambda_l", model.n_limits(), &|k| &mut k.ll, &|i, j| {
+                blocks.d_lambda_l[(i, j)]
+            });
+            let mut kp = Knot {
+                h: k.h + e,
+                ..Knot::random(&model, &mut Rng::new(0))
+            };
             kp.q1 = k.q1.clone();
             kp.v1 = k.v1.clone();
             kp.v0 = k.v0.clone();
@@ -96,7 +144,11 @@ fn knot_jacobian_blocks_match_central_differences() {
             let rm = eval(&model, &kp);
             for i in 0..n {
                 let fd = (rp[i] - rm[i]) / (2.0 * e);
-                assert!((blocks.d_h[i] - fd).abs() < 1e-6 * (1.0 + fd.abs()), "{}: dr/dh", model.name);
+                assert!(
+                    (blocks.d_h[i] - fd).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "{}: dr/dh",
+                    model.name
+                );
             }
         }
     }
@@ -106,12 +158,27 @@ fn knot_jacobian_blocks_match_central_differences() {
 fn residual_vanishes_for_a_brick_resting_on_the_ground() {
     // At rest on flat ground, each corner carries m g / 2 and nothing else moves.
     let m = robots::builtin("brick").unwrap();
-    let k = Knot { q1: vec![0.3, 0.1, 0.0], v1: vec![0.0; 3], v0: vec![0.0; 3], u: vec![0.0], ln: vec![9.81 / 2.0; 2], lt: vec![0.0; 2], ll: vec![], cl: vec![], h: 0.05 };
+    let k = Knot {
+        q1: vec![0.3, 0.1, 0.0],
+        v1: vec![0.0; 3],
+        v0: vec![0.0; 3],
+        u: vec![0.0],
+        ln: vec![9.81 / 2.0; 2],
+        lt: vec![0.0; 2],
+        ll: vec![],
+        cl: vec![],
+        h: 0.05,
+    };
     let r = eval(&m, &k);
     assert!(r.iter().all(|x| x.abs() < 1e-14), "{r:?}");
     // A push of 2 N balanced by friction of 1 N at each corner: the friction acts 0.1 m
     // below the centre of mass, so the front corner must carry 0.5 N more than m g / 2.
-    let k = Knot { u: vec![2.0], lt: vec![-1.0, -1.0], ln: vec![9.81 / 2.0 - 0.5, 9.81 / 2.0 + 0.5], ..k };
+    let k = Knot {
+        u: vec![2.0],
+        lt: vec![-1.0, -1.0],
+        ln: vec![9.81 / 2.0 - 0.5, 9.81 / 2.0 + 0.5],
+        ..k
+    };
     let r = eval(&m, &k);
     assert!(r.iter().all(|x| x.abs() < 1e-14), "{r:?}");
 }

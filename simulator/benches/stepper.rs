@@ -25,7 +25,9 @@ fn main() {
     let mut warm = 0usize;
     let t = Instant::now();
     for k in 0..steps {
-        let r = st.step(&mut qq, &mut vv, &u, &[], h, k, k as f64 * h).expect("step");
+        let r = st
+            .step(&mut qq, &mut vv, &u, &[], h, k, k as f64 * h)
+            .expect("step");
         lcp_sizes += r.lcp_size;
         pivots += r.pivots;
         warm += r.warm_started as usize;
@@ -41,7 +43,20 @@ fn main() {
     );
     q[1] = 1.2;
     let t = Instant::now();
-    let r = simulate(&model, &q, &v, &InputSchedule::Zero, 0.005, 400, &StepperSettings::default()).expect("rollout");
+    let r = simulate(
+        &model,
+        &q,
+        &v,
+        &InputSchedule::Zero,
+        0.005,
+        400,
+        &StepperSettings::default(),
+    )
+    .expect("rollout");
     let dt = t.elapsed().as_secs_f64();
-    println!("flamingo dropped from 0.3 m, 2 s at h = 0.005: {:.0} steps/s; max LCP size {}", 400.0 / dt, r.lcp_size.iter().max().unwrap());
+    println!(
+        "flamingo dropped from 0.3 m, 2 s at h = 0.005: {:.0} steps/s; max LCP size {}",
+        400.0 / dt,
+        r.lcp_size.iter().max().unwrap()
+    );
 }

@@ -20,7 +20,11 @@ impl InputSchedule {
         match self {
             InputSchedule::Zero => vec![0.0; nu],
             InputSchedule::Constant(u) => u.clone(),
-            InputSchedule::PerStep(us) => us.get(k).or(us.last()).cloned().unwrap_or_else(|| vec![0.0; nu]),
+            InputSchedule::PerStep(us) => us
+                .get(k)
+                .or(us.last())
+                .cloned()
+                .unwrap_or_else(|| vec![0.0; nu]),
         }
     }
 }
@@ -67,18 +71,35 @@ impl Rollout {
             .map(|(q, v)| {
                 ws.update(model, q);
                 let clutch = vec![1.0; model.clutches.len()];
-                robots::dynamics::kinetic_energy(model, &mut ws, v) + robots::dynamics::potential_energy(model, &ws) + model.elastic_energy(&ws, q, &clutch)
+                robots::dynamics::kinetic_energy(model, &mut ws, v)
+                    + robots::dynamics::potential_energy(model, &ws)
+                    + model.elastic_energy(&ws, q, &clutch)
             })
             .collect()
     }
 }
 
 /// Simulate `steps` steps of length `h` from `(q0, v0)`.
-pub fn simulate(model: &Model, q0: &[f64], v0: &[f64], inputs: &InputSchedule, h: f64, steps: usize, settings: &StepperSettings) -> Result<Rollout, StepError> {
+pub fn simulate(
+    model: &Model,
+    q0: &[f64],
+    v0: &[f64],
+    inputs: &InputSchedule,
+    h: f64,
+    steps: usize,
+    settings: &StepperSettings,
+) -> Result<Rollout, StepError> {
     let mut stepper = Stepper::new(model.clone(), settings.clone());
     let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
     let clutch = vec![0.0; model.clutches.len()];
-    let mut r = Rollout { model: model.name.clone(), h, t: vec![0.0], q: vec![q.clone()], v: vec![v.clone()], ..Default::default() };
+    let mut r = Rollout {
+        model: model.name.clone(),
+        h,
+        t: vec![0.0],
+        q: vec![q.clone()],
+        v: vec![v.clone()],
+        ..Default::default()
+    };
     for k in 0..steps {
         let u = inputs.at(k, model.n_inputs());
         let rec = stepper.step(&mut q, &mut v, &u, &clutch, h, k, k as f64 * h)?;
@@ -89,7 +110,10 @@ pub fn simulate(model: &Model, q0: &[f64], v0: &[f64], inputs: &InputSchedule, h
         r.lambda_n.push(rec.lambda_n);
         r.lambda_t.push(rec.lambda_t);
         r.lambda_l.push(rec.lambda_l);
-        r.modes.push(StepModes { contacts: rec.contact_modes, limits: rec.limit_modes });
+        r.modes.push(StepModes {
+            contacts: rec.contact_modes,
+            limits: rec.limit_modes,
+        });
         r.lcp_size.push(rec.lcp_size);
         r.pivots.push(rec.pivots);
     }

@@ -16,7 +16,9 @@ fn discrete_distance(a: f64, h: f64, n: usize) -> f64 {
 
 fn incline(model: &mut Model, alpha: f64) {
     let s = alpha.tan();
-    model.terrain = Terrain::Profile { points: vec![[-50.0, 50.0 * s], [50.0, -50.0 * s]] };
+    model.terrain = Terrain::Profile {
+        points: vec![[-50.0, 50.0 * s], [50.0, -50.0 * s]],
+    };
 }
 
 #[test]
@@ -25,18 +27,44 @@ fn a_block_on_an_incline_sticks_below_the_friction_angle_and_slides_above_it() {
     for alpha in [0.3f64, 0.6] {
         let mut m = brick_pt();
         incline(&mut m, alpha);
-        let r = simulate(&m, &[0.0, 0.0], &[0.0, 0.0], &InputSchedule::Zero, h, n, &StepperSettings::default()).unwrap();
+        let r = simulate(
+            &m,
+            &[0.0, 0.0],
+            &[0.0, 0.0],
+            &InputSchedule::Zero,
+            h,
+            n,
+            &StepperSettings::default(),
+        )
+        .unwrap();
         let q = r.q.last().unwrap();
         let along = q[0] / alpha.cos();
         if alpha.tan() < mu {
-            assert!(along.abs() < 1e-9, "alpha {alpha}: moved {along} but tan(alpha) < mu");
-            assert!(r.modes[10..].iter().all(|s| s.contacts[0] == ContactMode::Sticking), "alpha {alpha}: not sticking");
+            assert!(
+                along.abs() < 1e-9,
+                "alpha {alpha}: moved {along} but tan(alpha) < mu"
+            );
+            assert!(
+                r.modes[10..]
+                    .iter()
+                    .all(|s| s.contacts[0] == ContactMode::Sticking),
+                "alpha {alpha}: not sticking"
+            );
         } else {
             let a = g * (alpha.sin() - mu * alpha.cos());
             let expect = discrete_distance(a, h, n);
-            assert!((along - expect).abs() < 1e-9 * expect.max(1.0), "alpha {alpha}: slid {along}, expected {expect}");
+            assert!(
+                (along - expect).abs() < 1e-9 * expect.max(1.0),
+                "alpha {alpha}: slid {along}, expected {expect}"
+            );
             // Downhill is +x and the tangent of a down-right slope is +x too.
-            assert!(r.modes[10..].iter().all(|s| s.contacts[0] == ContactMode::SlidingPositive), "alpha {alpha}: {:?}", r.modes[50]);
+            assert!(
+                r.modes[10..]
+                    .iter()
+                    .all(|s| s.contacts[0] == ContactMode::SlidingPositive),
+                "alpha {alpha}: {:?}",
+                r.modes[50]
+            );
             // On the surface throughout: phi = 0.
             let phi = q[1] + q[0] * alpha.tan();
             assert!(phi.abs() < 1e-9, "left the incline: phi = {phi}");
@@ -49,18 +77,39 @@ fn a_pushed_block_accelerates_at_f_minus_mu_m_g_over_m_and_a_weak_push_does_noth
     let (g, mu, h, n) = (9.81, 0.5, 0.01, 100);
     let m = brick_pt();
     for f in [8.0, 3.0] {
-        let r = simulate(&m, &[0.0, 0.0], &[0.0, 0.0], &InputSchedule::Constant(vec![f]), h, n, &StepperSettings::default()).unwrap();
+        let r = simulate(
+            &m,
+            &[0.0, 0.0],
+            &[0.0, 0.0],
+            &InputSchedule::Constant(vec![f]),
+            h,
+            n,
+            &StepperSettings::default(),
+        )
+        .unwrap();
         let x = r.q.last().unwrap()[0];
         if f > mu * g {
             let expect = discrete_distance(f - mu * g, h, n);
-            assert!((x - expect).abs() < 1e-9, "F = {f}: x = {x}, expected {expect}");
+            assert!(
+                (x - expect).abs() < 1e-9,
+                "F = {f}: x = {x}, expected {expect}"
+            );
             let ft = r.lambda_t.last().unwrap()[0];
-            assert!((ft + mu * g).abs() < 1e-9, "friction force {ft} is not -mu m g");
+            assert!(
+                (ft + mu * g).abs() < 1e-9,
+                "friction force {ft} is not -mu m g"
+            );
         } else {
             assert!(x.abs() < 1e-12, "F = {f} < mu m g moved the block to {x}");
-            assert!((r.lambda_t.last().unwrap()[0] + f).abs() < 1e-9, "static friction does not balance the push");
+            assert!(
+                (r.lambda_t.last().unwrap()[0] + f).abs() < 1e-9,
+                "static friction does not balance the push"
+            );
         }
-        assert!(r.q.iter().all(|q| q[1].abs() < 1e-12), "the block left the ground");
+        assert!(
+            r.q.iter().all(|q| q[1].abs() < 1e-12),
+            "the block left the ground"
+        );
     }
 }
 
@@ -68,32 +117,80 @@ fn a_pushed_block_accelerates_at_f_minus_mu_m_g_over_m_and_a_weak_push_does_noth
 fn a_dropped_brick_comes_to_rest_without_bouncing() {
     let m = robots::builtin("brick").unwrap();
     let h = 0.005;
-    let r = simulate(&m, &[0.0, 0.3, 0.0], &[0.0, 0.0, 0.0], &InputSchedule::Zero, h, 200, &StepperSettings::default()).unwrap();
-    let first = r.modes.iter().position(|s| s.contacts.iter().any(|c| *c != ContactMode::Separated)).expect("the brick lands");
+    let r = simulate(
+        &m,
+        &[0.0, 0.3, 0.0],
+        &[0.0, 0.0, 0.0],
+        &InputSchedule::Zero,
+        h,
+        200,
+        &StepperSettings::default(),
+    )
+    .unwrap();
+    let first = r
+        .modes
+        .iter()
+        .position(|s| s.contacts.iter().any(|c| *c != ContactMode::Separated))
+        .expect("the brick lands");
     // The landing step ends exactly on the ground (phi(q_k+1) = 0, the impulse stops the
     // approach); from then on it stays there at rest.
-    assert!((r.q[first + 1][1] - 0.1).abs() < 1e-9, "landing step ends at z = {}", r.q[first + 1][1]);
+    assert!(
+        (r.q[first + 1][1] - 0.1).abs() < 1e-9,
+        "landing step ends at z = {}",
+        r.q[first + 1][1]
+    );
     for k in first + 1..r.q.len() {
-        assert!(r.q[k][1] <= 0.1 + 1e-9, "bounced: z = {} at step {k}", r.q[k][1]);
+        assert!(
+            r.q[k][1] <= 0.1 + 1e-9,
+            "bounced: z = {} at step {k}",
+            r.q[k][1]
+        );
         if k > first + 1 {
-            assert!(r.v[k][1].abs() < 1e-9, "vertical velocity {} after landing", r.v[k][1]);
+            assert!(
+                r.v[k][1].abs() < 1e-9,
+                "vertical velocity {} after landing",
+                r.v[k][1]
+            );
         }
     }
     let last = r.q.last().unwrap();
-    assert!((last[1] - 0.1).abs() < 1e-9 && last[2].abs() < 1e-12, "rest state {last:?}");
+    assert!(
+        (last[1] - 0.1).abs() < 1e-9 && last[2].abs() < 1e-12,
+        "rest state {last:?}"
+    );
     let weight: f64 = r.lambda_n.last().unwrap().iter().sum();
-    assert!((weight - 9.81).abs() < 1e-6, "normal forces {weight} do not carry m g");
+    assert!(
+        (weight - 9.81).abs() < 1e-6,
+        "normal forces {weight} do not carry m g"
+    );
 }
 
 #[test]
 fn the_energy_of_a_passive_tumbling_brick_never_increases() {
     let m = robots::builtin("brick").unwrap();
-    let r = simulate(&m, &[0.0, 0.5, 0.3], &[1.0, 0.5, 4.0], &InputSchedule::Zero, 0.002, 1000, &StepperSettings::default()).unwrap();
+    let r = simulate(
+        &m,
+        &[0.0, 0.5, 0.3],
+        &[1.0, 0.5, 4.0],
+        &InputSchedule::Zero,
+        0.002,
+        1000,
+        &StepperSettings::default(),
+    )
+    .unwrap();
     let e = r.energies(&m);
     for k in 1..e.len() {
-        assert!(e[k] <= e[k - 1] + 1e-9, "energy rose from {} to {} at step {k}", e[k - 1], e[k]);
+        assert!(
+            e[k] <= e[k - 1] + 1e-9,
+            "energy rose from {} to {} at step {k}",
+            e[k - 1],
+            e[k]
+        );
     }
-    assert!(e.last().unwrap() < &(0.5 * e[0]), "impacts dissipated too little");
+    assert!(
+        e.last().unwrap() < &(0.5 * e[0]),
+        "impacts dissipated too little"
+    );
 }
 
 fn pendulum() -> Model {
@@ -109,21 +206,50 @@ fn a_pendulum_stops_at_its_joint_limit() {
     // Range [0.5, 1.0] rad: gravity pulls the bob towards 0, onto the lower stop.
     let m = pendulum();
     // A kick towards the upper stop first.
-    let r = simulate(&m, &[0.6], &[6.0], &InputSchedule::Zero, 0.005, 400, &StepperSettings::default()).unwrap();
+    let r = simulate(
+        &m,
+        &[0.6],
+        &[6.0],
+        &InputSchedule::Zero,
+        0.005,
+        400,
+        &StepperSettings::default(),
+    )
+    .unwrap();
     let top = r.q.iter().map(|q| q[0]).fold(f64::NEG_INFINITY, f64::max);
-    assert!((top - 1.0).abs() < 1e-9, "did not stop exactly at the upper stop: {top}");
+    assert!(
+        (top - 1.0).abs() < 1e-9,
+        "did not stop exactly at the upper stop: {top}"
+    );
     for k in 0..r.q.len() {
-        assert!(r.q[k][0] >= 0.5 - 1e-9 && r.q[k][0] <= 1.0 + 1e-9, "out of range at {k}: {}", r.q[k][0]);
+        assert!(
+            r.q[k][0] >= 0.5 - 1e-9 && r.q[k][0] <= 1.0 + 1e-9,
+            "out of range at {k}: {}",
+            r.q[k][0]
+        );
     }
-    let upper_hit = r.modes.iter().position(|s| s.limits[1] == LimitMode::AtLimit).expect("the upper stop is hit");
-    assert!((r.q[upper_hit + 1][0] - 1.0).abs() < 1e-9, "upper limit active away from the stop");
+    let upper_hit = r
+        .modes
+        .iter()
+        .position(|s| s.limits[1] == LimitMode::AtLimit)
+        .expect("the upper stop is hit");
+    assert!(
+        (r.q[upper_hit + 1][0] - 1.0).abs() < 1e-9,
+        "upper limit active away from the stop"
+    );
     // It ends resting on the lower stop, the stop carrying the gravity torque m g l sin(q).
     let last = r.q.last().unwrap()[0];
     assert!((last - 0.5).abs() < 1e-9, "final angle {last}");
     assert!(r.v.last().unwrap()[0].abs() < 1e-9);
     let torque = r.lambda_l.last().unwrap()[0];
-    assert!((torque - 9.81 * 0.5 * 0.5f64.sin()).abs() < 1e-6, "limit torque {torque}");
-    assert_eq!(r.modes.last().unwrap().limits, vec![LimitMode::AtLimit, LimitMode::Free]);
+    assert!(
+        (torque - 9.81 * 0.5 * 0.5f64.sin()).abs() < 1e-6,
+        "limit torque {torque}"
+    );
+    assert_eq!(
+        r.modes.last().unwrap().limits,
+        vec![LimitMode::AtLimit, LimitMode::Free]
+    );
 }
 
 #[test]
@@ -133,17 +259,30 @@ fn halving_the_step_of_a_smooth_rollout_halves_the_error() {
       <link name="l1"><inertial><origin xyz="0 0 -0.5"/><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0"/></inertial></link>
       <joint name="b" type="continuous"><parent link="l1"/><child link="l2"/><origin xyz="0 0 -1"/><axis xyz="0 -1 0"/></joint>
       <link name="l2"><inertial><origin xyz="0 0 -0.5"/><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0"/></inertial></link></robot>"#;
-    let m = robots::load_model_from_strings("urdf = \"dp.urdf\"\n", "dp.toml", urdf, "dp.urdf").unwrap();
+    let m = robots::load_model_from_strings("urdf = \"dp.urdf\"\n", "dp.toml", urdf, "dp.urdf")
+        .unwrap();
     let end = |h: f64| {
         let n = (1.0 / h).round() as usize;
-        let r = simulate(&m, &[1.0, -0.5], &[0.0, 0.0], &InputSchedule::Zero, h, n, &StepperSettings::default()).unwrap();
+        let r = simulate(
+            &m,
+            &[1.0, -0.5],
+            &[0.0, 0.0],
+            &InputSchedule::Zero,
+            h,
+            n,
+            &StepperSettings::default(),
+        )
+        .unwrap();
         r.q.last().unwrap().clone()
     };
     let (a, b, c) = (end(0.004), end(0.002), end(0.001));
     let d1 = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
     let d2 = ((b[0] - c[0]).powi(2) + (b[1] - c[1]).powi(2)).sqrt();
     let ratio = d1 / d2;
-    assert!((1.8..2.2).contains(&ratio), "first-order convergence expected: ratio {ratio} ({d1:e}, {d2:e})");
+    assert!(
+        (1.8..2.2).contains(&ratio),
+        "first-order convergence expected: ratio {ratio} ({d1:e}, {d2:e})"
+    );
 }
 
 #[test]
@@ -151,16 +290,39 @@ fn a_failing_lcp_names_the_step_and_dumps_a_reproducible_file() {
     let m = robots::builtin("brick").unwrap();
     let dir = std::env::temp_dir().join(format!("ctopt-stepper-dump-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let mut s = StepperSettings { dump_dir: Some(dir.clone()), ..Default::default() };
+    let mut s = StepperSettings {
+        dump_dir: Some(dir.clone()),
+        ..Default::default()
+    };
     s.lemke.max_pivots = 1;
-    let err = simulate(&m, &[0.0, 0.1, 0.0], &[0.0; 3], &InputSchedule::Zero, 0.01, 10, &s).unwrap_err();
-    let StepError::Lcp { step, dump, .. } = &err else { panic!("expected an LCP error, got {err}") };
+    let err = simulate(
+        &m,
+        &[0.0, 0.1, 0.0],
+        &[0.0; 3],
+        &InputSchedule::Zero,
+        0.01,
+        10,
+        &s,
+    )
+    .unwrap_err();
+    let StepError::Lcp { step, dump, .. } = &err else {
+        panic!("expected an LCP error, got {err}")
+    };
     assert_eq!(*step, 0);
     let text = err.to_string();
-    assert!(text.contains("step 0") && text.contains("pivot_limit") && text.contains(dump.as_str()), "{text}");
+    assert!(
+        text.contains("step 0") && text.contains("pivot_limit") && text.contains(dump.as_str()),
+        "{text}"
+    );
     let p = simulator::lcp::LcpProblem::from_json_file(std::path::Path::new(dump)).unwrap();
-    let sol = simulator::lcp::LemkeSolver::new(Default::default()).solve(&p).unwrap();
-    assert_eq!(sol.status, simulator::lcp::LcpStatus::Solved, "the dumped LCP is solvable with enough pivots");
+    let sol = simulator::lcp::LemkeSolver::new(Default::default())
+        .solve(&p)
+        .unwrap();
+    assert_eq!(
+        sol.status,
+        simulator::lcp::LcpStatus::Solved,
+        "the dumped LCP is solvable with enough pivots"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -169,11 +331,20 @@ fn nan_inputs_and_wrong_lengths_are_errors() {
     let m = robots::builtin("brick").unwrap();
     let mut st = Stepper::new(m, StepperSettings::default());
     let (mut q, mut v) = (vec![0.0, 0.2, 0.0], vec![0.0; 3]);
-    let e = st.step(&mut q, &mut v, &[f64::NAN], &[], 0.01, 3, 0.03).unwrap_err();
-    assert!(e.to_string().contains("step 3") && e.to_string().contains("non-finite"), "{e}");
-    let e = st.step(&mut q, &mut v, &[0.0, 1.0], &[], 0.01, 0, 0.0).unwrap_err();
+    let e = st
+        .step(&mut q, &mut v, &[f64::NAN], &[], 0.01, 3, 0.03)
+        .unwrap_err();
+    assert!(
+        e.to_string().contains("step 3") && e.to_string().contains("non-finite"),
+        "{e}"
+    );
+    let e = st
+        .step(&mut q, &mut v, &[0.0, 1.0], &[], 0.01, 0, 0.0)
+        .unwrap_err();
     assert!(e.to_string().contains("u of length 1"), "{e}");
-    let e = st.step(&mut q, &mut v, &[0.0], &[], -0.01, 0, 0.0).unwrap_err();
+    let e = st
+        .step(&mut q, &mut v, &[0.0], &[], -0.01, 0, 0.0)
+        .unwrap_err();
     assert!(e.to_string().contains("not positive"), "{e}");
 }
 
@@ -186,14 +357,46 @@ fn a_dropped_flamingo_lands_on_rank_deficient_contacts_without_lcp_failures() {
     let m = robots::builtin("flamingo").unwrap();
     let mut q = m.home();
     q[1] = 1.2;
-    let r = simulate(&m, &q, &vec![0.0; m.dof()], &InputSchedule::Zero, 0.005, 250, &StepperSettings::default()).expect("every step solves");
+    let r = simulate(
+        &m,
+        &q,
+        &vec![0.0; m.dof()],
+        &InputSchedule::Zero,
+        0.005,
+        250,
+        &StepperSettings::default(),
+    )
+    .expect("every step solves");
     let e = r.energies(&m);
     for k in 1..e.len() {
-        assert!(e[k] <= e[k - 1] + 1e-5 * e[0].abs(), "energy rose at step {k}: {} -> {}", e[k - 1], e[k]);
+        assert!(
+            e[k] <= e[k - 1] + 1e-5 * e[0].abs(),
+            "energy rose at step {k}: {} -> {}",
+            e[k - 1],
+            e[k]
+        );
     }
-    assert!(e[e.len() - 1] < e[0] - 10.0, "the fall and the impacts dissipate energy: {} -> {}", e[0], e[e.len() - 1]);
-    let landed = r.modes.iter().filter(|s| s.contacts.iter().filter(|c| **c != ContactMode::Separated).count() >= 2).count();
-    assert!(landed > 80, "the feet should carry the robot after landing ({landed} steps)");
+    assert!(
+        e[e.len() - 1] < e[0] - 10.0,
+        "the fall and the impacts dissipate energy: {} -> {}",
+        e[0],
+        e[e.len() - 1]
+    );
+    let landed = r
+        .modes
+        .iter()
+        .filter(|s| {
+            s.contacts
+                .iter()
+                .filter(|c| **c != ContactMode::Separated)
+                .count()
+                >= 2
+        })
+        .count();
+    assert!(
+        landed > 80,
+        "the feet should carry the robot after landing ({landed} steps)"
+    );
     // Nothing sinks into the ground by more than the stepper's rounding.
     let mut ws = robots::Workspace::<f64>::new(&m);
     for q in &r.q {
@@ -225,9 +428,13 @@ fn a_bilateral_constraint_turns_a_free_point_mass_into_a_pendulum() {
     let mut crossings = Vec::new();
     let mut prev = q[0];
     for k in 0..30_000 {
-        st.step(&mut q, &mut v, &[0.0], &[], h, k, k as f64 * h).unwrap();
+        st.step(&mut q, &mut v, &[0.0], &[], h, k, k as f64 * h)
+            .unwrap();
         let r = (q[0] * q[0] + (q[1] - 1.0).powi(2)).sqrt();
-        assert!((r - l).abs() < 1e-6, "rod length drifted to {r} at step {k}");
+        assert!(
+            (r - l).abs() < 1e-6,
+            "rod length drifted to {r} at step {k}"
+        );
         if (prev > 0.0) != (q[0] > 0.0) {
             crossings.push(k as f64 * h);
         }
@@ -235,8 +442,12 @@ fn a_bilateral_constraint_turns_a_free_point_mass_into_a_pendulum() {
     }
     assert!(crossings.len() >= 4, "it swings: {crossings:?}");
     // Zero crossings come every half period.
-    let period = 2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let period =
+        2.0 * (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
     // Small-angle period, corrected for the 0.1 rad amplitude (1 + a0^2 / 16).
     let expect = 2.0 * std::f64::consts::PI * (l / g).sqrt() * (1.0 + a0 * a0 / 16.0);
-    assert!((period - expect).abs() < 2e-3 * expect, "period {period} vs {expect}");
+    assert!(
+        (period - expect).abs() < 2e-3 * expect,
+        "period {period} vs {expect}"
+    );
 }

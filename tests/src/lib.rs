@@ -9,14 +9,21 @@ use std::process::Command;
 /// puts it next to the test executable's `deps/` folder, whatever `CARGO_TARGET_DIR` is.
 pub fn ctopt_path() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
-    let dir = exe.parent().and_then(|d| d.parent()).expect("target profile folder");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target profile folder");
     dir.join(format!("ctopt{}", std::env::consts::EXE_SUFFIX))
 }
 
 /// A `Command` for `ctopt`, with a clear failure if the binary was not built.
 pub fn ctopt() -> Command {
     let p = ctopt_path();
-    assert!(p.exists(), "{} not found: run the tests with `cargo test --release --workspace`", p.display());
+    assert!(
+        p.exists(),
+        "{} not found: run the tests with `cargo test --release --workspace`",
+        p.display()
+    );
     Command::new(p)
 }
 

@@ -9,7 +9,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 /// The `ctopt` binary that `cargo test --release --workspace` built next to this test.
 fn ctopt() -> PathBuf {
     let bin = e2e::ctopt_path();
-    assert!(bin.exists(), "{} not found: run `cargo test --release --workspace`", bin.display());
+    assert!(
+        bin.exists(),
+        "{} not found: run `cargo test --release --workspace`",
+        bin.display()
+    );
     bin
 }
 

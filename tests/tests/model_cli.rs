@@ -3,9 +3,16 @@
 use e2e::{ctopt, temp_dir};
 
 fn inspect(model: &str) -> (i32, serde_json::Value, String) {
-    let out = ctopt().args(["model", "inspect", model]).output().expect("run ctopt");
+    let out = ctopt()
+        .args(["model", "inspect", model])
+        .output()
+        .expect("run ctopt");
     let json = serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
-    (out.status.code().unwrap_or(-1), json, String::from_utf8_lossy(&out.stderr).into_owned())
+    (
+        out.status.code().unwrap_or(-1),
+        json,
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -24,33 +31,73 @@ fn flamingo_has_9_dof_6_actuators_4_contacts() {
 
 #[test]
 fn every_builtin_is_inspectable_and_the_gripper_has_seven_contacts() {
-    for m in ["brick", "brick_pt", "hopper", "finger", "gripper", "flamingo"] {
+    for m in [
+        "brick", "brick_pt", "hopper", "finger", "gripper", "flamingo",
+    ] {
         let (code, j, err) = inspect(m);
         assert_eq!(code, 0, "{m}: {err}");
-        for key in ["name", "dof", "coordinates", "actuators", "contacts", "joint_limits", "springs", "total_mass"] {
+        for key in [
+            "name",
+            "dof",
+            "coordinates",
+            "actuators",
+            "contacts",
+            "joint_limits",
+            "springs",
+            "total_mass",
+        ] {
             assert!(!j[key].is_null(), "{m}: missing {key}");
         }
     }
     let (_, g, _) = inspect("gripper");
-    assert_eq!((g["dof"].as_u64(), g["contacts"].as_u64(), g["actuators"].as_array().map(|a| a.len())), (Some(8), Some(7), Some(5)));
+    assert_eq!(
+        (
+            g["dof"].as_u64(),
+            g["contacts"].as_u64(),
+            g["actuators"].as_array().map(|a| a.len())
+        ),
+        (Some(8), Some(7), Some(5))
+    );
 }
 
 #[test]
 fn a_model_file_path_works_and_a_broken_one_is_a_clear_error() {
     let dir = temp_dir("model-inspect");
-    let urdf = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/models/brick/brick.urdf")).unwrap();
+    let urdf = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../robots/models/brick/brick.urdf"
+    ))
+    .unwrap();
     std::fs::write(dir.join("brick.urdf"), &urdf).unwrap();
-    let toml = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/models/brick/brick.toml")).unwrap();
-    std::fs::write(dir.join("mine.toml"), toml.replace("name = \"brick\"", "name = \"mine\"")).unwrap();
+    let toml = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../robots/models/brick/brick.toml"
+    ))
+    .unwrap();
+    std::fs::write(
+        dir.join("mine.toml"),
+        toml.replace("name = \"brick\"", "name = \"mine\""),
+    )
+    .unwrap();
     let (code, j, err) = inspect(dir.join("mine.toml").to_str().unwrap());
     assert_eq!(code, 0, "{err}");
     assert_eq!(j["name"], "mine");
-    std::fs::write(dir.join("bad.toml"), toml.replace("link = \"brick\"", "link = \"nowhere\"")).unwrap();
+    std::fs::write(
+        dir.join("bad.toml"),
+        toml.replace("link = \"brick\"", "link = \"nowhere\""),
+    )
+    .unwrap();
     let (code, _, err) = inspect(dir.join("bad.toml").to_str().unwrap());
     assert_eq!(code, 2);
-    assert!(err.contains("bad.toml") && err.contains("unknown link 'nowhere'"), "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("unknown link 'nowhere'"),
+        "{err}"
+    );
     assert!(!err.contains("panicked"), "{err}");
     let (code, _, err) = inspect("no_such_model");
     assert_eq!(code, 2);
-    assert!(err.contains("unknown built-in model 'no_such_model'"), "{err}");
+    assert!(
+        err.contains("unknown built-in model 'no_such_model'"),
+        "{err}"
+    );
 }

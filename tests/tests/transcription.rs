@@ -17,7 +17,13 @@ fn violation(tr: &Transcription, x: &[f64]) -> f64 {
     let p = tr.builder.build(Reformulation::Product);
     let (n, m) = (p.n(), p.m());
     assert_eq!(n, x.len(), "the product form adds no variables");
-    let (mut xl, mut xu, mut cl, mut cu, mut c) = (vec![0.0; n], vec![0.0; n], vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    let (mut xl, mut xu, mut cl, mut cu, mut c) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; m],
+        vec![0.0; m],
+        vec![0.0; m],
+    );
     p.variable_bounds(&mut xl, &mut xu);
     p.constraint_bounds(&mut cl, &mut cu);
     p.constraints(x, &mut c);
@@ -47,17 +53,33 @@ fn a_brick_resting_on_the_ground_satisfies_every_constraint_except_the_goal() {
     let mut lt2 = lt.clone();
     lt2.task.goal = Default::default();
     let tr2 = Transcription::new(&lt2).unwrap();
-    assert!(violation(&tr2, &x) < 1e-12, "resting brick infeasible: {}", violation(&tr2, &x));
+    assert!(
+        violation(&tr2, &x) < 1e-12,
+        "resting brick infeasible: {}",
+        violation(&tr2, &x)
+    );
     x[tr2.knots[5].contact.unwrap().index(0)] *= 1.1;
     // h * 0.1 m g = 0.049 in the dynamics row of that knot.
-    assert!((violation(&tr2, &x) - 0.05 * 0.981).abs() < 1e-9, "a 10% weight error must violate the dynamics by h 0.1 m g");
+    assert!(
+        (violation(&tr2, &x) - 0.05 * 0.981).abs() < 1e-9,
+        "a 10% weight error must violate the dynamics by h 0.1 m g"
+    );
 }
 
 /// Package a stepper rollout of brick_pt as a plan.
 fn rollout_plan(f: f64) -> (robots::Model, Plan) {
     let m = robots::builtin("brick_pt").unwrap();
     let h = 0.05;
-    let r = simulate(&m, &[0.0, 0.0], &[0.0, 0.0], &InputSchedule::Constant(vec![f]), h, 29, &StepperSettings::default()).unwrap();
+    let r = simulate(
+        &m,
+        &[0.0, 0.0],
+        &[0.0, 0.0],
+        &InputSchedule::Constant(vec![f]),
+        h,
+        29,
+        &StepperSettings::default(),
+    )
+    .unwrap();
     let mut jn = vec![0.0; 2];
     let mut jt = vec![0.0; 2];
     let mut ws = robots::Workspace::<f64>::new(&m);
@@ -76,7 +98,9 @@ fn rollout_plan(f: f64) -> (robots::Model, Plan) {
         q: r.q.clone(),
         v: r.v.clone(),
         u: r.u.clone(),
-        lambda: (0..29).map(|k| vec![[r.lambda_n[k][0], r.lambda_t[k][0]]]).collect(),
+        lambda: (0..29)
+            .map(|k| vec![[r.lambda_n[k][0], r.lambda_t[k][0]]])
+            .collect(),
         lambda_l: vec![vec![]; 29],
         gamma,
         ..Default::default()
@@ -89,11 +113,29 @@ fn a_stepper_rollout_of_a_point_mass_satisfies_the_backward_euler_transcription(
     for f in [3.0, 8.0] {
         let (m, p) = rollout_plan(f);
         let (res, modes) = evaluate(&m, &p, &ModeTolerances::default());
-        assert!(res.dynamics < 1e-12, "F = {f}: dynamics residual {}", res.dynamics);
-        assert!(res.complementarity < 1e-9 && res.complementarity_min < 1e-9, "F = {f}: {res:?}");
-        assert!(res.penetration < 1e-12 && res.friction_cone < 1e-9, "F = {f}: {res:?}");
-        let expect = if f > 0.5 * 9.81 { robots::ContactMode::SlidingPositive } else { robots::ContactMode::Sticking };
-        assert!(modes.iter().all(|s| s.contacts[0] == expect), "F = {f}: modes {:?}", modes[3]);
+        assert!(
+            res.dynamics < 1e-12,
+            "F = {f}: dynamics residual {}",
+            res.dynamics
+        );
+        assert!(
+            res.complementarity < 1e-9 && res.complementarity_min < 1e-9,
+            "F = {f}: {res:?}"
+        );
+        assert!(
+            res.penetration < 1e-12 && res.friction_cone < 1e-9,
+            "F = {f}: {res:?}"
+        );
+        let expect = if f > 0.5 * 9.81 {
+            robots::ContactMode::SlidingPositive
+        } else {
+            robots::ContactMode::Sticking
+        };
+        assert!(
+            modes.iter().all(|s| s.contacts[0] == expect),
+            "F = {f}: modes {:?}",
+            modes[3]
+        );
     }
     // The same plan with its inputs scaled is no longer dynamically consistent.
     let (m, mut p) = rollout_plan(8.0);
@@ -132,10 +174,19 @@ knots = [7, 9]
     let mut tr = Transcription::new(&lt).unwrap();
     tr.set_interpolated_guess(&lt).unwrap();
     assert!(tr.per_step && tr.h_var.unwrap().len == 14);
-    let names: Vec<String> = tr.builder.constraints.iter().map(|c| c.binding.name.clone()).collect();
+    let names: Vec<String> = tr
+        .builder
+        .constraints
+        .iter()
+        .map(|c| c.binding.name.clone())
+        .collect();
     // Eq. 35 pairs, eq. 39 (17 of 18 position/velocity rows: base_x is free), eq. 40, regions.
     let linear = names.iter().filter(|n| *n == "linear").count();
-    assert_eq!(linear, 1 + 6 + 17 + 1, "linear rows: total time, eq. 35 (6 pairs of pairs), eq. 39, eq. 40");
+    assert_eq!(
+        linear,
+        1 + 6 + 17 + 1,
+        "linear rows: total time, eq. 35 (6 pairs of pairs), eq. 39, eq. 40"
+    );
     assert_eq!(names.iter().filter(|n| n.starts_with("region")).count(), 3);
     assert_eq!(names.iter().filter(|n| *n == "power").count(), 14);
 }

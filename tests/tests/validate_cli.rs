@@ -7,24 +7,69 @@ use std::path::{Path, PathBuf};
 use std::process::Output;
 
 fn run(args: &[&str], cwd: &Path) -> Output {
-    e2e::ctopt().args(args).current_dir(cwd).output().expect("run ctopt")
+    e2e::ctopt()
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run ctopt")
 }
 
 fn text(o: &Output) -> String {
-    format!("status {:?}\nstdout:\n{}\nstderr:\n{}", o.status.code(), String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+    format!(
+        "status {:?}\nstdout:\n{}\nstderr:\n{}",
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
 }
 
 /// A plan.json from a `ctopt simulate` rollout of the brick pushed with `force` N for 0.5 s.
 fn brick_plan(dir: &Path, name: &str, scale: f64) -> PathBuf {
     let traj = dir.join("traj.json");
-    let u: Vec<Vec<f64>> = (0..50).map(|k| vec![if k < 25 { 8.0 } else { 0.0 }]).collect();
+    let u: Vec<Vec<f64>> = (0..50)
+        .map(|k| vec![if k < 25 { 8.0 } else { 0.0 }])
+        .collect();
     std::fs::write(dir.join("u.json"), json!({ "u": u }).to_string()).unwrap();
-    let o = run(&["simulate", "brick", "--set", "base_z=0.1", "--input", "u.json", "--dt", "0.02", "--duration", "1", "--out", "traj.json"], dir);
+    let o = run(
+        &[
+            "simulate",
+            "brick",
+            "--set",
+            "base_z=0.1",
+            "--input",
+            "u.json",
+            "--dt",
+            "0.02",
+            "--duration",
+            "1",
+            "--out",
+            "traj.json",
+        ],
+        dir,
+    );
     assert!(o.status.success(), "{}", text(&o));
     let r: Value = serde_json::from_str(&std::fs::read_to_string(&traj).unwrap()).unwrap();
     let n = r["u"].as_array().unwrap().len();
-    let lambda: Vec<Value> = (0..n).map(|k| json!((0..2).map(|c| json!([r["lambda_n"][k][c], r["lambda_t"][k][c]])).collect::<Vec<_>>())).collect();
-    let u: Vec<Value> = r["u"].as_array().unwrap().iter().map(|row| json!(row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap() * scale).collect::<Vec<_>>())).collect();
+    let lambda: Vec<Value> = (0..n)
+        .map(|k| {
+            json!((0..2)
+                .map(|c| json!([r["lambda_n"][k][c], r["lambda_t"][k][c]]))
+                .collect::<Vec<_>>())
+        })
+        .collect();
+    let u: Vec<Value> = r["u"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|row| {
+            json!(row
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap() * scale)
+                .collect::<Vec<_>>())
+        })
+        .collect();
     let plan = json!({
         "task": "brick push (e2e)", "model": "brick", "status": "optimal", "message": "", "solver": "simulator",
         "objective": 0.0, "iterations": 0, "solve_time_s": 0.0, "qp_time_s": 0.0, "eval_time_s": 0.0,
@@ -46,23 +91,48 @@ fn validate_a_stepper_plan_passes_and_writes_json_and_mcap() {
     let o = run(&["validate", "plan.json", "--out", "v"], &dir);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.lines().any(|l| l.starts_with("lcp: PASS drift max ")), "{out}");
+    assert!(
+        out.lines().any(|l| l.starts_with("lcp: PASS drift max ")),
+        "{out}"
+    );
     assert!(out.lines().any(|l| l.starts_with("rapier: PASS")), "{out}");
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap()).unwrap();
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
+            .unwrap();
     assert_eq!(v["pass"], true);
     assert_eq!(v["engines"][0]["engine"], "lcp");
     assert_eq!(v["engines"][0]["modes"]["edit_distance"], 0);
     // The stepper reproduces its own rollout (up to the JSON round trip of the numbers).
-    assert!(v["engines"][0]["drift"]["position"]["max"].as_f64().unwrap() < 1e-9, "{}", v["engines"][0]["drift"]);
+    assert!(
+        v["engines"][0]["drift"]["position"]["max"]
+            .as_f64()
+            .unwrap()
+            < 1e-9,
+        "{}",
+        v["engines"][0]["drift"]
+    );
     assert_eq!(v["plan"]["mode_runs"][0][1][0][0], "sliding+");
     let mcap = std::fs::read(dir.join("v/validation.mcap")).unwrap();
     assert_eq!(&mcap[..8], b"\x89MCAP0\r\n");
     assert_eq!(&mcap[mcap.len() - 8..], b"\x89MCAP0\r\n");
     // No temporary files left behind.
-    let names: Vec<String> = std::fs::read_dir(dir.join("v")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> = std::fs::read_dir(dir.join("v"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     assert_eq!(names.len(), 2, "{names:?}");
     // Engine selection and default output folder (the plan's).
-    let o = run(&["validate", "plan.json", "--engines", "lcp", "--substeps", "2"], &dir);
+    let o = run(
+        &[
+            "validate",
+            "plan.json",
+            "--engines",
+            "lcp",
+            "--substeps",
+            "2",
+        ],
+        &dir,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     assert!(!String::from_utf8_lossy(&o.stdout).contains("rapier"));
     assert!(dir.join("validation.json").exists());
@@ -76,12 +146,37 @@ fn validate_a_corrupted_plan_exits_1_with_large_drift() {
     let o = run(&["validate", "bad.json", "--out", "v"], &dir);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.lines().any(|l| l.starts_with("lcp: FAIL") && l.contains("[failed: drift")), "{out}");
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap()).unwrap();
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("lcp: FAIL") && l.contains("[failed: drift")),
+        "{out}"
+    );
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
+            .unwrap();
     assert_eq!(v["pass"], false);
-    assert!(v["engines"][0]["drift"]["position"]["max"].as_f64().unwrap() > 1.0);
+    assert!(
+        v["engines"][0]["drift"]["position"]["max"]
+            .as_f64()
+            .unwrap()
+            > 1.0
+    );
     // A looser threshold lets it pass: the thresholds are flags.
-    let o = run(&["validate", "bad.json", "--out", "v", "--engines", "lcp", "--drift-threshold", "100", "--min-mode-agreement", "0"], &dir);
+    let o = run(
+        &[
+            "validate",
+            "bad.json",
+            "--out",
+            "v",
+            "--engines",
+            "lcp",
+            "--drift-threshold",
+            "100",
+            "--min-mode-agreement",
+            "0",
+        ],
+        &dir,
+    );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -91,18 +186,30 @@ fn validate_bad_input_exits_2_naming_the_file() {
     let dir = e2e::temp_dir("validate-input");
     let o = run(&["validate", "missing.json"], &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("missing.json"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("missing.json"),
+        "{}",
+        text(&o)
+    );
     std::fs::write(dir.join("garbage.json"), "{not json").unwrap();
     let o = run(&["validate", "garbage.json"], &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("garbage.json: not JSON"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("garbage.json: not JSON"),
+        "{}",
+        text(&o)
+    );
     let p = brick_plan(&dir, "plan.json", 1.0);
     let mut v: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
     v["u"].as_array_mut().unwrap().pop();
     std::fs::write(dir.join("short.json"), v.to_string()).unwrap();
     let o = run(&["validate", "short.json"], &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("short.json: u has 49 rows"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("short.json: u has 49 rows"),
+        "{}",
+        text(&o)
+    );
     let o = run(&["validate", "plan.json", "--engines", "bullet"], &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
@@ -114,28 +221,48 @@ fn validate_bad_input_exits_2_naming_the_file() {
 #[test]
 fn regress_reports_infeasible_tasks_and_writes_baselines() {
     let dir = e2e::temp_dir("regress");
-    let task = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_pt.toml")).unwrap();
+    let task = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_pt.toml"),
+    )
+    .unwrap();
     let task = task.replace("[solver]\n", "[solver]\nmax_iterations = 2\n");
     std::fs::write(dir.join("pt.toml"), task).unwrap();
     std::fs::write(dir.join("suite.toml"), "baselines = \"baselines\"\n[defaults]\nengines = [\"lcp\"]\n[[task]]\nname = \"pt\"\nfile = \"pt.toml\"\n").unwrap();
     let o = run(&["regress", "suite.toml", "--out", "r"], &dir);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let md = std::fs::read_to_string(dir.join("r/report.md")).unwrap();
-    assert!(md.contains("| pt | **FAIL** |") && md.contains("| feasible | **FAIL** |") && md.contains("| baseline | **FAIL** |"), "{md}");
+    assert!(
+        md.contains("| pt | **FAIL** |")
+            && md.contains("| feasible | **FAIL** |")
+            && md.contains("| baseline | **FAIL** |"),
+        "{md}"
+    );
     assert!(dir.join("r/pt/plan.json").exists() && dir.join("r/pt/validation.mcap").exists());
-    let o = run(&["regress", "suite.toml", "--out", "r", "--update-baseline"], &dir);
+    let o = run(
+        &["regress", "suite.toml", "--out", "r", "--update-baseline"],
+        &dir,
+    );
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    let b: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("baselines/pt.json")).unwrap()).unwrap();
+    let b: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("baselines/pt.json")).unwrap())
+            .unwrap();
     assert_eq!(b["status"], "iteration_limit");
     assert!(b["iterations"].as_u64().unwrap() <= 20, "{b}");
     let o = run(&["regress", "suite.toml", "--out", "r"], &dir);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let md = std::fs::read_to_string(dir.join("r/report.md")).unwrap();
-    assert!(md.contains("| objective | pass |") && !md.contains("| baseline | **FAIL**"), "{md}");
+    assert!(
+        md.contains("| objective | pass |") && !md.contains("| baseline | **FAIL**"),
+        "{md}"
+    );
     // A bad suite is bad input.
     std::fs::write(dir.join("bad.toml"), "[[task]]\nname = \"x\"\n").unwrap();
     let o = run(&["regress", "bad.toml"], &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
-    assert!(String::from_utf8_lossy(&o.stderr).contains("bad.toml"), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("bad.toml"),
+        "{}",
+        text(&o)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

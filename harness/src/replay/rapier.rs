@@ -89,7 +89,10 @@
 use super::Trajectory;
 use rapier2d_f64::geometry::NEW_CONTACT_BIT;
 use rapier2d_f64::prelude::*;
-use robots::{ContactMode, Frame, JointKind, LimitMode, LimitSide, ModeTolerances, Surface, Terrain, Workspace};
+use robots::{
+    ContactMode, Frame, JointKind, LimitMode, LimitSide, ModeTolerances, Surface, Terrain,
+    Workspace,
+};
 use std::f64::consts::PI;
 use thiserror::Error;
 
@@ -154,10 +157,18 @@ impl Default for RapierSettings {
 pub enum RapierError {
     /// The model has a structure the rapier world cannot represent.
     #[error("model '{model}': {element} cannot be represented in rapier: {why}")]
-    Unsupported { model: String, element: String, why: String },
+    Unsupported {
+        model: String,
+        element: String,
+        why: String,
+    },
     /// An input has the wrong length.
     #[error("{what} has length {got}, expected {expected}")]
-    BadLength { what: String, expected: usize, got: usize },
+    BadLength {
+        what: String,
+        expected: usize,
+        got: usize,
+    },
     /// An input value is NaN or infinite.
     #[error("{what} = {value} is not finite")]
     NotFinite { what: String, value: f64 },
@@ -166,7 +177,11 @@ pub enum RapierError {
     BadSetting(String),
     /// The simulation produced non-finite or absurd values.
     #[error("rapier blew up in knot {knot} (t = {time} s): {what}")]
-    Diverged { knot: usize, time: f64, what: String },
+    Diverged {
+        knot: usize,
+        time: f64,
+        what: String,
+    },
 }
 
 /// Replay `inputs` open loop from `(q0, v0)`: `inputs[k]` is held over knot `k` of length `h`,
@@ -181,7 +196,9 @@ pub fn replay(
 ) -> Result<Trajectory, RapierError> {
     check_inputs(model, inputs)?;
     if !(h.is_finite() && h > 0.0) {
-        return Err(RapierError::BadSetting(format!("knot length h = {h} must be positive")));
+        return Err(RapierError::BadSetting(format!(
+            "knot length h = {h} must be positive"
+        )));
     }
     let mut sim = RapierSim::new(model, q0, v0, settings)?;
     let n = inputs.len();
@@ -215,11 +232,18 @@ pub fn replay(
 fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), RapierError> {
     for (k, u) in inputs.iter().enumerate() {
         if u.len() != model.n_inputs() {
-            return Err(RapierError::BadLength { what: format!("inputs[{k}]"), expected: model.n_inputs(), got: u.len() });
+            return Err(RapierError::BadLength {
+                what: format!("inputs[{k}]"),
+                expected: model.n_inputs(),
+                got: u.len(),
+            });
         }
         for (j, &x) in u.iter().enumerate() {
             if !x.is_finite() {
-                return Err(RapierError::NotFinite { what: format!("inputs[{k}][{j}]"), value: x });
+                return Err(RapierError::NotFinite {
+                    what: format!("inputs[{k}][{j}]"),
+                    value: x,
+                });
             }
         }
     }
@@ -228,11 +252,18 @@ fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), Rapier
 
 fn check_vec(name: &str, x: &[f64], n: usize) -> Result<(), RapierError> {
     if x.len() != n {
-        return Err(RapierError::BadLength { what: name.into(), expected: n, got: x.len() });
+        return Err(RapierError::BadLength {
+            what: name.into(),
+            expected: n,
+            got: x.len(),
+        });
     }
     for (i, &y) in x.iter().enumerate() {
         if !y.is_finite() {
-            return Err(RapierError::NotFinite { what: format!("{name}[{i}]"), value: y });
+            return Err(RapierError::NotFinite {
+                what: format!("{name}[{i}]"),
+                value: y,
+            });
         }
     }
     Ok(())
@@ -276,7 +307,12 @@ struct RBody {
 #[derive(Clone, Copy, Debug)]
 enum Coord {
     /// A multibody joint coordinate: `q = scale * coords[axis]`.
-    Link { mb: MultibodyIndex, link: usize, axis: usize, scale: f64 },
+    Link {
+        mb: MultibodyIndex,
+        link: usize,
+        axis: usize,
+        scale: f64,
+    },
     /// Component 0 (x), 1 (z) or 2 (pitch) of floating base `base`.
     Base { base: usize, comp: usize },
 }
@@ -305,7 +341,10 @@ pub struct RapierSim<'m> {
 
 fn inv(f: &Frame) -> Frame {
     let (s, c) = f.angle.sin_cos();
-    Frame { angle: -f.angle, xz: [-(c * f.xz[0] + s * f.xz[1]), -(-s * f.xz[0] + c * f.xz[1])] }
+    Frame {
+        angle: -f.angle,
+        xz: [-(c * f.xz[0] + s * f.xz[1]), -(-s * f.xz[0] + c * f.xz[1])],
+    }
 }
 
 fn pose(f: &Frame) -> Pose {
@@ -342,7 +381,9 @@ fn referenced_bodies(model: &robots::Model) -> Vec<usize> {
         r.push(c.body);
         match &c.surface {
             Surface::Ground => {}
-            Surface::Disc { body, .. } | Surface::Ellipse { body, .. } => r.extend(body.iter().copied()),
+            Surface::Disc { body, .. } | Surface::Ellipse { body, .. } => {
+                r.extend(body.iter().copied())
+            }
         }
     }
     for e in &model.elements {
@@ -356,11 +397,21 @@ fn referenced_bodies(model: &robots::Model) -> Vec<usize> {
 
 /// Find the planar floating bases (x, z, pitch chains from the world with empty carriages).
 fn find_bases(model: &robots::Model) -> Vec<Base> {
-    let children = |b: usize| model.joints.iter().enumerate().filter(move |(_, j)| j.parent == Some(b)).map(|(i, _)| i);
+    let children = |b: usize| {
+        model
+            .joints
+            .iter()
+            .enumerate()
+            .filter(move |(_, j)| j.parent == Some(b))
+            .map(|(i, _)| i)
+    };
     let referenced = referenced_bodies(model);
     let empty = |b: usize| {
         let body = &model.bodies[b];
-        body.mass == 0.0 && body.inertia == 0.0 && !referenced.contains(&b) && children(b).count() == 1
+        body.mass == 0.0
+            && body.inertia == 0.0
+            && !referenced.contains(&b)
+            && children(b).count() == 1
     };
     let mut out = vec![];
     for (jx, j) in model.joints.iter().enumerate() {
@@ -374,35 +425,65 @@ fn find_bases(model: &robots::Model) -> Vec<Base> {
         }
         let jp = children(jz).next().unwrap();
         let p = &model.joints[jp];
-        let JointKind::Revolute { sign } = p.kind else { continue };
+        let JointKind::Revolute { sign } = p.kind else {
+            continue;
+        };
         if !is_identity(&p.origin) {
             continue;
         }
         // A free body has no joint limits: a limited base is mirrored joint by joint instead.
-        if [jx, jz, jp].iter().any(|&i| model.joints[i].lower.is_some() || model.joints[i].upper.is_some()) {
+        if [jx, jz, jp]
+            .iter()
+            .any(|&i| model.joints[i].lower.is_some() || model.joints[i].upper.is_some())
+        {
             continue;
         }
-        out.push(Base { jx, jz, jp, origin: j.origin, sign, root_of: None, angle: 0.0 });
+        out.push(Base {
+            jx,
+            jz,
+            jp,
+            origin: j.origin,
+            sign,
+            root_of: None,
+            angle: 0.0,
+        });
     }
     out
 }
 
 impl<'m> RapierSim<'m> {
     /// Build the world and set the state `(q0, v0)`.
-    pub fn new(model: &'m robots::Model, q0: &[f64], v0: &[f64], settings: &RapierSettings) -> Result<Self, RapierError> {
+    pub fn new(
+        model: &'m robots::Model,
+        q0: &[f64],
+        v0: &[f64],
+        settings: &RapierSettings,
+    ) -> Result<Self, RapierError> {
         let n = model.dof();
         check_vec("q0", q0, n)?;
         check_vec("v0", v0, n)?;
         if settings.substeps == 0 || settings.solver_iterations == 0 {
-            return Err(RapierError::BadSetting("substeps and solver_iterations must be at least 1".into()));
+            return Err(RapierError::BadSetting(
+                "substeps and solver_iterations must be at least 1".into(),
+            ));
         }
         if !(settings.contact_frequency > 0.0 && settings.contact_damping_ratio >= 0.0) {
-            return Err(RapierError::BadSetting("contact_frequency must be positive and contact_damping_ratio non-negative".into()));
+            return Err(RapierError::BadSetting(
+                "contact_frequency must be positive and contact_damping_ratio non-negative".into(),
+            ));
         }
-        if !(settings.point_radius.is_finite() && settings.point_radius > 0.0) || settings.ellipse_vertices < 8 {
-            return Err(RapierError::BadSetting("point_radius must be positive and ellipse_vertices at least 8".into()));
+        if !(settings.point_radius.is_finite() && settings.point_radius > 0.0)
+            || settings.ellipse_vertices < 8
+        {
+            return Err(RapierError::BadSetting(
+                "point_radius must be positive and ellipse_vertices at least 8".into(),
+            ));
         }
-        let unsupported = |element: String, why: &str| RapierError::Unsupported { model: model.name.clone(), element, why: why.into() };
+        let unsupported = |element: String, why: &str| RapierError::Unsupported {
+            model: model.name.clone(),
+            element,
+            why: why.into(),
+        };
         for e in &model.elements {
             if e.clutch.is_some() {
                 return Err(unsupported(format!("element '{}'", e.name), "clutched elements need a clutch schedule, which open-loop replay does not have"));
@@ -427,7 +508,8 @@ impl<'m> RapierSim<'m> {
             p.num_solver_iterations = settings.solver_iterations;
             p.contact_recycling = false;
             p.max_ccd_substeps = 0;
-            let soft = SpringCoefficients::new(settings.contact_frequency, settings.contact_damping_ratio);
+            let soft =
+                SpringCoefficients::new(settings.contact_frequency, settings.contact_damping_ratio);
             p.contact_softness = soft;
             p.static_contact_softness = soft;
         }
@@ -441,7 +523,17 @@ impl<'m> RapierSim<'m> {
                 continue;
             }
             let is_base = bases.iter().any(|bs| bs.jp == i);
-            let (local, com) = if is_base { (Frame { angle: 0.0, xz: b.com }, [0.0, 0.0]) } else { (Frame::IDENTITY, b.com) };
+            let (local, com) = if is_base {
+                (
+                    Frame {
+                        angle: 0.0,
+                        xz: b.com,
+                    },
+                    [0.0, 0.0],
+                )
+            } else {
+                (Frame::IDENTITY, b.com)
+            };
             let mp = MassProperties::new(Vector::new(com[0], com[1]), b.mass, b.inertia);
             let rb = RigidBodyBuilder::dynamic()
                 .can_sleep(false)
@@ -461,26 +553,53 @@ impl<'m> RapierSim<'m> {
                 None => (anchor, Frame::IDENTITY),
                 Some(p) => match bodies[p] {
                     Some(rb) => (rb.handle, rb.local),
-                    None => return Err(unsupported(format!("joint '{}'", j.name), "it hangs from a massless floating-base carriage")),
+                    None => {
+                        return Err(unsupported(
+                            format!("joint '{}'", j.name),
+                            "it hangs from a massless floating-base carriage",
+                        ))
+                    }
                 },
             };
             let child = bodies[i].expect("non-base joints move real bodies");
             let (alpha, locked, axis, scale) = match j.kind {
-                JointKind::Revolute { sign } => (0.0, JointAxesMask::LOCKED_REVOLUTE_AXES, JointAxis::AngX, sign),
-                JointKind::Prismatic { axis } => (axis[1].atan2(axis[0]), JointAxesMask::LOCKED_PRISMATIC_AXES, JointAxis::LinX, 1.0),
+                JointKind::Revolute { sign } => (
+                    0.0,
+                    JointAxesMask::LOCKED_REVOLUTE_AXES,
+                    JointAxis::AngX,
+                    sign,
+                ),
+                JointKind::Prismatic { axis } => (
+                    axis[1].atan2(axis[0]),
+                    JointAxesMask::LOCKED_PRISMATIC_AXES,
+                    JointAxis::LinX,
+                    1.0,
+                ),
             };
-            let rz = Frame { angle: alpha, xz: [0.0, 0.0] };
+            let rz = Frame {
+                angle: alpha,
+                xz: [0.0, 0.0],
+            };
             let f1 = inv(&l1).compose(&j.origin).compose(&rz);
             let f2 = inv(&child.local).compose(&rz);
-            let mut b = GenericJointBuilder::new(locked).local_frame1(pose(&f1)).local_frame2(pose(&f2)).contacts_enabled(false);
+            let mut b = GenericJointBuilder::new(locked)
+                .local_frame1(pose(&f1))
+                .local_frame2(pose(&f2))
+                .contacts_enabled(false);
             if j.lower.is_some() || j.upper.is_some() {
                 let lo = j.lower.map(|x| x * scale);
                 let hi = j.upper.map(|x| x * scale);
                 let (lo, hi) = if scale < 0.0 { (hi, lo) } else { (lo, hi) };
                 b = b.limits(axis, [lo.unwrap_or(-f64::MAX), hi.unwrap_or(f64::MAX)]);
             }
-            if world.insert_multibody_joint(h1, child.handle, b.build()).is_none() {
-                return Err(unsupported(format!("joint '{}'", j.name), "rapier refused the multibody joint"));
+            if world
+                .insert_multibody_joint(h1, child.handle, b.build())
+                .is_none()
+            {
+                return Err(unsupported(
+                    format!("joint '{}'", j.name),
+                    "rapier refused the multibody joint",
+                ));
             }
         }
 
@@ -494,7 +613,10 @@ impl<'m> RapierSim<'m> {
             }
         }
         for &mbi in &multibodies {
-            let mb = world.multibody_joints.get_multibody_mut(mbi).expect("multibody exists");
+            let mb = world
+                .multibody_joints
+                .get_multibody_mut(mbi)
+                .expect("multibody exists");
             mb.forward_kinematics(&world.bodies, true);
             mb.damping_mut().fill(0.0);
             mb.armature_mut().fill(0.0);
@@ -502,10 +624,16 @@ impl<'m> RapierSim<'m> {
         }
         for base in bases.iter_mut() {
             let h = bodies[base.jp].unwrap().handle;
-            base.root_of = world.multibody_joints.rigid_body_link(h).map(|l| l.multibody);
+            base.root_of = world
+                .multibody_joints
+                .rigid_body_link(h)
+                .map(|l| l.multibody);
             let b = &model.bodies[base.jp];
             if base.root_of.is_none() && !(b.mass > 0.0 && b.inertia > 0.0) {
-                return Err(unsupported(format!("body '{}'", b.name), "a free rigid body needs positive mass and inertia"));
+                return Err(unsupported(
+                    format!("body '{}'", b.name),
+                    "a free rigid body needs positive mass and inertia",
+                ));
             }
         }
         let mut coords = Vec::with_capacity(n);
@@ -514,31 +642,39 @@ impl<'m> RapierSim<'m> {
                 coords.push(Coord::Base { base, comp });
                 continue;
             }
-            let l = world.multibody_joints.rigid_body_link(bodies[i].unwrap().handle).expect("jointed body is a link");
+            let l = world
+                .multibody_joints
+                .rigid_body_link(bodies[i].unwrap().handle)
+                .expect("jointed body is a link");
             let (axis, scale) = match j.kind {
                 JointKind::Revolute { sign } => (2, sign),
                 JointKind::Prismatic { .. } => (0, 1.0),
             };
-            coords.push(Coord::Link { mb: l.multibody, link: l.id, axis, scale });
+            coords.push(Coord::Link {
+                mb: l.multibody,
+                link: l.id,
+                axis,
+                scale,
+            });
         }
 
         // Colliders.
         let cc = build_colliders(model, settings, &mut world, &bodies, ground)?;
         let mut sim = RapierSim {
-                model,
-                settings: settings.clone(),
-                world,
-                bodies,
-                bases,
-                coords,
-                multibodies,
-                contact_colliders: cc,
-                ws: Workspace::new(model),
-                q: q0.to_vec(),
-                v: v0.to_vec(),
-                clutch: vec![1.0; model.clutches.len()],
-                steps: 0,
-            };
+            model,
+            settings: settings.clone(),
+            world,
+            bodies,
+            bases,
+            coords,
+            multibodies,
+            contact_colliders: cc,
+            ws: Workspace::new(model),
+            q: q0.to_vec(),
+            v: v0.to_vec(),
+            clutch: vec![1.0; model.clutches.len()],
+            steps: 0,
+        };
         sim.init_state(q0, v0);
         let (q, v) = sim.read_state();
         sim.q = q;
@@ -554,15 +690,25 @@ impl<'m> RapierSim<'m> {
         let mut disp: Vec<Vec<f64>> = vec![];
         let mut vel: Vec<Vec<f64>> = vec![];
         for &mbi in &self.multibodies {
-            let nd = self.world.multibody_joints.get_multibody_mut(mbi).unwrap().ndofs();
+            let nd = self
+                .world
+                .multibody_joints
+                .get_multibody_mut(mbi)
+                .unwrap()
+                .ndofs();
             disp.push(vec![0.0; nd]);
             vel.push(vec![0.0; nd]);
         }
-        let mb_slot = |m: MultibodyIndex, list: &[MultibodyIndex]| list.iter().position(|x| *x == m).unwrap();
+        let mb_slot =
+            |m: MultibodyIndex, list: &[MultibodyIndex]| list.iter().position(|x| *x == m).unwrap();
         for base in self.bases.iter_mut() {
             let rb = self.bodies[base.jp].unwrap();
             let p = self.ws.pose[base.jp];
-            let pr = Frame { angle: p.angle(), xz: [p.p.x, p.p.z] }.compose(&rb.local);
+            let pr = Frame {
+                angle: p.angle(),
+                xz: [p.p.x, p.p.z],
+            }
+            .compose(&rb.local);
             // The pitch coordinate carries the winding: angle = origin angle + sign * pitch.
             let angle = base.origin.angle + base.sign * q[base.jp];
             base.angle = angle;
@@ -589,7 +735,10 @@ impl<'m> RapierSim<'m> {
             }
         }
         for (i, c) in self.coords.iter().enumerate() {
-            if let Coord::Link { mb, link, scale, .. } = *c {
+            if let Coord::Link {
+                mb, link, scale, ..
+            } = *c
+            {
                 let s = mb_slot(mb, &self.multibodies);
                 let m = self.world.multibody_joints.get_multibody_mut(mb).unwrap();
                 let a = m.link(link).unwrap().assembly_id();
@@ -619,7 +768,12 @@ impl<'m> RapierSim<'m> {
             base.angle += wrap(a - base.angle);
             let (vc, w) = match base.root_of {
                 Some(m) => {
-                    let gv = self.world.multibody_joints.get_multibody(m).unwrap().generalized_velocity();
+                    let gv = self
+                        .world
+                        .multibody_joints
+                        .get_multibody(m)
+                        .unwrap()
+                        .generalized_velocity();
                     ([gv[0], gv[1]], gv[2])
                 }
                 None => {
@@ -643,7 +797,13 @@ impl<'m> RapierSim<'m> {
             v[base.jp] = base.sign * w;
         }
         for (i, c) in self.coords.iter().enumerate() {
-            if let Coord::Link { mb, link, axis, scale } = *c {
+            if let Coord::Link {
+                mb,
+                link,
+                axis,
+                scale,
+            } = *c
+            {
                 let m = self.world.multibody_joints.get_multibody(mb).unwrap();
                 let l = m.link(link).unwrap();
                 let cs = l.joint().coords();
@@ -664,7 +824,11 @@ impl<'m> RapierSim<'m> {
                     let p = *self.world.bodies[rb.handle].position();
                     let a = p.rotation.angle();
                     let li = inv(&rb.local);
-                    let f = Frame { angle: a, xz: [p.translation.x, p.translation.y] }.compose(&li);
+                    let f = Frame {
+                        angle: a,
+                        xz: [p.translation.x, p.translation.y],
+                    }
+                    .compose(&li);
                     [f.xz[0], f.xz[1], f.angle]
                 })
             })
@@ -691,8 +855,15 @@ impl<'m> RapierSim<'m> {
                     let body = &mut self.world.bodies[h];
                     match comp {
                         0 | 1 => {
-                            let d = rot(bs.origin.angle, if comp == 0 { [1.0, 0.0] } else { [0.0, 1.0] });
-                            body.add_force_at_point(Vector::new(t * d[0], t * d[1]), Vector::new(p.x, p.z), true);
+                            let d = rot(
+                                bs.origin.angle,
+                                if comp == 0 { [1.0, 0.0] } else { [0.0, 1.0] },
+                            );
+                            body.add_force_at_point(
+                                Vector::new(t * d[0], t * d[1]),
+                                Vector::new(p.x, p.z),
+                                true,
+                            );
                         }
                         _ => body.add_torque(bs.sign * t, true),
                     }
@@ -729,7 +900,9 @@ impl<'m> RapierSim<'m> {
         let model = self.model;
         check_vec(&format!("inputs[{knot}]"), u, model.n_inputs())?;
         if !(h.is_finite() && h > 0.0) {
-            return Err(RapierError::BadSetting(format!("knot length h = {h} must be positive")));
+            return Err(RapierError::BadSetting(format!(
+                "knot length h = {h} must be positive"
+            )));
         }
         let n = model.dof();
         let nc = model.n_contacts();
@@ -757,7 +930,11 @@ impl<'m> RapierSim<'m> {
             self.world.step();
             self.steps += 1;
             if !self.world.quarantine().is_empty() {
-                return Err(RapierError::Diverged { knot, time, what: "rapier quarantined non-finite bodies".into() });
+                return Err(RapierError::Diverged {
+                    knot,
+                    time,
+                    what: "rapier quarantined non-finite bodies".into(),
+                });
             }
             let (q, v) = self.read_state();
             for i in 0..n {
@@ -765,7 +942,10 @@ impl<'m> RapierSim<'m> {
                     return Err(RapierError::Diverged {
                         knot,
                         time,
-                        what: format!("coordinate '{}': q = {}, v = {}", model.joints[i].name, q[i], v[i]),
+                        what: format!(
+                            "coordinate '{}': q = {}, v = {}",
+                            model.joints[i].name, q[i], v[i]
+                        ),
                     });
                 }
             }
@@ -774,7 +954,9 @@ impl<'m> RapierSim<'m> {
             self.ws.update(model, &self.q);
             // Contacts.
             for (c, &(ca, cb)) in self.contact_colliders.iter().enumerate() {
-                let Some(pair) = self.world.narrow_phase.contact_pair(ca, cb) else { continue };
+                let Some(pair) = self.world.narrow_phase.contact_pair(ca, cb) else {
+                    continue;
+                };
                 let flip = pair.collider1 != ca;
                 let frame = model.contact_frame(&self.ws, c);
                 for m in pair.solver_manifolds() {
@@ -782,7 +964,9 @@ impl<'m> RapierSim<'m> {
                     let t1 = Vector::new(-d.y, d.x);
                     for sc in &m.data.solver_contacts {
                         let idx = (sc.contact_id[0] & !NEW_CONTACT_BIT) as usize;
-                        let Some(pt) = m.points.get(idx) else { continue };
+                        let Some(pt) = m.points.get(idx) else {
+                            continue;
+                        };
                         let jn = pt.data.impulse;
                         let jt = pt.data.tangent_impulse[0];
                         let mut f = d * jn + t1 * jt;
@@ -801,7 +985,8 @@ impl<'m> RapierSim<'m> {
                     LimitSide::Lower => self.v[l.joint],
                     LimitSide::Upper => -self.v[l.joint],
                 };
-                if phi[k] <= self.settings.limit_tolerance && dphi <= self.settings.tolerances.slip {
+                if phi[k] <= self.settings.limit_tolerance && dphi <= self.settings.tolerances.slip
+                {
                     at_limit[k] = true;
                 }
             }
@@ -817,8 +1002,22 @@ impl<'m> RapierSim<'m> {
                 ContactMode::classify(lambda_n[c], psi, &self.settings.tolerances)
             })
             .collect();
-        let limit_modes = at_limit.iter().map(|&a| if a { LimitMode::AtLimit } else { LimitMode::Free }).collect();
-        Ok(KnotRecord { lambda_n, lambda_t, contact_modes, limit_modes })
+        let limit_modes = at_limit
+            .iter()
+            .map(|&a| {
+                if a {
+                    LimitMode::AtLimit
+                } else {
+                    LimitMode::Free
+                }
+            })
+            .collect();
+        Ok(KnotRecord {
+            lambda_n,
+            lambda_t,
+            contact_modes,
+            limit_modes,
+        })
     }
 
     /// Number of rapier steps taken so far.
@@ -841,13 +1040,24 @@ fn build_colliders(
     bodies: &[Option<RBody>],
     ground: RigidBodyHandle,
 ) -> Result<Vec<(ColliderHandle, ColliderHandle)>, RapierError> {
-    let unsupported = |element: String, why: String| RapierError::Unsupported { model: model.name.clone(), element, why };
+    let unsupported = |element: String, why: String| RapierError::Unsupported {
+        model: model.name.clone(),
+        element,
+        why,
+    };
     let nc = model.n_contacts();
     let mut surfaces: Vec<SurfaceKey> = vec![];
     let mut pairs: Vec<(usize, usize)> = vec![]; // (point collider index = c, surface index)
     for c in &model.contacts {
-        let rb = if c.radius > 0.0 { c.radius } else { settings.point_radius };
-        let key = SurfaceKey { surface: c.surface.clone(), offset: rb - c.radius };
+        let rb = if c.radius > 0.0 {
+            c.radius
+        } else {
+            settings.point_radius
+        };
+        let key = SurfaceKey {
+            surface: c.surface.clone(),
+            offset: rb - c.radius,
+        };
         let s = match surfaces.iter().position(|k| *k == key) {
             Some(s) => s,
             None => {
@@ -859,7 +1069,10 @@ fn build_colliders(
     }
     let total = nc + surfaces.len();
     if total > 32 {
-        return Err(unsupported("contacts".into(), format!("{total} colliders exceed the 32 collision groups")));
+        return Err(unsupported(
+            "contacts".into(),
+            format!("{total} colliders exceed the 32 collision groups"),
+        ));
     }
     let bit = |k: usize| Group::from_bits_retain(1u32 << k);
     let mut filters = vec![Group::empty(); total];
@@ -873,7 +1086,13 @@ fn build_colliders(
             None => Ok((ground, Frame::IDENTITY)),
             Some(i) => match bodies[i] {
                 Some(rb) => Ok((rb.handle, rb.local)),
-                None => Err(unsupported(what.to_string(), format!("it lies on the massless carriage '{}'", model.bodies[i].name))),
+                None => Err(unsupported(
+                    what.to_string(),
+                    format!(
+                        "it lies on the massless carriage '{}'",
+                        model.bodies[i].name
+                    ),
+                )),
             },
         }
     };
@@ -881,7 +1100,11 @@ fn build_colliders(
     let mut point_handles = vec![];
     for (k, c) in model.contacts.iter().enumerate() {
         let (h, local) = body_of(Some(c.body), &format!("contact '{}'", c.name))?;
-        let r = if c.radius > 0.0 { c.radius } else { settings.point_radius };
+        let r = if c.radius > 0.0 {
+            c.radius
+        } else {
+            settings.point_radius
+        };
         let p = inv(&local).apply(c.point);
         let col = ColliderBuilder::ball(r)
             .translation(Vector::new(p[0], p[1]))
@@ -896,31 +1119,51 @@ fn build_colliders(
     // Surface colliders.
     let mut surface_handles = vec![];
     for (s, key) in surfaces.iter().enumerate() {
-        let what = format!("surface of contact '{}'", model.contacts[pairs.iter().find(|p| p.1 == s).unwrap().0].name);
+        let what = format!(
+            "surface of contact '{}'",
+            model.contacts[pairs.iter().find(|p| p.1 == s).unwrap().0].name
+        );
         let off = key.offset;
         let (h, builder) = match &key.surface {
             Surface::Ground => {
                 let b = match &model.terrain {
                     Terrain::Flat { height } => {
-                        ColliderBuilder::new(SharedShape::halfspace(Vector::new(0.0, 1.0))).translation(Vector::new(0.0, height - off))
+                        ColliderBuilder::new(SharedShape::halfspace(Vector::new(0.0, 1.0)))
+                            .translation(Vector::new(0.0, height - off))
                     }
                     Terrain::Profile { points } => {
                         let pts = offset_profile(points, off);
                         if pts.len() < 2 {
-                            return Err(unsupported(what, "terrain profile has fewer than two distinct points".into()));
+                            return Err(unsupported(
+                                what,
+                                "terrain profile has fewer than two distinct points".into(),
+                            ));
                         }
-                        ColliderBuilder::polyline(pts.iter().map(|p| Vector::new(p[0], p[1])).collect(), None)
+                        ColliderBuilder::polyline(
+                            pts.iter().map(|p| Vector::new(p[0], p[1])).collect(),
+                            None,
+                        )
                     }
                 };
                 (ground, b)
             }
-            Surface::Disc { body, center, radius } => {
+            Surface::Disc {
+                body,
+                center,
+                radius,
+            } => {
                 let (h, local) = body_of(*body, &what)?;
                 if radius - off <= 0.0 {
-                    return Err(unsupported(what, format!("disc radius {radius} is not larger than the point radius {off}")));
+                    return Err(unsupported(
+                        what,
+                        format!("disc radius {radius} is not larger than the point radius {off}"),
+                    ));
                 }
                 let c = inv(&local).apply(*center);
-                (h, ColliderBuilder::ball(radius - off).translation(Vector::new(c[0], c[1])))
+                (
+                    h,
+                    ColliderBuilder::ball(radius - off).translation(Vector::new(c[0], c[1])),
+                )
             }
             Surface::Ellipse { body, frame, a, b } => {
                 let (h, local) = body_of(*body, &what)?;
@@ -940,7 +1183,10 @@ fn build_colliders(
                     })
                     .collect();
                 let Some(cb) = ColliderBuilder::convex_polyline(pts) else {
-                    return Err(unsupported(what, "the ellipse polygon is degenerate".into()));
+                    return Err(unsupported(
+                        what,
+                        "the ellipse polygon is degenerate".into(),
+                    ));
                 };
                 (h, cb.position(pose(&inv(&local).compose(frame))))
             }
@@ -954,7 +1200,10 @@ fn build_colliders(
             .collision_groups(groups(nc + s));
         surface_handles.push(world.insert_collider(col, Some(h)));
     }
-    Ok(pairs.iter().map(|&(c, s)| (point_handles[c], surface_handles[s])).collect())
+    Ok(pairs
+        .iter()
+        .map(|&(c, s)| (point_handles[c], surface_handles[s]))
+        .collect())
 }
 
 /// The terrain profile offset inwards (into the solid below) by `off`, extended flat 1 km
@@ -962,7 +1211,10 @@ fn build_colliders(
 fn offset_profile(points: &[[f64; 2]], off: f64) -> Vec<[f64; 2]> {
     let mut pts: Vec<[f64; 2]> = vec![];
     for p in points {
-        if pts.last().is_none_or(|l: &[f64; 2]| (l[0] - p[0]).hypot(l[1] - p[1]) > 1e-12) {
+        if pts
+            .last()
+            .is_none_or(|l: &[f64; 2]| (l[0] - p[0]).hypot(l[1] - p[1]) > 1e-12)
+        {
             pts.push(*p);
         }
     }
@@ -986,7 +1238,10 @@ fn offset_profile(points: &[[f64; 2]], off: f64) -> Vec<[f64; 2]> {
             (d, [-d[1], d[0]])
         })
         .collect();
-    let mut out = vec![[pts[0][0] - off * segs[0].1[0], pts[0][1] - off * segs[0].1[1]]];
+    let mut out = vec![[
+        pts[0][0] - off * segs[0].1[0],
+        pts[0][1] - off * segs[0].1[1],
+    ]];
     for k in 1..pts.len() - 1 {
         let v = pts[k];
         let (da, na) = segs[k - 1];

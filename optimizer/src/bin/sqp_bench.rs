@@ -16,7 +16,9 @@ fn vm_hwm_kb() -> u64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
         })
         .unwrap_or(0)
 }
@@ -69,17 +71,27 @@ fn parse(line: &str, key: &str) -> f64 {
 
 fn scaling(hessian: &str) {
     println!("Trajectory swing-up (pendulum + contact mass), per-knot blocks, Hessian = {hessian}");
-    println!("{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>8} {:>8} {:>10}", "N", "vars", "status", "iters", "time[s]", "ms/iter", "qp%", "eval%", "VmHWM[MB]");
+    println!(
+        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>8} {:>8} {:>10}",
+        "N", "vars", "status", "iters", "time[s]", "ms/iter", "qp%", "eval%", "VmHWM[MB]"
+    );
     let exe = std::env::current_exe().unwrap();
     let mut pts = Vec::new();
     for n in [25usize, 50, 100, 200, 400] {
-        let out = Command::new(&exe).args(["single", &n.to_string(), hessian]).output().unwrap();
+        let out = Command::new(&exe)
+            .args(["single", &n.to_string(), hessian])
+            .output()
+            .unwrap();
         let s = String::from_utf8_lossy(&out.stdout);
         let Some(line) = s.lines().find(|l| l.starts_with("RESULT")) else {
             println!("{n}: failed: {}", String::from_utf8_lossy(&out.stderr));
             continue;
         };
-        let status = line.split_whitespace().find_map(|t| t.strip_prefix("status=")).unwrap_or("?").to_string();
+        let status = line
+            .split_whitespace()
+            .find_map(|t| t.strip_prefix("status="))
+            .unwrap_or("?")
+            .to_string();
         let per = parse(line, "per_iter_ms");
         let hwm = parse(line, "hwm_kb") / 1024.0;
         println!(
@@ -98,27 +110,40 @@ fn scaling(hessian: &str) {
     }
     let fit = |ys: Vec<(f64, f64)>| {
         let k = ys.len() as f64;
-        let (sx, sy) = ys.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0.ln(), a.1 + p.1.ln()));
+        let (sx, sy) = ys
+            .iter()
+            .fold((0.0, 0.0), |a, p| (a.0 + p.0.ln(), a.1 + p.1.ln()));
         let (mx, my) = (sx / k, sy / k);
         let num: f64 = ys.iter().map(|p| (p.0.ln() - mx) * (p.1.ln() - my)).sum();
         let den: f64 = ys.iter().map(|p| (p.0.ln() - mx).powi(2)).sum();
         num / den
     };
     if pts.len() >= 2 {
-        println!("fitted exponent of time per SQP iteration vs N: {:.3}", fit(pts.iter().map(|p| (p.0, p.1)).collect()));
-        println!("fitted exponent of peak memory (VmHWM) vs N:   {:.3}", fit(pts.iter().map(|p| (p.0, p.2)).collect()));
+        println!(
+            "fitted exponent of time per SQP iteration vs N: {:.3}",
+            fit(pts.iter().map(|p| (p.0, p.1)).collect())
+        );
+        println!(
+            "fitted exponent of peak memory (VmHWM) vs N:   {:.3}",
+            fit(pts.iter().map(|p| (p.0, p.2)).collect())
+        );
     }
 }
 
 fn solve_ok(p: &TestProblem, st: &MpccSettings) -> (bool, MpccResult) {
     let r = solve_mpcc(&p.builder, st);
     let tol = 1e-6 * p.fstar.abs().max(1.0);
-    let ok = r.status() == SqpStatus::Optimal && (r.objective - p.fstar).abs() <= tol && p.eval_violation(&r.x) <= 1e-6;
+    let ok = r.status() == SqpStatus::Optimal
+        && (r.objective - p.fstar).abs() <= tol
+        && p.eval_violation(&r.x) <= 1e-6;
     (ok, r)
 }
 
 fn table() {
-    println!("{:<12} {:>18} {:>16} {:>16} {:>6} {:>10}", "problem", "status", "f", "f*", "iters", "time[ms]");
+    println!(
+        "{:<12} {:>18} {:>16} {:>16} {:>6} {:>10}",
+        "problem", "status", "f", "f*", "iters", "time[ms]"
+    );
     for p in hs::all().into_iter().chain(macmpec::all()) {
         let (ok, r) = solve_ok(&p, &MpccSettings::default());
         println!(
@@ -161,7 +186,10 @@ fn compare() {
         v.push(("no branch polish", s));
         v
     };
-    println!("{:<44} {:>8} {:>8} {:>8} {:>10} {:>10}", "configuration", "HS ok", "MPEC ok", "iters", "time[ms]", "traj100");
+    println!(
+        "{:<44} {:>8} {:>8} {:>8} {:>10} {:>10}",
+        "configuration", "HS ok", "MPEC ok", "iters", "time[ms]", "traj100"
+    );
     for (name, st) in configs {
         let (mut hs_ok, mut mp_ok, mut it, mut tm) = (0, 0, 0, 0.0);
         for p in hs::all() {
@@ -198,7 +226,11 @@ fn main() {
     let a: Vec<String> = std::env::args().collect();
     match a.get(1).map(|s| s.as_str()) {
         Some("single") => {
-            let h = if a.get(3).map(|s| s.as_str()) == Some("bfgs") { HessianMode::Bfgs } else { HessianMode::Exact };
+            let h = if a.get(3).map(|s| s.as_str()) == Some("bfgs") {
+                HessianMode::Bfgs
+            } else {
+                HessianMode::Exact
+            };
             single(a[2].parse().unwrap(), h)
         }
         Some("scaling") => scaling(a.get(2).map(|s| s.as_str()).unwrap_or("exact")),

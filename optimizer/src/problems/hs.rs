@@ -11,8 +11,12 @@ fn sq<T: crate::Scalar>(a: T) -> T {
     a * a
 }
 
-residual!(Hs6F, 1, |x, o| { o[0] = sq(-x[0] + 1.0); });
-residual!(Hs6C, 1, |x, o| { o[0] = (x[1] - x[0] * x[0]) * 10.0; });
+residual!(Hs6F, 1, |x, o| {
+    o[0] = sq(-x[0] + 1.0);
+});
+residual!(Hs6C, 1, |x, o| {
+    o[0] = (x[1] - x[0] * x[0]) * 10.0;
+});
 /// HS6: f* = 0.
 pub fn hs006() -> TestProblem {
     let mut p = TestProblem::new("hs006", 0.0);
@@ -22,8 +26,12 @@ pub fn hs006() -> TestProblem {
     p
 }
 
-residual!(Hs7F, 1, |x, o| { o[0] = (x[0] * x[0] + 1.0).ln() - x[1]; });
-residual!(Hs7C, 1, |x, o| { o[0] = sq(x[0] * x[0] + 1.0) + x[1] * x[1] - 4.0; });
+residual!(Hs7F, 1, |x, o| {
+    o[0] = (x[0] * x[0] + 1.0).ln() - x[1];
+});
+residual!(Hs7C, 1, |x, o| {
+    o[0] = sq(x[0] * x[0] + 1.0) + x[1] * x[1] - 4.0;
+});
 /// HS7: f* = -sqrt(3).
 pub fn hs007() -> TestProblem {
     let mut p = TestProblem::new("hs007", -(3.0f64).sqrt());
@@ -34,7 +42,9 @@ pub fn hs007() -> TestProblem {
 }
 
 residual!(linear Hs10F, 1, |x, o| { o[0] = x[0] - x[1]; });
-residual!(Hs10C, 1, |x, o| { o[0] = x[0] * x[0] * (-3.0) + x[0] * x[1] * 2.0 - x[1] * x[1] + 1.0; });
+residual!(Hs10C, 1, |x, o| {
+    o[0] = x[0] * x[0] * (-3.0) + x[0] * x[1] * 2.0 - x[1] * x[1] + 1.0;
+});
 /// HS10: f* = -1.
 pub fn hs010() -> TestProblem {
     let mut p = TestProblem::new("hs010", -1.0);
@@ -44,8 +54,12 @@ pub fn hs010() -> TestProblem {
     p
 }
 
-residual!(Hs11F, 1, |x, o| { o[0] = sq(x[0] - 5.0) + x[1] * x[1] - 25.0; });
-residual!(Hs11C, 1, |x, o| { o[0] = -(x[0] * x[0]) + x[1]; });
+residual!(Hs11F, 1, |x, o| {
+    o[0] = sq(x[0] - 5.0) + x[1] * x[1] - 25.0;
+});
+residual!(Hs11C, 1, |x, o| {
+    o[0] = -(x[0] * x[0]) + x[1];
+});
 /// HS11: f* = -8.498464223.
 pub fn hs011() -> TestProblem {
     let mut p = TestProblem::new("hs011", -8.498464223);
@@ -55,8 +69,12 @@ pub fn hs011() -> TestProblem {
     p
 }
 
-residual!(Hs12F, 1, |x, o| { o[0] = x[0] * x[0] * 0.5 + x[1] * x[1] - x[0] * x[1] - x[0] * 7.0 - x[1] * 7.0; });
-residual!(Hs12C, 1, |x, o| { o[0] = -(x[0] * x[0] * 4.0) - x[1] * x[1] + 25.0; });
+residual!(Hs12F, 1, |x, o| {
+    o[0] = x[0] * x[0] * 0.5 + x[1] * x[1] - x[0] * x[1] - x[0] * 7.0 - x[1] * 7.0;
+});
+residual!(Hs12C, 1, |x, o| {
+    o[0] = -(x[0] * x[0] * 4.0) - x[1] * x[1] + 25.0;
+});
 /// HS12: f* = -30.
 pub fn hs012() -> TestProblem {
     let mut p = TestProblem::new("hs012", -30.0);
@@ -66,9 +84,13 @@ pub fn hs012() -> TestProblem {
     p
 }
 
-residual!(Hs14F, 1, |x, o| { o[0] = sq(x[0] - 2.0) + sq(x[1] - 1.0); });
+residual!(Hs14F, 1, |x, o| {
+    o[0] = sq(x[0] - 2.0) + sq(x[1] - 1.0);
+});
 residual!(linear Hs14C1, 1, |x, o| { o[0] = x[0] - x[1] * 2.0 + 1.0; });
-residual!(Hs14C2, 1, |x, o| { o[0] = -(x[0] * x[0]) * 0.25 - x[1] * x[1] + 1.0; });
+residual!(Hs14C2, 1, |x, o| {
+    o[0] = -(x[0] * x[0]) * 0.25 - x[1] * x[1] + 1.0;
+});
 /// HS14: f* = 9 - 2.875 sqrt(7).
 pub fn hs014() -> TestProblem {
     let mut p = TestProblem::new("hs014", 9.0 - 2.875 * 7f64.sqrt());
@@ -79,8 +101,13 @@ pub fn hs014() -> TestProblem {
     p
 }
 
-residual!(Hs15F, 1, |x, o| { o[0] = sq(x[1] - x[0] * x[0]) * 100.0 + sq(-x[0] + 1.0); });
-residual!(Hs15C, 2, |x, o| { o[0] = x[0] * x[1] - 1.0; o[1] = x[0] + x[1] * x[1]; });
+residual!(Hs15F, 1, |x, o| {
+    o[0] = sq(x[1] - x[0] * x[0]) * 100.0 + sq(-x[0] + 1.0);
+});
+residual!(Hs15C, 2, |x, o| {
+    o[0] = x[0] * x[1] - 1.0;
+    o[1] = x[0] + x[1] * x[1];
+});
 /// HS15: f* = 306.5.
 pub fn hs015() -> TestProblem {
     let mut p = TestProblem::new("hs015", 306.5);
@@ -91,8 +118,13 @@ pub fn hs015() -> TestProblem {
     p
 }
 
-residual!(Hs18F, 1, |x, o| { o[0] = x[0] * x[0] * 0.01 + x[1] * x[1]; });
-residual!(Hs18C, 2, |x, o| { o[0] = x[0] * x[1] - 25.0; o[1] = x[0] * x[0] + x[1] * x[1] - 25.0; });
+residual!(Hs18F, 1, |x, o| {
+    o[0] = x[0] * x[0] * 0.01 + x[1] * x[1];
+});
+residual!(Hs18C, 2, |x, o| {
+    o[0] = x[0] * x[1] - 25.0;
+    o[1] = x[0] * x[0] + x[1] * x[1] - 25.0;
+});
 /// HS18: f* = 5.
 pub fn hs018() -> TestProblem {
     let mut p = TestProblem::new("hs018", 5.0);
@@ -103,7 +135,9 @@ pub fn hs018() -> TestProblem {
     p
 }
 
-residual!(Hs21F, 1, |x, o| { o[0] = x[0] * x[0] * 0.01 + x[1] * x[1] - 100.0; });
+residual!(Hs21F, 1, |x, o| {
+    o[0] = x[0] * x[0] * 0.01 + x[1] * x[1] - 100.0;
+});
 residual!(linear Hs21C, 1, |x, o| { o[0] = x[0] * 10.0 - x[1] - 10.0; });
 /// HS21: f* = -99.96.
 pub fn hs021() -> TestProblem {
@@ -115,8 +149,13 @@ pub fn hs021() -> TestProblem {
     p
 }
 
-residual!(Hs22F, 1, |x, o| { o[0] = sq(x[0] - 2.0) + sq(x[1] - 1.0); });
-residual!(Hs22C, 2, |x, o| { o[0] = -x[0] - x[1] + 2.0; o[1] = -(x[0] * x[0]) + x[1]; });
+residual!(Hs22F, 1, |x, o| {
+    o[0] = sq(x[0] - 2.0) + sq(x[1] - 1.0);
+});
+residual!(Hs22C, 2, |x, o| {
+    o[0] = -x[0] - x[1] + 2.0;
+    o[1] = -(x[0] * x[0]) + x[1];
+});
 /// HS22: f* = 1.
 pub fn hs022() -> TestProblem {
     let mut p = TestProblem::new("hs022", 1.0);
@@ -126,7 +165,9 @@ pub fn hs022() -> TestProblem {
     p
 }
 
-residual!(Hs23F, 1, |x, o| { o[0] = x[0] * x[0] + x[1] * x[1]; });
+residual!(Hs23F, 1, |x, o| {
+    o[0] = x[0] * x[0] + x[1] * x[1];
+});
 residual!(Hs23C, 5, |x, o| {
     o[0] = x[0] + x[1] - 1.0;
     o[1] = x[0] * x[0] + x[1] * x[1] - 1.0;
@@ -143,8 +184,12 @@ pub fn hs023() -> TestProblem {
     p
 }
 
-residual!(Hs27F, 1, |x, o| { o[0] = sq(x[0] - 1.0) * 0.01 + sq(x[1] - x[0] * x[0]); });
-residual!(Hs27C, 1, |x, o| { o[0] = x[0] + x[2] * x[2] + 1.0; });
+residual!(Hs27F, 1, |x, o| {
+    o[0] = sq(x[0] - 1.0) * 0.01 + sq(x[1] - x[0] * x[0]);
+});
+residual!(Hs27C, 1, |x, o| {
+    o[0] = x[0] + x[2] * x[2] + 1.0;
+});
 /// HS27: f* = 0.04.
 pub fn hs027() -> TestProblem {
     let mut p = TestProblem::new("hs027", 0.04);
@@ -154,7 +199,9 @@ pub fn hs027() -> TestProblem {
     p
 }
 
-residual!(Hs28F, 1, |x, o| { o[0] = sq(x[0] + x[1]) + sq(x[1] + x[2]); });
+residual!(Hs28F, 1, |x, o| {
+    o[0] = sq(x[0] + x[1]) + sq(x[1] + x[2]);
+});
 residual!(linear Hs28C, 1, |x, o| { o[0] = x[0] + x[1] * 2.0 + x[2] * 3.0 - 1.0; });
 /// HS28: f* = 0.
 pub fn hs028() -> TestProblem {
@@ -166,8 +213,13 @@ pub fn hs028() -> TestProblem {
 }
 
 residual!(Hs35F, 1, |x, o| {
-    o[0] = -(x[0] * 8.0) - x[1] * 6.0 - x[2] * 4.0 + 9.0 + x[0] * x[0] * 2.0 + x[1] * x[1] * 2.0
-        + x[2] * x[2] + x[0] * x[1] * 2.0 + x[0] * x[2] * 2.0;
+    o[0] = -(x[0] * 8.0) - x[1] * 6.0 - x[2] * 4.0
+        + 9.0
+        + x[0] * x[0] * 2.0
+        + x[1] * x[1] * 2.0
+        + x[2] * x[2]
+        + x[0] * x[1] * 2.0
+        + x[0] * x[2] * 2.0;
 });
 residual!(linear Hs35C, 1, |x, o| { o[0] = -x[0] - x[1] - x[2] * 2.0 + 3.0; });
 /// HS35: f* = 1/9.
@@ -193,7 +245,9 @@ pub fn hs039() -> TestProblem {
     p
 }
 
-residual!(Hs40F, 1, |x, o| { o[0] = -(x[0] * x[1] * x[2] * x[3]); });
+residual!(Hs40F, 1, |x, o| {
+    o[0] = -(x[0] * x[1] * x[2] * x[3]);
+});
 residual!(Hs40C, 3, |x, o| {
     o[0] = x[0] * x[0] * x[0] + x[1] * x[1] - 1.0;
     o[1] = x[0] * x[0] * x[3] - x[2];
@@ -208,8 +262,13 @@ pub fn hs040() -> TestProblem {
     p
 }
 
-residual!(Hs42F, 1, |x, o| { o[0] = sq(x[0] - 1.0) + sq(x[1] - 2.0) + sq(x[2] - 3.0) + sq(x[3] - 4.0); });
-residual!(Hs42C, 2, |x, o| { o[0] = x[0] - 2.0; o[1] = x[2] * x[2] + x[3] * x[3] - 2.0; });
+residual!(Hs42F, 1, |x, o| {
+    o[0] = sq(x[0] - 1.0) + sq(x[1] - 2.0) + sq(x[2] - 3.0) + sq(x[3] - 4.0);
+});
+residual!(Hs42C, 2, |x, o| {
+    o[0] = x[0] - 2.0;
+    o[1] = x[2] * x[2] + x[3] * x[3] - 2.0;
+});
 /// HS42: f* = 28 - 10 sqrt(2).
 pub fn hs042() -> TestProblem {
     let mut p = TestProblem::new("hs042", 28.0 - 10.0 * 2f64.sqrt());
@@ -220,12 +279,17 @@ pub fn hs042() -> TestProblem {
 }
 
 residual!(Hs43F, 1, |x, o| {
-    o[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] * 2.0 + x[3] * x[3] - x[0] * 5.0 - x[1] * 5.0
-        - x[2] * 21.0 + x[3] * 7.0;
+    o[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] * 2.0 + x[3] * x[3]
+        - x[0] * 5.0
+        - x[1] * 5.0
+        - x[2] * 21.0
+        + x[3] * 7.0;
 });
 residual!(Hs43C, 3, |x, o| {
-    o[0] = -(x[0] * x[0]) - x[1] * x[1] - x[2] * x[2] - x[3] * x[3] - x[0] + x[1] - x[2] + x[3] + 8.0;
-    o[1] = -(x[0] * x[0]) - x[1] * x[1] * 2.0 - x[2] * x[2] - x[3] * x[3] * 2.0 + x[0] + x[3] + 10.0;
+    o[0] =
+        -(x[0] * x[0]) - x[1] * x[1] - x[2] * x[2] - x[3] * x[3] - x[0] + x[1] - x[2] + x[3] + 8.0;
+    o[1] =
+        -(x[0] * x[0]) - x[1] * x[1] * 2.0 - x[2] * x[2] - x[3] * x[3] * 2.0 + x[0] + x[3] + 10.0;
     o[2] = -(x[0] * x[0]) * 2.0 - x[1] * x[1] - x[2] * x[2] - x[0] * 2.0 + x[1] + x[3] + 5.0;
 });
 /// HS43 (Rosen-Suzuki): f* = -44.
@@ -237,7 +301,9 @@ pub fn hs043() -> TestProblem {
     p
 }
 
-residual!(Hs48F, 1, |x, o| { o[0] = sq(x[0] - 1.0) + sq(x[1] - x[2]) + sq(x[3] - x[4]); });
+residual!(Hs48F, 1, |x, o| {
+    o[0] = sq(x[0] - 1.0) + sq(x[1] - x[2]) + sq(x[3] - x[4]);
+});
 residual!(linear Hs48C, 2, |x, o| {
     o[0] = x[0] + x[1] + x[2] + x[3] + x[4] - 5.0;
     o[1] = x[2] - (x[3] + x[4]) * 2.0 + 3.0;
@@ -284,7 +350,9 @@ pub fn hs050() -> TestProblem {
     p
 }
 
-residual!(Hs51F, 1, |x, o| { o[0] = sq(x[0] - x[1]) + sq(x[1] + x[2] - 2.0) + sq(x[3] - 1.0) + sq(x[4] - 1.0); });
+residual!(Hs51F, 1, |x, o| {
+    o[0] = sq(x[0] - x[1]) + sq(x[1] + x[2] - 2.0) + sq(x[3] - 1.0) + sq(x[4] - 1.0);
+});
 residual!(linear Hs51C, 3, |x, o| {
     o[0] = x[0] + x[1] * 3.0 - 4.0;
     o[1] = x[2] + x[3] - x[4] * 2.0;
@@ -299,7 +367,9 @@ pub fn hs051() -> TestProblem {
     p
 }
 
-residual!(Hs52F, 1, |x, o| { o[0] = sq(x[0] * 4.0 - x[1]) + sq(x[1] + x[2] - 2.0) + sq(x[3] - 1.0) + sq(x[4] - 1.0); });
+residual!(Hs52F, 1, |x, o| {
+    o[0] = sq(x[0] * 4.0 - x[1]) + sq(x[1] + x[2] - 2.0) + sq(x[3] - 1.0) + sq(x[4] - 1.0);
+});
 residual!(linear Hs52C, 3, |x, o| {
     o[0] = x[0] + x[1] * 3.0;
     o[1] = x[2] + x[3] - x[4] * 2.0;
@@ -323,7 +393,9 @@ pub fn hs053() -> TestProblem {
     p
 }
 
-residual!(Hs60F, 1, |x, o| { o[0] = sq(x[0] - 1.0) + sq(x[0] - x[1]) + (x[1] - x[2]).powi(4); });
+residual!(Hs60F, 1, |x, o| {
+    o[0] = sq(x[0] - 1.0) + sq(x[0] - x[1]) + (x[1] - x[2]).powi(4);
+});
 residual!(Hs60C, 1, |x, o| {
     o[0] = x[0] * (x[1] * x[1] + 1.0) + x[2].powi(4) - 4.0 - 3.0 * 2f64.sqrt();
 });
@@ -336,9 +408,15 @@ pub fn hs060() -> TestProblem {
     p
 }
 
-residual!(Hs71F, 1, |x, o| { o[0] = x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2]; });
-residual!(Hs71C1, 1, |x, o| { o[0] = x[0] * x[1] * x[2] * x[3] - 25.0; });
-residual!(Hs71C2, 1, |x, o| { o[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] - 40.0; });
+residual!(Hs71F, 1, |x, o| {
+    o[0] = x[0] * x[3] * (x[0] + x[1] + x[2]) + x[2];
+});
+residual!(Hs71C1, 1, |x, o| {
+    o[0] = x[0] * x[1] * x[2] * x[3] - 25.0;
+});
+residual!(Hs71C2, 1, |x, o| {
+    o[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] - 40.0;
+});
 /// HS71: f* = 17.0140173.
 pub fn hs071() -> TestProblem {
     let mut p = TestProblem::new("hs071", 17.0140173);
@@ -350,8 +428,12 @@ pub fn hs071() -> TestProblem {
 }
 
 residual!(Hs76F, 1, |x, o| {
-    o[0] = x[0] * x[0] + x[1] * x[1] * 0.5 + x[2] * x[2] + x[3] * x[3] * 0.5 - x[0] * x[2] + x[2] * x[3]
-        - x[0] - x[1] * 3.0 + x[2] - x[3];
+    o[0] = x[0] * x[0] + x[1] * x[1] * 0.5 + x[2] * x[2] + x[3] * x[3] * 0.5 - x[0] * x[2]
+        + x[2] * x[3]
+        - x[0]
+        - x[1] * 3.0
+        + x[2]
+        - x[3];
 });
 residual!(linear Hs76C, 3, |x, o| {
     o[0] = -x[0] - x[1] * 2.0 - x[2] - x[3] + 5.0;
@@ -368,7 +450,11 @@ pub fn hs076() -> TestProblem {
 }
 
 residual!(Hs77F, 1, |x, o| {
-    o[0] = sq(x[0] - 1.0) + sq(x[0] - x[1]) + sq(x[2] - 1.0) + (x[3] - 1.0).powi(4) + (x[4] - 1.0).powi(6);
+    o[0] = sq(x[0] - 1.0)
+        + sq(x[0] - x[1])
+        + sq(x[2] - 1.0)
+        + (x[3] - 1.0).powi(4)
+        + (x[4] - 1.0).powi(6);
 });
 residual!(Hs77C, 2, |x, o| {
     o[0] = x[0] * x[0] * x[3] + (x[3] - x[4]).sin() - 2.0 * 2f64.sqrt();
@@ -383,7 +469,9 @@ pub fn hs077() -> TestProblem {
     p
 }
 
-residual!(Hs78F, 1, |x, o| { o[0] = x[0] * x[1] * x[2] * x[3] * x[4]; });
+residual!(Hs78F, 1, |x, o| {
+    o[0] = x[0] * x[1] * x[2] * x[3] * x[4];
+});
 residual!(Hs78C, 3, |x, o| {
     o[0] = x[0] * x[0] + x[1] * x[1] + x[2] * x[2] + x[3] * x[3] + x[4] * x[4] - 10.0;
     o[1] = x[1] * x[2] - x[3] * x[4] * 5.0;
@@ -399,7 +487,11 @@ pub fn hs078() -> TestProblem {
 }
 
 residual!(Hs79F, 1, |x, o| {
-    o[0] = sq(x[0] - 1.0) + sq(x[0] - x[1]) + sq(x[1] - x[2]) + (x[2] - x[3]).powi(4) + (x[3] - x[4]).powi(4);
+    o[0] = sq(x[0] - 1.0)
+        + sq(x[0] - x[1])
+        + sq(x[1] - x[2])
+        + (x[2] - x[3]).powi(4)
+        + (x[3] - x[4]).powi(4);
 });
 residual!(Hs79C, 3, |x, o| {
     o[0] = x[0] + x[1] * x[1] + x[2] * x[2] * x[2] - 2.0 - 3.0 * 2f64.sqrt();
@@ -415,26 +507,42 @@ pub fn hs079() -> TestProblem {
     p
 }
 
-residual!(Hs80F, 1, |x, o| { o[0] = (x[0] * x[1] * x[2] * x[3] * x[4]).exp(); });
+residual!(Hs80F, 1, |x, o| {
+    o[0] = (x[0] * x[1] * x[2] * x[3] * x[4]).exp();
+});
 /// HS80: f* = 0.0539498478.
 pub fn hs080() -> TestProblem {
     let mut p = TestProblem::new("hs080", 0.0539498478);
     let x = p.vars(5, -INF, INF, &[-2.0, 2.0, 2.0, -1.0, -1.0]);
-    p.builder.set_bounds_vec(x, &[-2.3, -2.3, -3.2, -3.2, -3.2], &[2.3, 2.3, 3.2, 3.2, 3.2]);
+    p.builder.set_bounds_vec(
+        x,
+        &[-2.3, -2.3, -3.2, -3.2, -3.2],
+        &[2.3, 2.3, 3.2, 3.2, 3.2],
+    );
     p.cost(&[x], Hs80F);
     p.con(&[x], Hs78C, 0.0, 0.0);
     p
 }
 
 residual!(Hs100F, 1, |x, o| {
-    o[0] = sq(x[0] - 10.0) + sq(x[1] - 12.0) * 5.0 + x[2].powi(4) + sq(x[3] - 11.0) * 3.0
-        + x[4].powi(6) * 10.0 + x[5] * x[5] * 7.0 + x[6].powi(4) - x[5] * x[6] * 4.0 - x[5] * 10.0 - x[6] * 8.0;
+    o[0] = sq(x[0] - 10.0)
+        + sq(x[1] - 12.0) * 5.0
+        + x[2].powi(4)
+        + sq(x[3] - 11.0) * 3.0
+        + x[4].powi(6) * 10.0
+        + x[5] * x[5] * 7.0
+        + x[6].powi(4)
+        - x[5] * x[6] * 4.0
+        - x[5] * 10.0
+        - x[6] * 8.0;
 });
 residual!(Hs100C, 4, |x, o| {
-    o[0] = -(x[0] * x[0] * 2.0) - x[1].powi(4) * 3.0 - x[2] - x[3] * x[3] * 4.0 - x[4] * 5.0 + 127.0;
+    o[0] =
+        -(x[0] * x[0] * 2.0) - x[1].powi(4) * 3.0 - x[2] - x[3] * x[3] * 4.0 - x[4] * 5.0 + 127.0;
     o[1] = -(x[0] * 7.0) - x[1] * 3.0 - x[2] * x[2] * 10.0 - x[3] + x[4] + 282.0;
     o[2] = -(x[0] * 23.0) - x[1] * x[1] - x[5] * x[5] * 6.0 + x[6] * 8.0 + 196.0;
-    o[3] = -(x[0] * x[0] * 4.0) - x[1] * x[1] + x[0] * x[1] * 3.0 - x[2] * x[2] * 2.0 - x[5] * 5.0 + x[6] * 11.0;
+    o[3] = -(x[0] * x[0] * 4.0) - x[1] * x[1] + x[0] * x[1] * 3.0 - x[2] * x[2] * 2.0 - x[5] * 5.0
+        + x[6] * 11.0;
 });
 /// HS100: f* = 680.6300573.
 pub fn hs100() -> TestProblem {
@@ -448,25 +556,61 @@ pub fn hs100() -> TestProblem {
 /// All HS problems of the test set.
 pub fn all() -> Vec<TestProblem> {
     vec![
-        hs006(), hs007(), hs010(), hs011(), hs012(), hs014(), hs015(), hs018(), hs021(), hs022(),
-        hs023(), hs027(), hs028(), hs035(), hs039(), hs040(), hs042(), hs043(), hs048(), hs049(),
-        hs050(), hs051(), hs052(), hs053(), hs060(), hs071(), hs076(), hs077(), hs078(), hs079(),
-        hs080(), hs100(),
+        hs006(),
+        hs007(),
+        hs010(),
+        hs011(),
+        hs012(),
+        hs014(),
+        hs015(),
+        hs018(),
+        hs021(),
+        hs022(),
+        hs023(),
+        hs027(),
+        hs028(),
+        hs035(),
+        hs039(),
+        hs040(),
+        hs042(),
+        hs043(),
+        hs048(),
+        hs049(),
+        hs050(),
+        hs051(),
+        hs052(),
+        hs053(),
+        hs060(),
+        hs071(),
+        hs076(),
+        hs077(),
+        hs078(),
+        hs079(),
+        hs080(),
+        hs100(),
     ]
 }
 
-residual!(Inf1F, 1, |x, o| { o[0] = x[0] + x[1]; });
-residual!(Inf1C, 2, |x, o| { o[0] = x[0] * x[0] + x[1] * x[1] - 1.0; o[1] = x[0] - 2.0; });
+residual!(Inf1F, 1, |x, o| {
+    o[0] = x[0] + x[1];
+});
+residual!(Inf1C, 2, |x, o| {
+    o[0] = x[0] * x[0] + x[1] * x[1] - 1.0;
+    o[1] = x[0] - 2.0;
+});
 /// Locally infeasible: `x1^2 + x2^2 <= 1` and `x1 >= 2` (least violation at `(1, 0)`).
 pub fn infeasible_disk() -> TestProblem {
     let mut p = TestProblem::new("infeasible_disk", f64::NAN);
     let x = p.vars(2, -INF, INF, &[0.0, 0.5]);
     p.cost(&[x], Inf1F);
-    p.builder.add_constraint(&[x], Inf1C, &[-INF, 0.0], &[0.0, INF]);
+    p.builder
+        .add_constraint(&[x], Inf1C, &[-INF, 0.0], &[0.0, INF]);
     p
 }
 
-residual!(Inf2C, 1, |x, o| { o[0] = x[0] * x[0] + 1.0; });
+residual!(Inf2C, 1, |x, o| {
+    o[0] = x[0] * x[0] + 1.0;
+});
 residual!(linear Inf2F, 1, |x, o| { o[0] = x[0]; });
 /// Locally infeasible: `x^2 + 1 <= 0` (least violation at `x = 0`).
 pub fn infeasible_square() -> TestProblem {

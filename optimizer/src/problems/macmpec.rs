@@ -11,7 +11,9 @@ residual!(linear Id, 1, |x, o| { o[0] = x[0]; });
 residual!(linear Id2, 2, |x, o| { o[0] = x[0]; o[1] = x[1]; });
 residual!(linear Id3, 3, |x, o| { o[0] = x[0]; o[1] = x[1]; o[2] = x[2]; });
 
-residual!(Bard1F, 1, |x, o| { o[0] = (x[0] - 5.0) * (x[0] - 5.0) + (x[1] * 2.0 + 1.0) * (x[1] * 2.0 + 1.0); });
+residual!(Bard1F, 1, |x, o| {
+    o[0] = (x[0] - 5.0) * (x[0] - 5.0) + (x[1] * 2.0 + 1.0) * (x[1] * 2.0 + 1.0);
+});
 residual!(linear Bard1Kkt, 1, |x, o| { o[0] = (x[1] - 1.0) * 2.0 - x[0] * 1.5 + x[2] - x[3] * 0.5 + x[4]; });
 residual!(linear Bard1G, 3, |x, o| {
     o[0] = x[0] * 3.0 - x[1] - 3.0;
@@ -29,12 +31,16 @@ pub fn bard1() -> TestProblem {
     p
 }
 
-residual!(Df1F, 1, |x, o| { o[0] = (x[0] - 1.0 - x[1]) * (x[0] - 1.0 - x[1]); });
+residual!(Df1F, 1, |x, o| {
+    o[0] = (x[0] - 1.0 - x[1]) * (x[0] - 1.0 - x[1]);
+});
 residual!(Df1C, 2, |x, o| {
     o[0] = x[0] * x[0] - 2.0;
     o[1] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 1.0) * (x[1] - 1.0) - 3.0;
 });
-residual!(Df1G, 1, |x, o| { o[0] = x[1] - x[0] * x[0] + 1.0; });
+residual!(Df1G, 1, |x, o| {
+    o[0] = x[1] - x[0] * x[0] + 1.0;
+});
 /// df1: f* = 0.
 pub fn df1() -> TestProblem {
     let mut p = TestProblem::new("df1", 0.0);
@@ -46,7 +52,9 @@ pub fn df1() -> TestProblem {
     p
 }
 
-residual!(GauvinF, 1, |x, o| { o[0] = x[0] * x[0] + (x[1] - 10.0) * (x[1] - 10.0); });
+residual!(GauvinF, 1, |x, o| {
+    o[0] = x[0] * x[0] + (x[1] - 10.0) * (x[1] - 10.0);
+});
 residual!(linear GauvinG, 2, |x, o| {
     o[0] = (x[0] + x[1] * 2.0 - 30.0) * 4.0 + x[2];
     o[1] = -x[0] - x[1] + 20.0;
@@ -84,8 +92,12 @@ pub fn desilva() -> TestProblem {
     p
 }
 
-residual!(Jr1F, 1, |x, o| { o[0] = (x[0] - 1.0) * (x[0] - 1.0) + x[1] * x[1]; });
-residual!(Jr2F, 1, |x, o| { o[0] = (x[1] - 1.0) * (x[1] - 1.0) + x[0] * x[0]; });
+residual!(Jr1F, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) + x[1] * x[1];
+});
+residual!(Jr2F, 1, |x, o| {
+    o[0] = (x[1] - 1.0) * (x[1] - 1.0) + x[0] * x[0];
+});
 residual!(linear JrH, 1, |x, o| { o[0] = x[1] - x[0]; });
 fn jr(name: &'static str, second: bool) -> TestProblem {
     let mut p = TestProblem::new(name, 0.5);
@@ -109,8 +121,12 @@ pub fn jr2() -> TestProblem {
 }
 
 residual!(linear Kth1F, 1, |x, o| { o[0] = x[0] + x[1]; });
-residual!(Kth2F, 1, |x, o| { o[0] = x[0] + (x[1] - 1.0) * (x[1] - 1.0); });
-residual!(Kth3F, 1, |x, o| { o[0] = (x[0] - 1.0) * (x[0] - 1.0) * 0.5 + (x[1] - 1.0) * (x[1] - 1.0); });
+residual!(Kth2F, 1, |x, o| {
+    o[0] = x[0] + (x[1] - 1.0) * (x[1] - 1.0);
+});
+residual!(Kth3F, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) * 0.5 + (x[1] - 1.0) * (x[1] - 1.0);
+});
 fn kth<R: crate::Residual + Clone>(name: &'static str, fstar: f64, f: R) -> TestProblem {
     let mut p = TestProblem::new(name, fstar);
     let z = p.vars(2, 0.0, INF, &[0.0, 1.0]);
@@ -133,9 +149,15 @@ pub fn kth3() -> TestProblem {
     kth("kth3", 0.5, Kth3F)
 }
 
-residual!(Sch1F, 1, |x, o| { o[0] = (x[0] + 1.0) * (x[0] + 1.0) + (x[1] - 2.5) * (x[1] - 2.5) + (x[2] + 1.0) * (x[2] + 1.0); });
-residual!(Sch2F, 1, |x, o| { o[0] = (x[0] + 1.0) * (x[0] + 1.0) + x[1] * x[1] + (x[2] + 1.0) * (x[2] + 1.0) * 10.0; });
-residual!(SchG, 1, |x, o| { o[0] = -x[0].exp() + x[1] - x[2].exp(); });
+residual!(Sch1F, 1, |x, o| {
+    o[0] = (x[0] + 1.0) * (x[0] + 1.0) + (x[1] - 2.5) * (x[1] - 2.5) + (x[2] + 1.0) * (x[2] + 1.0);
+});
+residual!(Sch2F, 1, |x, o| {
+    o[0] = (x[0] + 1.0) * (x[0] + 1.0) + x[1] * x[1] + (x[2] + 1.0) * (x[2] + 1.0) * 10.0;
+});
+residual!(SchG, 1, |x, o| {
+    o[0] = -x[0].exp() + x[1] - x[2].exp();
+});
 fn scholtes12<R: crate::Residual + Clone>(name: &'static str, fstar: f64, f: R) -> TestProblem {
     let mut p = TestProblem::new(name, fstar);
     let x = p.vars(1, 0.0, INF, &[1.0]);
@@ -153,7 +175,9 @@ pub fn scholtes1() -> TestProblem {
 pub fn scholtes2() -> TestProblem {
     scholtes12("scholtes2", 15.0, Sch2F)
 }
-residual!(Sch3F, 1, |x, o| { o[0] = ((x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 1.0) * (x[1] - 1.0)) * 0.5; });
+residual!(Sch3F, 1, |x, o| {
+    o[0] = ((x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 1.0) * (x[1] - 1.0)) * 0.5;
+});
 /// scholtes3: f* = 0.5, started next to the degenerate corner.
 pub fn scholtes3() -> TestProblem {
     let mut p = TestProblem::new("scholtes3", 0.5);
@@ -175,7 +199,9 @@ pub fn scholtes4() -> TestProblem {
     p.degenerate = true;
     p
 }
-residual!(Sch5F, 1, |x, o| { o[0] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 2.0) * (x[1] - 2.0) + (x[2] + 1.0) * (x[2] + 1.0); });
+residual!(Sch5F, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 2.0) * (x[1] - 2.0) + (x[2] + 1.0) * (x[2] + 1.0);
+});
 /// scholtes5: f* = 1.
 pub fn scholtes5() -> TestProblem {
     let mut p = TestProblem::new("scholtes5", 1.0);
@@ -185,10 +211,19 @@ pub fn scholtes5() -> TestProblem {
     p
 }
 
-residual!(Scale1F, 1, |x, o| { o[0] = (x[0] * 100.0 - 1.0) * (x[0] * 100.0 - 1.0) + (x[1] - 1.0) * (x[1] - 1.0); });
-residual!(Scale2F, 1, |x, o| { o[0] = (x[0] - 1.0) * (x[0] - 1.0) * 100.0 + (x[1] - 1.0) * (x[1] - 1.0); });
-residual!(Scale4F, 1, |x, o| { o[0] = (x[0] * 100.0 - 1.0) * (x[0] * 100.0 - 1.0) + (x[1] * 100.0 - 1.0) * (x[1] * 100.0 - 1.0); });
-residual!(Scale5F, 1, |x, o| { o[0] = (x[0] - 1.0) * (x[0] - 1.0) * 100.0 + (x[1] - 1.0) * (x[1] - 1.0) * 100.0; });
+residual!(Scale1F, 1, |x, o| {
+    o[0] = (x[0] * 100.0 - 1.0) * (x[0] * 100.0 - 1.0) + (x[1] - 1.0) * (x[1] - 1.0);
+});
+residual!(Scale2F, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) * 100.0 + (x[1] - 1.0) * (x[1] - 1.0);
+});
+residual!(Scale4F, 1, |x, o| {
+    o[0] =
+        (x[0] * 100.0 - 1.0) * (x[0] * 100.0 - 1.0) + (x[1] * 100.0 - 1.0) * (x[1] * 100.0 - 1.0);
+});
+residual!(Scale5F, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) * 100.0 + (x[1] - 1.0) * (x[1] - 1.0) * 100.0;
+});
 fn scale<R: crate::Residual + Clone>(name: &'static str, fstar: f64, f: R) -> TestProblem {
     let mut p = TestProblem::new(name, fstar);
     let x = p.vars(2, -INF, INF, &[0.0, 0.0]);
@@ -223,7 +258,9 @@ pub fn ralph1() -> TestProblem {
     p.degenerate = true;
     p
 }
-residual!(Ralph2F, 1, |x, o| { o[0] = x[0] * x[0] + x[1] * x[1] - x[0] * x[1] * 4.0; });
+residual!(Ralph2F, 1, |x, o| {
+    o[0] = x[0] * x[0] + x[1] * x[1] - x[0] * x[1] * 4.0;
+});
 /// ralph2: f* = 0 at the degenerate point (0, 0).
 pub fn ralph2() -> TestProblem {
     let mut p = TestProblem::new("ralph2", 0.0);
@@ -238,8 +275,25 @@ pub fn ralph2() -> TestProblem {
 /// All MacMPEC problems of the test set.
 pub fn all() -> Vec<TestProblem> {
     vec![
-        bard1(), df1(), gauvin(), desilva(), jr1(), jr2(), kth1(), kth2(), kth3(), scholtes1(),
-        scholtes2(), scholtes3(), scholtes4(), scholtes5(), scale1(), scale2(), scale4(), scale5(),
-        ralph1(), ralph2(),
+        bard1(),
+        df1(),
+        gauvin(),
+        desilva(),
+        jr1(),
+        jr2(),
+        kth1(),
+        kth2(),
+        kth3(),
+        scholtes1(),
+        scholtes2(),
+        scholtes3(),
+        scholtes4(),
+        scholtes5(),
+        scale1(),
+        scale2(),
+        scale4(),
+        scale5(),
+        ralph1(),
+        ralph2(),
     ]
 }

@@ -29,13 +29,24 @@ pub struct TestProblem {
 }
 
 fn gather(blocks: &[VarBlock], x: &[f64]) -> Vec<f64> {
-    blocks.iter().flat_map(|b| b.range()).map(|j| x[j]).collect()
+    blocks
+        .iter()
+        .flat_map(|b| b.range())
+        .map(|j| x[j])
+        .collect()
 }
 
 impl TestProblem {
     /// An empty problem.
     pub fn new(name: &'static str, fstar: f64) -> Self {
-        Self { name, builder: ProgramBuilder::new(), fstar, checks: vec![], objective: vec![], degenerate: false }
+        Self {
+            name,
+            builder: ProgramBuilder::new(),
+            fstar,
+            checks: vec![],
+            objective: vec![],
+            degenerate: false,
+        }
     }
     /// Adds variables with bounds and a starting point.
     pub fn vars(&mut self, n: usize, lb: f64, ub: f64, x0: &[f64]) -> VarBlock {
@@ -65,19 +76,31 @@ impl TestProblem {
             let xl = gather(&bl, x);
             let mut o = vec![0.0; rc.n_out()];
             rc.eval(&xl, &mut o);
-            o.iter().map(|&v| (lb - v).max(v - ub).max(0.0)).fold(0.0, f64::max)
+            o.iter()
+                .map(|&v| (lb - v).max(v - ub).max(0.0))
+                .fold(0.0, f64::max)
         }));
-        self.builder.add_constraint(blocks, r, &vec![lb; p], &vec![ub; p]);
+        self.builder
+            .add_constraint(blocks, r, &vec![lb; p], &vec![ub; p]);
     }
     /// Adds `0 <= G _|_ H >= 0`.
-    pub fn comp<G: Residual + Clone, H: Residual + Clone>(&mut self, gb: &[VarBlock], g: G, hb: &[VarBlock], h: H) {
+    pub fn comp<G: Residual + Clone, H: Residual + Clone>(
+        &mut self,
+        gb: &[VarBlock],
+        g: G,
+        hb: &[VarBlock],
+        h: H,
+    ) {
         let (gbl, hbl, gc, hc) = (gb.to_vec(), hb.to_vec(), g.clone(), h.clone());
         self.checks.push(Box::new(move |x| {
             let (xg, xh) = (gather(&gbl, x), gather(&hbl, x));
             let (mut og, mut oh) = (vec![0.0; gc.n_out()], vec![0.0; hc.n_out()]);
             gc.eval(&xg, &mut og);
             hc.eval(&xh, &mut oh);
-            og.iter().zip(&oh).map(|(&a, &b)| (-a).max(-b).max(0.0).max(a.min(b).abs())).fold(0.0, f64::max)
+            og.iter()
+                .zip(&oh)
+                .map(|(&a, &b)| (-a).max(-b).max(0.0).max(a.min(b).abs()))
+                .fold(0.0, f64::max)
         }));
         self.builder.add_complementarity(gb, g, hb, h);
     }

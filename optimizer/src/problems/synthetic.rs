@@ -88,5 +88,9 @@ pub fn swing_up(n: usize) -> Trajectory {
         b.add_cost(&[inputs[k]], Effort { h });
         b.add_complementarity(&[states[k + 1].at(0)], Height, &[inputs[k].at(2)], Force);
     }
-    Trajectory { builder: b, states, inputs }
+    Trajectory {
+        builder: b,
+        states,
+        inputs,
+    }
 }

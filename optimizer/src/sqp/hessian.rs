@@ -48,14 +48,24 @@ impl Convexifier {
             let s = SymbolicSparseColMatRef::new_checked(n, n, &colptr, None, &rowval);
             SymbolicLlt::try_new(s, Side::Upper).ok()
         };
-        Self { n, colptr, rowval, symbolic, last_delta: 0.0, factorizations: 0 }
+        Self {
+            n,
+            colptr,
+            rowval,
+            symbolic,
+            last_delta: 0.0,
+            factorizations: 0,
+        }
     }
 
     /// Whether the leading block with values `vals` is positive definite (Cholesky succeeds).
     pub fn is_pd(&mut self, vals: &[f64]) -> bool {
-        let Some(sym) = self.symbolic.as_ref() else { return false };
+        let Some(sym) = self.symbolic.as_ref() else {
+            return false;
+        };
         self.factorizations += 1;
-        let s = SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.colptr, None, &self.rowval);
+        let s =
+            SymbolicSparseColMatRef::new_checked(self.n, self.n, &self.colptr, None, &self.rowval);
         let a = SparseColMatRef::new(s, vals);
         Llt::try_new_with_symbolic(sym.clone(), a, Side::Upper).is_ok()
     }
@@ -69,7 +79,11 @@ impl Convexifier {
             self.last_delta = 0.0;
             return 0.0;
         }
-        let mut delta = if self.last_delta > 0.0 { (self.last_delta / 4.0).max(delta_min) } else { delta_min.max(1e-4) };
+        let mut delta = if self.last_delta > 0.0 {
+            (self.last_delta / 4.0).max(delta_min)
+        } else {
+            delta_min.max(1e-4)
+        };
         let mut work = vals[..nv].to_vec();
         loop {
             work.copy_from_slice(&vals[..nv]);
@@ -145,7 +159,12 @@ impl BlockBfgs {
             })
             .collect();
         let first = vec![true; blocks.len()];
-        Self { blocks, mats, first, skipped: 0 }
+        Self {
+            blocks,
+            mats,
+            first,
+            skipped: 0,
+        }
     }
 
     /// Powell-damped update of each block with `s = x+ - x`, `y = grad L(x+) - grad L(x)`.
@@ -168,7 +187,9 @@ impl BlockBfgs {
                 m.iter_mut().for_each(|v| *v *= g);
             }
             self.first[bi] = false;
-            let bs: Vec<f64> = (0..k).map(|i| (0..k).map(|j| m[i * k + j] * sb[j]).sum()).collect();
+            let bs: Vec<f64> = (0..k)
+                .map(|i| (0..k).map(|j| m[i * k + j] * sb[j]).sum())
+                .collect();
             let sbs: f64 = sb.iter().zip(&bs).map(|(a, b)| a * b).sum();
             if sbs <= 1e-20 {
                 self.skipped += 1;
@@ -222,7 +243,11 @@ pub fn clip_blocks(hv: &mut [f64], blocks: &[HessianBlock]) -> usize {
         let mut t = b.offset;
         for a in 0..k {
             for c in 0..=a {
-                let f = if a != c && b.vars[a] == b.vars[c] { 0.5 } else { 1.0 };
+                let f = if a != c && b.vars[a] == b.vars[c] {
+                    0.5
+                } else {
+                    1.0
+                };
                 m[(a, c)] = f * hv[t];
                 m[(c, a)] = f * hv[t];
                 t += 1;
@@ -241,7 +266,11 @@ pub fn clip_blocks(hv: &mut [f64], blocks: &[HessianBlock]) -> usize {
         let mut t = b.offset;
         for a in 0..k {
             for c in 0..=a {
-                let f = if a != c && b.vars[a] == b.vars[c] { 2.0 } else { 1.0 };
+                let f = if a != c && b.vars[a] == b.vars[c] {
+                    2.0
+                } else {
+                    1.0
+                };
                 hv[t] = f * mc[(a, c)];
                 t += 1;
             }

@@ -56,13 +56,28 @@ impl<F: FnMut(&IterationRecord)> IterationObserver for F {
 pub fn header() -> String {
     format!(
         "{:>5} {:>14} {:>9} {:>9} {:>9} {:>8} {:>10} {:>8} {:>8} {:>6} {:>5} {:>9}",
-        "iter", "objective", "infeas", "station", "compl", "step", "merit", "penalty", "eps", "qp", "qpit", "reg"
+        "iter",
+        "objective",
+        "infeas",
+        "station",
+        "compl",
+        "step",
+        "merit",
+        "penalty",
+        "eps",
+        "qp",
+        "qpit",
+        "reg"
     )
 }
 
 /// One fixed-width line.
 pub fn format_record(r: &IterationRecord) -> String {
-    let eps = if r.eps.is_nan() { "-".to_string() } else { format!("{:8.1e}", r.eps) };
+    let eps = if r.eps.is_nan() {
+        "-".to_string()
+    } else {
+        format!("{:8.1e}", r.eps)
+    };
     format!(
         "{:>5} {:>14.7e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.1e} {:>10.3e} {:>8.1e} {:>8} {:>6} {:>5} {:>9.1e}{}{}",
         r.iter,

@@ -14,12 +14,20 @@ pub fn dist(v: f64, l: f64, u: f64) -> f64 {
 
 /// l1 constraint violation.
 pub fn l1_violation(c: &[f64], cl: &[f64], cu: &[f64]) -> f64 {
-    c.iter().zip(cl).zip(cu).map(|((&v, &l), &u)| dist(v, l, u)).sum()
+    c.iter()
+        .zip(cl)
+        .zip(cu)
+        .map(|((&v, &l), &u)| dist(v, l, u))
+        .sum()
 }
 
 /// Max constraint violation.
 pub fn max_violation(c: &[f64], cl: &[f64], cu: &[f64]) -> f64 {
-    c.iter().zip(cl).zip(cu).map(|((&v, &l), &u)| dist(v, l, u)).fold(0.0, f64::max)
+    c.iter()
+        .zip(cl)
+        .zip(cu)
+        .map(|((&v, &l), &u)| dist(v, l, u))
+        .fold(0.0, f64::max)
 }
 
 /// Merit value.

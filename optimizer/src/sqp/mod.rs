@@ -246,7 +246,11 @@ fn inf_norm(v: &[f64]) -> f64 {
 impl<'a> SqpSolver<'a> {
     /// A solver with the given settings.
     pub fn new(settings: SqpSettings) -> Self {
-        Self { settings, observers: Vec::new(), eps_label: f64::NAN }
+        Self {
+            settings,
+            observers: Vec::new(),
+            eps_label: f64::NAN,
+        }
     }
     /// Registers an observer of the iteration log.
     pub fn add_observer(&mut self, obs: impl IterationObserver + 'a) {
@@ -276,8 +280,19 @@ impl<'a> SqpSolver<'a> {
         let crow: Vec<bool> = (0..m).map(|i| nlp.is_complementarity_row(i)).collect();
         let x: Vec<f64> = (0..n).map(|j| x0[j].max(xl[j]).min(xu[j])).collect();
 
-        let mut sc = Scaled { nlp, sf: 1.0, dc: vec![1.0; m], eval_time: 0.0 };
-        let mut p = Point { x, f: 0.0, c: vec![0.0; m], g: vec![0.0; n], jv: vec![0.0; jstruct.len()] };
+        let mut sc = Scaled {
+            nlp,
+            sf: 1.0,
+            dc: vec![1.0; m],
+            eval_time: 0.0,
+        };
+        let mut p = Point {
+            x,
+            f: 0.0,
+            c: vec![0.0; m],
+            g: vec![0.0; n],
+            jv: vec![0.0; jstruct.len()],
+        };
         p.f = sc.values(&p.x, &mut p.c);
         sc.derivs(&p.x, &mut p.g, &mut p.jv, &jrow);
         let mut log_records = Vec::new();
@@ -299,7 +314,12 @@ impl<'a> SqpSolver<'a> {
             log,
         };
         if !p.f.is_finite() || !finite(&p.c) || !finite(&p.g) || !finite(&p.jv) {
-            return fail("non-finite function values at the starting point", &p, &sc, log_records);
+            return fail(
+                "non-finite function values at the starting point",
+                &p,
+                &sc,
+                log_records,
+            );
         }
         if st.scaling {
             let gmax = inf_norm(&p.g);
@@ -322,7 +342,11 @@ impl<'a> SqpSolver<'a> {
         let cus: Vec<f64> = (0..m).map(|i| cu[i] * sc.dc[i]).collect();
 
         let exact = st.hessian == HessianMode::Exact;
-        let blocks = if exact { Vec::new() } else { variable_blocks(n, &hstruct) };
+        let blocks = if exact {
+            Vec::new()
+        } else {
+            variable_blocks(n, &hstruct)
+        };
         let hs_for_qp: &[(usize, usize)] = if exact { &hstruct } else { &[] };
         // Pattern of J'J (rows with at most 64 entries) for the convexification.
         let mut jtj: Vec<(usize, usize, usize)> = Vec::new();
@@ -347,13 +371,27 @@ impl<'a> SqpSolver<'a> {
                 }
             }
         }
-        let mut qp = ElasticQp::new(n, m, &jstruct, hs_for_qp, &blocks, &jtj_pat, &xl, &xu, &cls, &cus, st.qp_tol);
+        let mut qp = ElasticQp::new(
+            n, m, &jstruct, hs_for_qp, &blocks, &jtj_pat, &xl, &xu, &cls, &cus, st.qp_tol,
+        );
         let mut rho_last = 0.0f64;
         qp.rebuild_each_solve = st.qp_rebuild;
-        let mut conv = if exact { Some(Convexifier::new(&qp.p_pat, n)) } else { None };
-        let mut bfgs = if exact { None } else { Some(BlockBfgs::new(blocks.clone())) };
+        let mut conv = if exact {
+            Some(Convexifier::new(&qp.p_pat, n))
+        } else {
+            None
+        };
+        let mut bfgs = if exact {
+            None
+        } else {
+            Some(BlockBfgs::new(blocks.clone()))
+        };
         let mut hv = vec![0.0; hstruct.len()];
-        let hblocks = if exact { nlp.hessian_blocks() } else { Vec::new() };
+        let hblocks = if exact {
+            nlp.hessian_blocks()
+        } else {
+            Vec::new()
+        };
         let mut clipped;
 
         let mut lam: Vec<f64> = match lambda0 {
@@ -365,7 +403,8 @@ impl<'a> SqpSolver<'a> {
         // Least l1 (scaled) violation seen: the point returned when locally infeasible.
         let mut best = (f64::INFINITY, p.x.clone());
         let mut best_feas = f64::INFINITY;
-        let (mut acc_count, mut ls_fail, mut inf_count, mut stall) = (0usize, 0usize, 0usize, 0usize);
+        let (mut acc_count, mut ls_fail, mut inf_count, mut stall) =
+            (0usize, 0usize, 0usize, 0usize);
         let mut delta_floor = st.delta_min;
         let (mut qp_iters_total, mut qp_solves) = (0u64, 0usize);
         let mut rec_prev = (0.0f64, 0.0f64, None::<QpStatus>, 0u32, 0.0f64, false, false);
@@ -385,7 +424,9 @@ impl<'a> SqpSolver<'a> {
             for (k, &s) in jpat.slot.iter().enumerate() {
                 jcsc[s] += p.jv[k];
             }
-            let (stat, compl, feas) = kkt(&p, &lam, &mu, &jpat, &jcsc, &sc.dc, &xl, &xu, &cls, &cus, &crow);
+            let (stat, compl, feas) = kkt(
+                &p, &lam, &mu, &jpat, &jcsc, &sc.dc, &xl, &xu, &cls, &cus, &crow,
+            );
             let viol = l1_violation(&p.c, &cls, &cus);
             if viol < best.0 {
                 best = (viol, p.x.clone());
@@ -419,18 +460,53 @@ impl<'a> SqpSolver<'a> {
                 o.on_iteration(&rec);
             }
             log_records.push(rec);
-            let residuals = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
+            let residuals = Residuals {
+                stationarity: stat,
+                infeasibility: feas,
+                complementarity: compl,
+            };
             if stat <= st.tol && compl <= st.tol && feas <= st.tol {
                 status = SqpStatus::Optimal;
                 message = "scaled KKT conditions satisfied".into();
-                return self.finish(status, message, &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                return self.finish(
+                    status,
+                    message,
+                    &p,
+                    &lam,
+                    &mu,
+                    &sc,
+                    residuals,
+                    iter,
+                    qp_iters_total,
+                    qp_solves,
+                    t0,
+                    &qp,
+                    log_records,
+                );
             }
-            if stat <= st.acceptable_tol && compl <= st.acceptable_tol && feas <= st.acceptable_feas_tol {
+            if stat <= st.acceptable_tol
+                && compl <= st.acceptable_tol
+                && feas <= st.acceptable_feas_tol
+            {
                 acc_count += 1;
                 if acc_count >= st.acceptable_iter {
                     status = SqpStatus::Acceptable;
                     message = format!("acceptable level reached for {} iterations", acc_count);
-                    return self.finish(status, message, &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                    return self.finish(
+                        status,
+                        message,
+                        &p,
+                        &lam,
+                        &mu,
+                        &sc,
+                        residuals,
+                        iter,
+                        qp_iters_total,
+                        qp_solves,
+                        t0,
+                        &qp,
+                        log_records,
+                    );
                 }
             } else {
                 acc_count = 0;
@@ -438,14 +514,47 @@ impl<'a> SqpSolver<'a> {
             // Stationary for the merit but still infeasible (e.g. a degenerate constraint whose
             // gradient vanishes, where the l1 penalty is not exact): raise the penalty.
             feas_hist.push(feas);
-            if feas > st.tol && iter >= 3 && feas > 0.5 * feas_hist[iter - 3] && stat <= st.acceptable_tol && nu < st.penalty_max {
+            if feas > st.tol
+                && iter >= 3
+                && feas > 0.5 * feas_hist[iter - 3]
+                && stat <= st.acceptable_tol
+                && nu < st.penalty_max
+            {
                 nu = (nu * 100.0).min(st.penalty_max);
             }
             if iter >= st.max_iter {
-                return self.finish(SqpStatus::IterationLimit, "iteration limit".into(), &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                return self.finish(
+                    SqpStatus::IterationLimit,
+                    "iteration limit".into(),
+                    &p,
+                    &lam,
+                    &mu,
+                    &sc,
+                    residuals,
+                    iter,
+                    qp_iters_total,
+                    qp_solves,
+                    t0,
+                    &qp,
+                    log_records,
+                );
             }
             if t0.elapsed().as_secs_f64() > st.time_limit {
-                return self.finish(SqpStatus::TimeLimit, "time limit".into(), &p, &lam, &mu, &sc, residuals, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                return self.finish(
+                    SqpStatus::TimeLimit,
+                    "time limit".into(),
+                    &p,
+                    &lam,
+                    &mu,
+                    &sc,
+                    residuals,
+                    iter,
+                    qp_iters_total,
+                    qp_solves,
+                    t0,
+                    &qp,
+                    log_records,
+                );
             }
 
             // ---- Hessian ----
@@ -473,12 +582,25 @@ impl<'a> SqpSolver<'a> {
                         // Augmented-Lagrangian convexification: H + rho (J_A'J_A + I_bounds)
                         // leaves the QP step on the active set unchanged and is positive
                         // definite for large rho iff the reduced Hessian is.
-                        let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs());
+                        let near = |v: f64, b: f64| {
+                            b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs())
+                        };
                         act_row = (0..m)
-                            .map(|i| cls[i] == cus[i] || dist(p.c[i], cls[i], cus[i]) > 0.0 || near(p.c[i], cls[i]) || near(p.c[i], cus[i]))
+                            .map(|i| {
+                                cls[i] == cus[i]
+                                    || dist(p.c[i], cls[i], cus[i]) > 0.0
+                                    || near(p.c[i], cls[i])
+                                    || near(p.c[i], cus[i])
+                            })
                             .collect();
-                        act_bnd = (0..n).map(|j| near(p.x[j], xl[j]) || near(p.x[j], xu[j])).collect();
-                        let mut rho = if rho_last > 0.0 { (rho_last / 10.0).max(1e-2) } else { 1.0 };
+                        act_bnd = (0..n)
+                            .map(|j| near(p.x[j], xl[j]) || near(p.x[j], xu[j]))
+                            .collect();
+                        let mut rho = if rho_last > 0.0 {
+                            (rho_last / 10.0).max(1e-2)
+                        } else {
+                            1.0
+                        };
                         let mut work = qp.p_vals.clone();
                         while rho <= st.convexify_rho_max {
                             work.copy_from_slice(&qp.p_vals);
@@ -547,7 +669,11 @@ impl<'a> SqpSolver<'a> {
                 }
                 for j in 0..n {
                     if act_bnd[j] {
-                        let b = if (p.x[j] - xl[j]).abs() <= (p.x[j] - xu[j]).abs() { xl[j] } else { xu[j] };
+                        let b = if (p.x[j] - xl[j]).abs() <= (p.x[j] - xu[j]).abs() {
+                            xl[j]
+                        } else {
+                            xu[j]
+                        };
                         r_bnd[j] = b - p.x[j];
                         gq[j] -= rho_used * r_bnd[j];
                     }
@@ -582,8 +708,26 @@ impl<'a> SqpSolver<'a> {
                 qp_iters_total += sol.iterations as u64;
                 qp_its += sol.iterations;
                 if sol.status == QpStatus::Failed {
-                    let r = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
-                    return self.finish(SqpStatus::NumericalFailure, "QP subproblem failed repeatedly".into(), &p, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                    let r = Residuals {
+                        stationarity: stat,
+                        infeasibility: feas,
+                        complementarity: compl,
+                    };
+                    return self.finish(
+                        SqpStatus::NumericalFailure,
+                        "QP subproblem failed repeatedly".into(),
+                        &p,
+                        &lam,
+                        &mu,
+                        &sc,
+                        r,
+                        iter,
+                        qp_iters_total,
+                        qp_solves,
+                        t0,
+                        &qp,
+                        log_records,
+                    );
                 }
             }
             let lin_viol = |d: &[f64]| -> f64 {
@@ -603,15 +747,37 @@ impl<'a> SqpSolver<'a> {
                 qp_solves += 1;
                 qp_iters_total += sol_inf.iterations as u64;
                 qp_its += sol_inf.iterations;
-                let lv_inf = if sol_inf.status == QpStatus::Failed { lv } else { lin_viol(&sol_inf.d) };
+                let lv_inf = if sol_inf.status == QpStatus::Failed {
+                    lv
+                } else {
+                    lin_viol(&sol_inf.d)
+                };
                 if viol - lv_inf <= 1e-6 * viol && feas > st.tol {
                     inf_count += 1;
                     if inf_count >= 3 || nu >= st.penalty_max {
                         let mut pb = p.clone();
                         pb.x = best.1.clone();
                         pb.f = sc.values(&pb.x, &mut pb.c);
-                        let r = Residuals { stationarity: stat, infeasibility: best_feas, complementarity: compl };
-                        return self.finish(SqpStatus::LocallyInfeasible, "stationary point of the constraint violation".into(), &pb, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                        let r = Residuals {
+                            stationarity: stat,
+                            infeasibility: best_feas,
+                            complementarity: compl,
+                        };
+                        return self.finish(
+                            SqpStatus::LocallyInfeasible,
+                            "stationary point of the constraint violation".into(),
+                            &pb,
+                            &lam,
+                            &mu,
+                            &sc,
+                            r,
+                            iter,
+                            qp_iters_total,
+                            qp_solves,
+                            t0,
+                            &qp,
+                            log_records,
+                        );
                     }
                     nu = (nu * 10.0).min(st.penalty_max);
                     qp.set_penalty(nu);
@@ -621,7 +787,9 @@ impl<'a> SqpSolver<'a> {
                     lv = lin_viol(&sol.d);
                 } else {
                     inf_count = 0;
-                    while nu < st.penalty_max && lv > viol - st.steering_fraction * (viol - lv_inf) + thr {
+                    while nu < st.penalty_max
+                        && lv > viol - st.steering_fraction * (viol - lv_inf) + thr
+                    {
                         nu = (nu * 10.0).min(st.penalty_max);
                         qp.set_penalty(nu);
                         let s2 = qp.solve();
@@ -635,7 +803,10 @@ impl<'a> SqpSolver<'a> {
                         lv = lin_viol(&sol.d);
                     }
                     if st.verbose {
-                        let qv = |d: &[f64]| p.g.iter().zip(d).map(|(a, b)| a * b).sum::<f64>() + 0.5 * sym_quad(&qp.p_pat, &qp.p_vals, d, n);
+                        let qv = |d: &[f64]| {
+                            p.g.iter().zip(d).map(|(a, b)| a * b).sum::<f64>()
+                                + 0.5 * sym_quad(&qp.p_pat, &qp.p_vals, d, n)
+                        };
                         eprintln!("      steering: viol {viol:.3e} lin_viol {lv:.3e} best {lv_inf:.3e} -> nu {nu:.1e}; model {:.3e} vs {:.3e}; |d| {:.2e} vs {:.2e} status {:?}",
                             qv(&sol.d), qv(&sol_inf.d), inf_norm(&sol.d), inf_norm(&sol_inf.d), sol.status);
                     }
@@ -657,7 +828,13 @@ impl<'a> SqpSolver<'a> {
             let pred = predicted_reduction(gd, d_bd, nu, viol, lv).max(0.0);
             let phi0 = p.f + nu * viol;
             qp.set_penalty(nu);
-            let mut trial = Point { x: vec![0.0; n], f: 0.0, c: vec![0.0; m], g: vec![0.0; n], jv: vec![0.0; p.jv.len()] };
+            let mut trial = Point {
+                x: vec![0.0; n],
+                f: 0.0,
+                c: vec![0.0; m],
+                g: vec![0.0; n],
+                jv: vec![0.0; p.jv.len()],
+            };
             let mut alpha = 1.0;
             let mut accepted = false;
             let mut used_soc = false;
@@ -670,7 +847,11 @@ impl<'a> SqpSolver<'a> {
                 }
                 trial.f = sc.values(&trial.x, &mut trial.c);
                 let ok_vals = trial.f.is_finite() && finite(&trial.c);
-                let phi = if ok_vals { trial.f + nu * l1_violation(&trial.c, &cls, &cus) } else { f64::INFINITY };
+                let phi = if ok_vals {
+                    trial.f + nu * l1_violation(&trial.c, &cls, &cus)
+                } else {
+                    f64::INFINITY
+                };
                 if phi <= phi0 - st.armijo * alpha * pred + noise {
                     accepted = true;
                     break;
@@ -699,7 +880,11 @@ impl<'a> SqpSolver<'a> {
                                 trial.f = fs;
                                 trial.c = cs;
                                 step_dir = ssoc.d.clone();
-                                take_sol = QpSolution { lambda: ssoc.lambda, mu: ssoc.mu, ..take_sol };
+                                take_sol = QpSolution {
+                                    lambda: ssoc.lambda,
+                                    mu: ssoc.mu,
+                                    ..take_sol
+                                };
                                 accepted = true;
                                 used_soc = true;
                                 break;
@@ -717,13 +902,34 @@ impl<'a> SqpSolver<'a> {
                 }
                 qp.reset();
                 if ls_fail >= 5 {
-                    let r = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
-                    let s = if stat <= st.acceptable_tol && compl <= st.acceptable_tol && feas <= st.acceptable_feas_tol {
+                    let r = Residuals {
+                        stationarity: stat,
+                        infeasibility: feas,
+                        complementarity: compl,
+                    };
+                    let s = if stat <= st.acceptable_tol
+                        && compl <= st.acceptable_tol
+                        && feas <= st.acceptable_feas_tol
+                    {
                         SqpStatus::Acceptable
                     } else {
                         SqpStatus::NumericalFailure
                     };
-                    return self.finish(s, "line search failed repeatedly".into(), &p, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                    return self.finish(
+                        s,
+                        "line search failed repeatedly".into(),
+                        &p,
+                        &lam,
+                        &mu,
+                        &sc,
+                        r,
+                        iter,
+                        qp_iters_total,
+                        qp_solves,
+                        t0,
+                        &qp,
+                        log_records,
+                    );
                 }
                 rec_prev = (0.0, 0.0, Some(sol.status), qp_its, delta, false, clipped);
                 iter += 1;
@@ -735,7 +941,9 @@ impl<'a> SqpSolver<'a> {
             if !trial.f.is_finite() || !finite(&trial.g) || !finite(&trial.jv) {
                 return fail("non-finite derivatives", &p, &sc, log_records);
             }
-            let step_norm = (0..n).map(|j| (trial.x[j] - p.x[j]).abs()).fold(0.0, f64::max);
+            let step_norm = (0..n)
+                .map(|j| (trial.x[j] - p.x[j]).abs())
+                .fold(0.0, f64::max);
             // Quasi-Newton update with the new multipliers.
             if let Some(b) = bfgs.as_mut() {
                 let s: Vec<f64> = (0..n).map(|j| trial.x[j] - p.x[j]).collect();
@@ -769,21 +977,52 @@ impl<'a> SqpSolver<'a> {
             p = trial;
             lam = take_sol.lambda;
             mu = take_sol.mu;
-            rec_prev = (alpha, step_norm, Some(sol.status), qp_its, if rho_used > 0.0 { -rho_used } else { delta }, used_soc, clipped);
+            rec_prev = (
+                alpha,
+                step_norm,
+                Some(sol.status),
+                qp_its,
+                if rho_used > 0.0 { -rho_used } else { delta },
+                used_soc,
+                clipped,
+            );
             iter += 1;
             if stall >= 5 {
                 jcsc.iter_mut().for_each(|v| *v = 0.0);
                 for (k, &s) in jpat.slot.iter().enumerate() {
                     jcsc[s] += p.jv[k];
                 }
-                let (stat, compl, feas) = kkt(&p, &lam, &mu, &jpat, &jcsc, &sc.dc, &xl, &xu, &cls, &cus, &crow);
-                let r = Residuals { stationarity: stat, infeasibility: feas, complementarity: compl };
-                let s = if stat <= st.acceptable_tol && compl <= st.acceptable_tol && feas <= st.acceptable_feas_tol {
+                let (stat, compl, feas) = kkt(
+                    &p, &lam, &mu, &jpat, &jcsc, &sc.dc, &xl, &xu, &cls, &cus, &crow,
+                );
+                let r = Residuals {
+                    stationarity: stat,
+                    infeasibility: feas,
+                    complementarity: compl,
+                };
+                let s = if stat <= st.acceptable_tol
+                    && compl <= st.acceptable_tol
+                    && feas <= st.acceptable_feas_tol
+                {
                     SqpStatus::Acceptable
                 } else {
                     SqpStatus::NumericalFailure
                 };
-                return self.finish(s, "step stalled".into(), &p, &lam, &mu, &sc, r, iter, qp_iters_total, qp_solves, t0, &qp, log_records);
+                return self.finish(
+                    s,
+                    "step stalled".into(),
+                    &p,
+                    &lam,
+                    &mu,
+                    &sc,
+                    r,
+                    iter,
+                    qp_iters_total,
+                    qp_solves,
+                    t0,
+                    &qp,
+                    log_records,
+                );
             }
         }
     }
@@ -806,7 +1045,10 @@ impl<'a> SqpSolver<'a> {
         log: Vec<IterationRecord>,
     ) -> SqpResult {
         if self.settings.verbose {
-            eprintln!("ctopt-sqp: {:?} ({}) after {} iterations", status, message, iterations);
+            eprintln!(
+                "ctopt-sqp: {:?} ({}) after {} iterations",
+                status, message, iterations
+            );
         }
         SqpResult {
             solver: "ctopt-sqp",
@@ -863,14 +1105,23 @@ fn kkt(
         r[j] += mu[j];
     }
     let smax = 100.0;
-    let lsum: f64 = lam.iter().map(|v| v.abs()).sum::<f64>() + mu.iter().map(|v| v.abs()).sum::<f64>();
+    let lsum: f64 =
+        lam.iter().map(|v| v.abs()).sum::<f64>() + mu.iter().map(|v| v.abs()).sum::<f64>();
     let sd = (lsum / ((n + m).max(1) as f64)).max(smax) / smax;
     let stat = inf_norm(&r) / sd;
     let side = |l: f64, v: f64, lo: f64, hi: f64| -> f64 {
         if l > 0.0 {
-            if hi.is_finite() { l * (hi - v).abs() } else { l }
+            if hi.is_finite() {
+                l * (hi - v).abs()
+            } else {
+                l
+            }
         } else if l < 0.0 {
-            if lo.is_finite() { -l * (v - lo).abs() } else { -l }
+            if lo.is_finite() {
+                -l * (v - lo).abs()
+            } else {
+                -l
+            }
         } else {
             0.0
         }

@@ -12,9 +12,7 @@
 use std::time::Instant;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
 use crate::nlp::CscPattern;
 
@@ -149,7 +147,10 @@ impl ElasticQp {
         let extra_slot = p_pat.slot[e0..].to_vec();
         let hess_slot = p_pat.slot[..nh].to_vec();
         let diag_slot = p_pat.slot[nh..nh + n].to_vec();
-        let block_slot = block_ranges.iter().map(|r| p_pat.slot[r.clone()].to_vec()).collect();
+        let block_slot = block_ranges
+            .iter()
+            .map(|r| p_pat.slot[r.clone()].to_vec())
+            .collect();
         let p_vals = vec![0.0; p_pat.nnz()];
 
         // Rows: equalities first.
@@ -279,7 +280,15 @@ impl ElasticQp {
     }
 
     /// Sets `b` from constraint values and bounds at the current point.
-    pub fn set_rhs(&mut self, x: &[f64], xl: &[f64], xu: &[f64], c: &[f64], cl: &[f64], cu: &[f64]) {
+    pub fn set_rhs(
+        &mut self,
+        x: &[f64],
+        xl: &[f64],
+        xu: &[f64],
+        c: &[f64],
+        cl: &[f64],
+        cu: &[f64],
+    ) {
         for (r, src) in self.rows.iter().enumerate() {
             self.b[r] = match *src {
                 RowSrc::Con(i, _, Side::Eq) => cl[i] - c[i],
@@ -293,7 +302,13 @@ impl ElasticQp {
     }
 
     fn csc(p: &CscPattern, v: &[f64]) -> CscMatrix<f64> {
-        CscMatrix::new(p.nrows, p.ncols, p.colptr.clone(), p.rowval.clone(), v.to_vec())
+        CscMatrix::new(
+            p.nrows,
+            p.ncols,
+            p.colptr.clone(),
+            p.rowval.clone(),
+            v.to_vec(),
+        )
     }
 
     /// Drops the Clarabel solver so the next solve sets it up afresh.
@@ -339,7 +354,9 @@ impl ElasticQp {
             cones.push(SupportedConeT::ZeroConeT(self.n_eq));
         }
         if self.rows.len() > self.n_eq {
-            cones.push(SupportedConeT::NonnegativeConeT(self.rows.len() - self.n_eq));
+            cones.push(SupportedConeT::NonnegativeConeT(
+                self.rows.len() - self.n_eq,
+            ));
         }
         DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone()).ok()
     }
@@ -354,7 +371,9 @@ impl ElasticQp {
             elastic: 0.0,
             iterations: 0,
         };
-        let Some(s) = self.solver.as_mut() else { return out };
+        let Some(s) = self.solver.as_mut() else {
+            return out;
+        };
         s.solve();
         let sol = &s.solution;
         out.iterations = sol.iterations;

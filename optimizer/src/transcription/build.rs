@@ -54,7 +54,11 @@ impl Transcription {
                 let count = if t.time.per_step { big_n - 1 } else { 1 };
                 let hv = b.add_variables("h", count);
                 let steps = (big_n - 1) as f64;
-                let d0 = t.time.duration_guess.unwrap_or(0.5 * (lo + hi)).clamp(lo, hi);
+                let d0 = t
+                    .time
+                    .duration_guess
+                    .unwrap_or(0.5 * (lo + hi))
+                    .clamp(lo, hi);
                 if t.time.per_step {
                     // Each step may stretch or shrink by 2x around the mean; the total is bounded below.
                     b.set_bounds(hv, 0.5 * lo / steps, 2.0 * hi / steps);
@@ -75,7 +79,11 @@ impl Transcription {
             if k > 0 {
                 let ub = b.add_variables(&format!("u[{k}]"), nu);
                 if t.effort_limits.unwrap_or(true) {
-                    let lim: Vec<f64> = m.actuators.iter().map(|a| a.effort_limit.unwrap_or(f64::INFINITY)).collect();
+                    let lim: Vec<f64> = m
+                        .actuators
+                        .iter()
+                        .map(|a| a.effort_limit.unwrap_or(f64::INFINITY))
+                        .collect();
                     let neg: Vec<f64> = lim.iter().map(|x| -x).collect();
                     b.set_bounds_vec(ub, &neg, &lim);
                 }
@@ -96,17 +104,33 @@ impl Transcription {
             } else {
                 None
             };
-            knots.push(KnotVars { q, v, u, contact, limits, power });
+            knots.push(KnotVars {
+                q,
+                v,
+                u,
+                contact,
+                limits,
+                power,
+            });
         }
         let per_step = t.time.per_step && h_var.is_some();
         // The step variable of interval k (between knots k and k+1), if h is a variable.
-        let h_of = |k: usize| -> Vec<VarBlock> { h_var.map(|h| vec![if per_step { h.at(k) } else { h.at(0) }]).unwrap_or_default() };
+        let h_of = |k: usize| -> Vec<VarBlock> {
+            h_var
+                .map(|h| vec![if per_step { h.at(k) } else { h.at(0) }])
+                .unwrap_or_default()
+        };
         if per_step {
             // Eq. 35: h_2j-1 + h_2j = h_2j+1 + h_2j+2 (0-based pairs (2j, 2j+1) and (2j+2, 2j+3)).
             let hv = h_var.unwrap();
             let mut j = 0;
             while 2 * j + 3 < big_n - 1 {
-                b.add_linear_constraint(&[hv.slice(2 * j..2 * j + 4)], &[1.0, 1.0, -1.0, -1.0], &[0.0], &[0.0]);
+                b.add_linear_constraint(
+                    &[hv.slice(2 * j..2 * j + 4)],
+                    &[1.0, 1.0, -1.0, -1.0],
+                    &[0.0],
+                    &[0.0],
+                );
                 j += 1;
             }
         }
@@ -115,13 +139,30 @@ impl Transcription {
             let (a, c) = (&knots[k], &knots[k + 1]);
             let mut blocks = vec![a.q, c.q, c.v];
             blocks.extend(h_of(k));
-            b.add_named_constraint(&format!("kinematics[{k}]"), &blocks, Kinematics { n, h: h_fixed }, &vec![0.0; n], &vec![0.0; n]);
+            b.add_named_constraint(
+                &format!("kinematics[{k}]"),
+                &blocks,
+                Kinematics { n, h: h_fixed },
+                &vec![0.0; n],
+                &vec![0.0; n],
+            );
             let mut blocks = vec![a.v, c.q, c.v, c.u.unwrap(), c.contact.unwrap()];
             if let Some(l) = c.limits {
                 blocks.push(l);
             }
             blocks.extend(h_of(k));
-            b.add_named_constraint(&format!("dynamics[{k}]"), &blocks, Dynamics { model: model.clone(), h: h_fixed, fscale, limits: limits_c }, &vec![0.0; n], &vec![0.0; n]);
+            b.add_named_constraint(
+                &format!("dynamics[{k}]"),
+                &blocks,
+                Dynamics {
+                    model: model.clone(),
+                    h: h_fixed,
+                    fscale,
+                    limits: limits_c,
+                },
+                &vec![0.0; n],
+                &vec![0.0; n],
+            );
         }
         // Contact and limit complementarity, eqs. 8-16 (and 17-19), at knots 1..N-1.
         let mu: Vec<f64> = m.contacts.iter().map(|c| c.mu).collect();
@@ -132,22 +173,76 @@ impl Transcription {
                 let lp = cb.slice(nc..2 * nc);
                 let lm = cb.slice(2 * nc..3 * nc);
                 let g = cb.slice(3 * nc..4 * nc);
-                b.add_complementarity(&[kv.q], Phi { model: model.clone(), contacts: vec![], scale: 1.0 }, &[lz], Identity { n: nc });
-                b.add_complementarity(&[kv.q, kv.v, g], GammaPsi { model: model.clone(), sign: 1.0 }, &[lp], Identity { n: nc });
-                b.add_complementarity(&[kv.q, kv.v, g], GammaPsi { model: model.clone(), sign: -1.0 }, &[lm], Identity { n: nc });
-                b.add_complementarity(&[lz, lp, lm], Cone { mu: mu.clone() }, &[g], Identity { n: nc });
+                b.add_complementarity(
+                    &[kv.q],
+                    Phi {
+                        model: model.clone(),
+                        contacts: vec![],
+                        scale: 1.0,
+                    },
+                    &[lz],
+                    Identity { n: nc },
+                );
+                b.add_complementarity(
+                    &[kv.q, kv.v, g],
+                    GammaPsi {
+                        model: model.clone(),
+                        sign: 1.0,
+                    },
+                    &[lp],
+                    Identity { n: nc },
+                );
+                b.add_complementarity(
+                    &[kv.q, kv.v, g],
+                    GammaPsi {
+                        model: model.clone(),
+                        sign: -1.0,
+                    },
+                    &[lm],
+                    Identity { n: nc },
+                );
+                b.add_complementarity(
+                    &[lz, lp, lm],
+                    Cone { mu: mu.clone() },
+                    &[g],
+                    Identity { n: nc },
+                );
             }
             if let Some(l) = kv.limits {
-                b.add_complementarity(&[kv.q], LimitPhi { model: model.clone() }, &[l], Identity { n: nl });
+                b.add_complementarity(
+                    &[kv.q],
+                    LimitPhi {
+                        model: model.clone(),
+                    },
+                    &[l],
+                    Identity { n: nl },
+                );
             }
         }
         // Power split for the cost of transport (eq. 37).
         for kv in knots.iter().skip(1) {
             if let Some(p) = kv.power {
-                b.add_named_constraint("power", &[kv.u.unwrap(), kv.v, p], PowerSplit { model: model.clone() }, &vec![0.0; nu], &vec![0.0; nu]);
+                b.add_named_constraint(
+                    "power",
+                    &[kv.u.unwrap(), kv.v, p],
+                    PowerSplit {
+                        model: model.clone(),
+                    },
+                    &vec![0.0; nu],
+                    &vec![0.0; nu],
+                );
             }
         }
-        let tr = Transcription { builder: b, knots, h_var, h_fixed, per_step, fscale, limits_as_complementarity: limits_c, model: model.clone() };
+        let tr = Transcription {
+            builder: b,
+            knots,
+            h_var,
+            h_fixed,
+            per_step,
+            fscale,
+            limits_as_complementarity: limits_c,
+            model: model.clone(),
+        };
         let mut tr = tr;
         tr.add_costs(lt)?;
         tr.add_bounds(lt)?;
@@ -168,31 +263,78 @@ impl Transcription {
                 if c.input_dt {
                     blocks.extend(hk.clone());
                 }
-                let r = Squares { weights: w_in.clone(), targets: vec![0.0; nu], times_h: c.input_dt, h: self.h_fixed };
-                self.builder.add_weighted_cost(&format!("input[{k}]"), &blocks, r, c.input);
+                let r = Squares {
+                    weights: w_in.clone(),
+                    targets: vec![0.0; nu],
+                    times_h: c.input_dt,
+                    h: self.h_fixed,
+                };
+                self.builder
+                    .add_weighted_cost(&format!("input[{k}]"), &blocks, r, c.input);
             }
             if c.friction > 0.0 && nc > 0 {
                 let cb = kv.contact.unwrap();
                 let s2 = self.fscale * self.fscale;
                 let mut weights = vec![s2; 2 * nc];
                 weights.extend(vec![1.0; nc]);
-                let r = Squares { weights, targets: vec![0.0; 3 * nc], times_h: false, h: None };
-                self.builder.add_weighted_cost(&format!("friction[{k}]"), &[cb.slice(nc..4 * nc)], r, c.friction);
+                let r = Squares {
+                    weights,
+                    targets: vec![0.0; 3 * nc],
+                    times_h: false,
+                    h: None,
+                };
+                self.builder.add_weighted_cost(
+                    &format!("friction[{k}]"),
+                    &[cb.slice(nc..4 * nc)],
+                    r,
+                    c.friction,
+                );
             }
         }
         for (i, tr) in c.track.iter().enumerate() {
             let j = lt.coordinate(&format!("cost.track[{i}]"), &tr.coordinate)?;
-            let first = if tr.final_only { self.knots.len() - 1 } else { 1 };
+            let first = if tr.final_only {
+                self.knots.len() - 1
+            } else {
+                1
+            };
             for k in first..self.knots.len() {
-                let blk = if tr.velocity { self.knots[k].v } else { self.knots[k].q };
-                let r = Squares { weights: vec![1.0], targets: vec![tr.target], times_h: false, h: None };
-                self.builder.add_weighted_cost(&format!("track[{i}][{k}]"), &[blk.at(j)], r, tr.weight);
+                let blk = if tr.velocity {
+                    self.knots[k].v
+                } else {
+                    self.knots[k].q
+                };
+                let r = Squares {
+                    weights: vec![1.0],
+                    targets: vec![tr.target],
+                    times_h: false,
+                    h: None,
+                };
+                self.builder.add_weighted_cost(
+                    &format!("track[{i}][{k}]"),
+                    &[blk.at(j)],
+                    r,
+                    tr.weight,
+                );
             }
         }
         if c.time > 0.0 {
             if let Some(h) = self.h_var {
-                let steps = if self.per_step { 1.0 } else { (self.knots.len() - 1) as f64 };
-                self.builder.add_weighted_cost("time", &[h], WeightedSum { coeffs: vec![steps; h.len], times_h: false, h: None }, c.time);
+                let steps = if self.per_step {
+                    1.0
+                } else {
+                    (self.knots.len() - 1) as f64
+                };
+                self.builder.add_weighted_cost(
+                    "time",
+                    &[h],
+                    WeightedSum {
+                        coeffs: vec![steps; h.len],
+                        times_h: false,
+                        h: None,
+                    },
+                    c.time,
+                );
             }
         }
         if let Some(tp) = &c.transport {
@@ -200,8 +342,13 @@ impl Transcription {
             for k in 1..self.knots.len() {
                 let mut blocks = vec![self.knots[k].power.unwrap()];
                 blocks.extend(self.h_block(k - 1));
-                let r = WeightedSum { coeffs: vec![1.0 / (mg * tp.distance); 2 * nu], times_h: true, h: self.h_fixed };
-                self.builder.add_weighted_cost(&format!("transport[{k}]"), &blocks, r, tp.weight);
+                let r = WeightedSum {
+                    coeffs: vec![1.0 / (mg * tp.distance); 2 * nu],
+                    times_h: true,
+                    h: self.h_fixed,
+                };
+                self.builder
+                    .add_weighted_cost(&format!("transport[{k}]"), &blocks, r, tp.weight);
             }
         }
         Ok(())
@@ -209,7 +356,9 @@ impl Transcription {
 
     /// The step variable of interval k, if h is a variable.
     pub fn h_block(&self, k: usize) -> Vec<VarBlock> {
-        self.h_var.map(|h| vec![if self.per_step { h.at(k) } else { h.at(0) }]).unwrap_or_default()
+        self.h_var
+            .map(|h| vec![if self.per_step { h.at(k) } else { h.at(0) }])
+            .unwrap_or_default()
     }
 
     /// The step of interval k at the point x.
@@ -226,7 +375,10 @@ impl Transcription {
         let m = &*self.model;
         let n = m.dof();
         let last = self.knots.len() - 1;
-        let (mut ql, mut qu): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (vec![vec![f64::NEG_INFINITY; n]; last + 1], vec![vec![f64::INFINITY; n]; last + 1]);
+        let (mut ql, mut qu): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (
+            vec![vec![f64::NEG_INFINITY; n]; last + 1],
+            vec![vec![f64::INFINITY; n]; last + 1],
+        );
         let (mut vl, mut vu) = (ql.clone(), qu.clone());
         if !self.limits_as_complementarity {
             for k in 0..=last {
@@ -245,7 +397,11 @@ impl Transcription {
             let j = lt.coordinate(&format!("bound[{i}]"), &bnd.coordinate)?;
             let [a, z] = bnd.knots.unwrap_or([0, last]);
             for k in a..=z {
-                let (lo, hi) = if bnd.velocity { (&mut vl[k][j], &mut vu[k][j]) } else { (&mut ql[k][j], &mut qu[k][j]) };
+                let (lo, hi) = if bnd.velocity {
+                    (&mut vl[k][j], &mut vu[k][j])
+                } else {
+                    (&mut ql[k][j], &mut qu[k][j])
+                };
                 if let Some(l) = bnd.lower {
                     *lo = lo.max(l);
                 }
@@ -266,15 +422,30 @@ impl Transcription {
                 }
             }
         };
-        fix(0, lt.resolve_state("initial.q", &t.initial.q)?, lt.resolve_state("initial.v", &t.initial.v)?);
-        fix(last, lt.resolve_state("final.q", &t.goal.q)?, lt.resolve_state("final.v", &t.goal.v)?);
+        fix(
+            0,
+            lt.resolve_state("initial.q", &t.initial.q)?,
+            lt.resolve_state("initial.v", &t.initial.v)?,
+        );
+        fix(
+            last,
+            lt.resolve_state("final.q", &t.goal.q)?,
+            lt.resolve_state("final.v", &t.goal.v)?,
+        );
         for (i, w) in t.waypoints.iter().enumerate().filter(|(_, w)| w.constrain) {
-            fix(w.knot, lt.resolve_state(&format!("waypoint[{i}].q"), &w.q)?, lt.resolve_state(&format!("waypoint[{i}].v"), &w.v)?);
+            fix(
+                w.knot,
+                lt.resolve_state(&format!("waypoint[{i}].q"), &w.q)?,
+                lt.resolve_state(&format!("waypoint[{i}].v"), &w.v)?,
+            );
         }
         for k in 0..=last {
             for i in 0..n {
                 if ql[k][i] > qu[k][i] || vl[k][i] > vu[k][i] {
-                    return Err(lt.invalid("bound", format!("the bounds on '{}' at knot {k} are empty", m.joints[i].name)));
+                    return Err(lt.invalid(
+                        "bound",
+                        format!("the bounds on '{}' at knot {k} are empty", m.joints[i].name),
+                    ));
                 }
             }
             self.builder.set_bounds_vec(self.knots[k].q, &ql[k], &qu[k]);
@@ -285,46 +456,86 @@ impl Transcription {
             let c = lt.contact(&format!("force[{i}]"), &f.contact)?;
             for k in f.knots[0]..=f.knots[1] {
                 let blk = self.knots[k].contact.unwrap().at(c);
-                self.builder.set_bounds(blk, f.min.unwrap_or(0.0).max(0.0) / self.fscale, f.max.unwrap_or(f64::INFINITY) / self.fscale);
+                self.builder.set_bounds(
+                    blk,
+                    f.min.unwrap_or(0.0).max(0.0) / self.fscale,
+                    f.max.unwrap_or(f64::INFINITY) / self.fscale,
+                );
             }
         }
         for (i, cl) in t.clearances.iter().enumerate() {
             let c = lt.contact(&format!("clearance[{i}]"), &cl.contact)?;
             for k in cl.knots[0]..=cl.knots[1] {
-                let r = Phi { model: self.model.clone(), contacts: vec![c], scale: 1.0 };
-                self.builder.add_named_constraint(&format!("clearance[{i}][{k}]"), &[self.knots[k].q], r, &[cl.min], &[f64::INFINITY]);
+                let r = Phi {
+                    model: self.model.clone(),
+                    contacts: vec![c],
+                    scale: 1.0,
+                };
+                self.builder.add_named_constraint(
+                    &format!("clearance[{i}][{k}]"),
+                    &[self.knots[k].q],
+                    r,
+                    &[cl.min],
+                    &[f64::INFINITY],
+                );
             }
         }
         let _ = nc;
         for (i, r) in t.regions.iter().enumerate() {
             let c = lt.contact(&format!("region[{i}]"), &r.contact)?;
             for k in r.knots[0]..=r.knots[1] {
-                let res = ContactX { model: self.model.clone(), contact: c };
-                self.builder.add_named_constraint(&format!("region[{i}][{k}]"), &[self.knots[k].q], res, &[r.x[0]], &[r.x[1]]);
+                let res = ContactX {
+                    model: self.model.clone(),
+                    contact: c,
+                };
+                self.builder.add_named_constraint(
+                    &format!("region[{i}][{k}]"),
+                    &[self.knots[k].q],
+                    res,
+                    &[r.x[0]],
+                    &[r.x[1]],
+                );
             }
         }
         if let Some(p) = &t.periodic {
             // q_N-1[i] - q_0[map(i)] = 0 and the same for v (eq. 39); free coordinates exempt.
             let mut map: Vec<usize> = (0..n).collect();
             for [a, b] in &p.mirror {
-                let (ia, ib) = (lt.coordinate("periodic.mirror", a)?, lt.coordinate("periodic.mirror", b)?);
+                let (ia, ib) = (
+                    lt.coordinate("periodic.mirror", a)?,
+                    lt.coordinate("periodic.mirror", b)?,
+                );
                 map[ia] = ib;
                 map[ib] = ia;
             }
-            let free: Vec<usize> = p.free.iter().map(|f| lt.coordinate("periodic.free", f)).collect::<Result<_, _>>()?;
+            let free: Vec<usize> = p
+                .free
+                .iter()
+                .map(|f| lt.coordinate("periodic.free", f))
+                .collect::<Result<_, _>>()?;
             let (first, lastk) = (self.knots[0].clone(), self.knots[last].clone());
             for (blk0, blk1) in [(first.q, lastk.q), (first.v, lastk.v)] {
                 for i in 0..n {
                     if blk0 == first.q && free.contains(&i) {
                         continue;
                     }
-                    self.builder.add_linear_constraint(&[blk1.at(i), blk0.at(map[i])], &[1.0, -1.0], &[0.0], &[0.0]);
+                    self.builder.add_linear_constraint(
+                        &[blk1.at(i), blk0.at(map[i])],
+                        &[1.0, -1.0],
+                        &[0.0],
+                        &[0.0],
+                    );
                 }
             }
             if let Some(s) = &p.stride {
                 let i = lt.coordinate("periodic.stride", &s.coordinate)?;
                 // Eq. 40: x_N >= x_1 + d_min.
-                self.builder.add_linear_constraint(&[lastk.q.at(i), first.q.at(i)], &[1.0, -1.0], &[s.min], &[f64::INFINITY]);
+                self.builder.add_linear_constraint(
+                    &[lastk.q.at(i), first.q.at(i)],
+                    &[1.0, -1.0],
+                    &[s.min],
+                    &[f64::INFINITY],
+                );
             }
         }
         Ok(())
@@ -372,21 +583,34 @@ impl Transcription {
         for w in anchors.windows(2) {
             let ((ka, qa), (kb, qb)) = (&w[0], &w[1]);
             for k in *ka..=*kb {
-                let s = if kb > ka { (k - ka) as f64 / (kb - ka) as f64 } else { 0.0 };
+                let s = if kb > ka {
+                    (k - ka) as f64 / (kb - ka) as f64
+                } else {
+                    0.0
+                };
                 qs[k] = (0..n).map(|i| qa[i] + s * (qb[i] - qa[i])).collect();
             }
         }
         let h = self.h_at(self.builder.initial_guess(), 0);
         for k in 0..=last {
             self.builder.set_initial(self.knots[k].q, &qs[k]);
-            let v: Vec<f64> = if t.guess.velocities == "differences" && k > 0 { (0..n).map(|i| (qs[k][i] - qs[k - 1][i]) / h).collect() } else { vec![0.0; n] };
+            let v: Vec<f64> = if t.guess.velocities == "differences" && k > 0 {
+                (0..n).map(|i| (qs[k][i] - qs[k - 1][i]) / h).collect()
+            } else {
+                vec![0.0; n]
+            };
             self.builder.set_initial(self.knots[k].v, &v);
         }
         Ok(())
     }
 
     /// Set the guess from a trajectory (q, v per knot and optionally u per knot 1..N-1).
-    pub fn set_trajectory_guess(&mut self, q: &[Vec<f64>], v: &[Vec<f64>], u: Option<&[Vec<f64>]>) -> Result<(), String> {
+    pub fn set_trajectory_guess(
+        &mut self,
+        q: &[Vec<f64>],
+        v: &[Vec<f64>],
+        u: Option<&[Vec<f64>]>,
+    ) -> Result<(), String> {
         let n = self.model.dof();
         let nk = self.knots.len();
         let resample = |src: &[Vec<f64>], k: usize, count: usize| -> Vec<f64> {
@@ -396,10 +620,16 @@ impl Transcription {
             let s = k as f64 * (src.len() - 1) as f64 / (count - 1).max(1) as f64;
             let (a, frac) = (s.floor() as usize, s - s.floor());
             let b = (a + 1).min(src.len() - 1);
-            src[a].iter().zip(&src[b]).map(|(x, y)| x + frac * (y - x)).collect()
+            src[a]
+                .iter()
+                .zip(&src[b])
+                .map(|(x, y)| x + frac * (y - x))
+                .collect()
         };
         if q.is_empty() || q.len() != v.len() || q.iter().chain(v).any(|r| r.len() != n) {
-            return Err(format!("the guess needs q and v of equal length with {n} values each"));
+            return Err(format!(
+                "the guess needs q and v of equal length with {n} values each"
+            ));
         }
         for k in 0..nk {
             let qk = resample(q, k, nk);

@@ -7,7 +7,7 @@ use crate::mpcc::{solve_mpcc_observed, MpccSettings, Reformulation, StageSummary
 use crate::sqp::log::IterationRecord;
 use crate::sqp::{HessianMode, IterationObserverBox};
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
-use robots::{ContactMode, LimitMode, LimitSide, Model, ModeTolerances, Workspace};
+use robots::{ContactMode, LimitMode, LimitSide, ModeTolerances, Model, Workspace};
 use serde::{Deserialize, Serialize};
 
 /// Constraint violations of a trajectory, recomputed from `q, v, u, lambda` with the model.
@@ -84,7 +84,10 @@ pub struct Plan {
 
 /// Solver settings for a task: the defaults, overridden by the task's `[solver]` table.
 pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
-    let mut s = MpccSettings { eps_schedule: vec![1e-2, 1e-4, 1e-6, 0.0], ..Default::default() };
+    let mut s = MpccSettings {
+        eps_schedule: vec![1e-2, 1e-4, 1e-6, 0.0],
+        ..Default::default()
+    };
     if let Some(sp) = &lt.task.solver {
         if let Some(e) = &sp.eps_schedule {
             s.eps_schedule = e.clone();
@@ -111,13 +114,18 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
 }
 
 /// Transcribe, set the guess, solve, and extract the plan.
-pub fn plan(lt: &LoadedTask, settings: &MpccSettings, observer: Option<IterationObserverBox<'_>>) -> Result<Plan, TaskError> {
+pub fn plan(
+    lt: &LoadedTask,
+    settings: &MpccSettings,
+    observer: Option<IterationObserverBox<'_>>,
+) -> Result<Plan, TaskError> {
     let mut tr = Transcription::new(lt)?;
     match lt.task.guess.kind.as_str() {
         "file" => {
             let path = lt.dir.join(lt.task.guess.file.as_ref().expect("checked"));
             let (q, v, u) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
-            tr.set_trajectory_guess(&q, &v, u.as_deref()).map_err(|m| lt.invalid("guess.file", m))?;
+            tr.set_trajectory_guess(&q, &v, u.as_deref())
+                .map_err(|m| lt.invalid("guess.file", m))?;
         }
         _ => tr.set_interpolated_guess(lt)?,
     }
@@ -149,14 +157,31 @@ fn snake(s: &str) -> String {
     o
 }
 
-fn read_guess(path: &std::path::Path) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>, Option<Vec<Vec<f64>>>), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let j: serde_json::Value = serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
+fn read_guess(
+    path: &std::path::Path,
+) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>, Option<Vec<Vec<f64>>>), String> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+    let j: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not JSON: {e}", path.display()))?;
     let rows = |key: &str| -> Result<Vec<Vec<f64>>, String> {
-        let a = j.get(key).and_then(|x| x.as_array()).ok_or_else(|| format!("{}: no '{key}' array", path.display()))?;
-        a.iter().map(|r| r.as_array().map(|r| r.iter().filter_map(|x| x.as_f64()).collect()).ok_or_else(|| format!("{}: '{key}' is not a list of lists", path.display()))).collect()
+        let a = j
+            .get(key)
+            .and_then(|x| x.as_array())
+            .ok_or_else(|| format!("{}: no '{key}' array", path.display()))?;
+        a.iter()
+            .map(|r| {
+                r.as_array()
+                    .map(|r| r.iter().filter_map(|x| x.as_f64()).collect())
+                    .ok_or_else(|| format!("{}: '{key}' is not a list of lists", path.display()))
+            })
+            .collect()
     };
-    let u = if j.get("u").is_some() { Some(rows("u")?) } else { None };
+    let u = if j.get("u").is_some() {
+        Some(rows("u")?)
+    } else {
+        None
+    };
     Ok((rows("q")?, rows("v")?, u))
 }
 
@@ -191,7 +216,11 @@ impl Transcription {
             p.u.push(get(kv.u.unwrap()));
             let c = get(kv.contact.unwrap());
             let s = self.fscale;
-            p.lambda.push((0..nc).map(|i| [c[i] * s, (c[nc + i] - c[2 * nc + i]) * s]).collect());
+            p.lambda.push(
+                (0..nc)
+                    .map(|i| [c[i] * s, (c[nc + i] - c[2 * nc + i]) * s])
+                    .collect(),
+            );
             p.gamma.push((0..nc).map(|i| c[3 * nc + i]).collect());
             p.lambda_l.push(match kv.limits {
                 Some(l) => get(l).iter().map(|x| x * s).collect(),
@@ -223,8 +252,16 @@ impl Transcription {
             for i in 0..nc {
                 m.contact_jacobians(&ws, i, &mut jn, &mut jt);
                 let psi: f64 = jt.iter().zip(v).map(|(a, b)| a * b).sum();
-                let (lz, lp, lm, g) = (c[i] * self.fscale, c[nc + i] * self.fscale, c[2 * nc + i] * self.fscale, c[3 * nc + i]);
-                worst = worst.max(((g + psi) * lp).abs()).max(((g - psi) * lm).abs()).max(((m.contacts[i].mu * lz - lp - lm) * g).abs());
+                let (lz, lp, lm, g) = (
+                    c[i] * self.fscale,
+                    c[nc + i] * self.fscale,
+                    c[2 * nc + i] * self.fscale,
+                    c[3 * nc + i],
+                );
+                worst = worst
+                    .max(((g + psi) * lp).abs())
+                    .max(((g - psi) * lm).abs())
+                    .max(((m.contacts[i].mu * lz - lp - lm) * g).abs());
             }
         }
         worst
@@ -259,10 +296,23 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
         let lt: Vec<f64> = p.lambda[j].iter().map(|l| l[1]).collect();
         let clutch = vec![0.0; m.clutches.len()];
         let h = p.dt.get(j).copied().unwrap_or(p.h);
-        let inputs = KnotInputs { q1: &p.q[k], v1: &p.v[k], v0: &p.v[k - 1], u: &p.u[j], lambda_n: &ln, lambda_t: &lt, lambda_l: &p.lambda_l[j], clutch: &clutch, h };
+        let inputs = KnotInputs {
+            q1: &p.q[k],
+            v1: &p.v[k],
+            v0: &p.v[k - 1],
+            u: &p.u[j],
+            lambda_n: &ln,
+            lambda_t: &lt,
+            lambda_l: &p.lambda_l[j],
+            clutch: &clutch,
+            h,
+        };
         residual(m, &mut rw, &inputs, &mut out);
         for i in 0..n {
-            r.dynamics = r.dynamics.max(out[i].abs()).max((p.q[k - 1][i] - p.q[k][i] + h * p.v[k][i]).abs());
+            r.dynamics = r
+                .dynamics
+                .max(out[i].abs())
+                .max((p.q[k - 1][i] - p.q[k][i] + h * p.v[k][i]).abs());
         }
         let mut cm = Vec::with_capacity(nc);
         for c in 0..nc {
@@ -274,7 +324,9 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
             r.friction_cone = r.friction_cone.max(lt[c].abs() - mu * ln[c]).max(-ln[c]);
             if let Some(g) = p.gamma.get(j).and_then(|g| g.get(c)) {
                 // Sliding: |lambda_t| = mu lambda_z and gamma = |psi|; sticking: psi = 0.
-                r.complementarity_min = r.complementarity_min.max((g - psi.abs()).abs().min((mu * ln[c] - lt[c].abs()).abs()));
+                r.complementarity_min = r
+                    .complementarity_min
+                    .max((g - psi.abs()).abs().min((mu * ln[c] - lt[c].abs()).abs()));
             }
             cm.push(ContactMode::classify(ln[c], psi, tol));
         }
@@ -286,7 +338,10 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
             let _ = l.side == LimitSide::Lower;
             lmodes.push(LimitMode::classify(ll, tol));
         }
-        modes.push(IntervalModes { contacts: cm, limits: lmodes });
+        modes.push(IntervalModes {
+            contacts: cm,
+            limits: lmodes,
+        });
     }
     r.friction_cone = r.friction_cone.max(0.0);
     (r, modes)

@@ -71,11 +71,29 @@ impl Residual for Dynamics {
             None => x[o],
         };
         let ln: Vec<T> = x[iz].iter().map(|&l| l * s).collect();
-        let lt: Vec<T> = x[ip.clone()].iter().zip(&x[im]).map(|(&a, &b)| (a - b) * s).collect();
-        let ll: Vec<T> = if self.limits { x[il].iter().map(|&l| l * s).collect() } else { vec![T::zero(); m.n_limits()] };
+        let lt: Vec<T> = x[ip.clone()]
+            .iter()
+            .zip(&x[im])
+            .map(|(&a, &b)| (a - b) * s)
+            .collect();
+        let ll: Vec<T> = if self.limits {
+            x[il].iter().map(|&l| l * s).collect()
+        } else {
+            vec![T::zero(); m.n_limits()]
+        };
         let clutch: Vec<T> = vec![T::zero(); m.clutches.len()];
         let mut rw = ResidualWorkspace::<T>::new(m);
-        let inputs = KnotInputs { q1: &x[iq1], v1: &x[iv1], v0: &x[iv0], u: &x[iu], lambda_n: &ln, lambda_t: &lt, lambda_l: &ll, clutch: &clutch, h };
+        let inputs = KnotInputs {
+            q1: &x[iq1],
+            v1: &x[iv1],
+            v0: &x[iv0],
+            u: &x[iu],
+            lambda_n: &ln,
+            lambda_t: &lt,
+            lambda_l: &ll,
+            clutch: &clutch,
+            h,
+        };
         residual(m, &mut rw, &inputs, out);
     }
 }
@@ -103,7 +121,11 @@ impl Residual for Phi {
         let mut ws = Workspace::<T>::new(m);
         ws.update(m, x);
         let all: Vec<usize> = (0..m.n_contacts()).collect();
-        let list = if self.contacts.is_empty() { &all } else { &self.contacts };
+        let list = if self.contacts.is_empty() {
+            &all
+        } else {
+            &self.contacts
+        };
         for (k, &c) in list.iter().enumerate() {
             out[k] = m.contact_frame(&ws, c).phi * T::from(1.0 / self.scale);
         }

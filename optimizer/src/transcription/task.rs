@@ -11,11 +11,18 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, thiserror::Error)]
 pub enum TaskError {
     #[error("{file}: cannot read: {source}")]
-    Io { file: String, source: std::io::Error },
+    Io {
+        file: String,
+        source: std::io::Error,
+    },
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
     #[error("{file}: {key}: {message}")]
-    Invalid { file: String, key: String, message: String },
+    Invalid {
+        file: String,
+        key: String,
+        message: String,
+    },
     #[error("{file}: model: {0}", file = .1)]
     Model(robots::ModelError, String),
 }
@@ -158,7 +165,15 @@ fn rho() -> f64 {
 
 impl Default for CostSpec {
     fn default() -> Self {
-        Self { input: 1.0, input_weights: None, input_dt: false, friction: 1e-4, time: 0.0, track: vec![], transport: None }
+        Self {
+            input: 1.0,
+            input_weights: None,
+            input_dt: false,
+            friction: 1e-4,
+            time: 0.0,
+            track: vec![],
+            transport: None,
+        }
     }
 }
 
@@ -217,7 +232,11 @@ fn zero() -> String {
 
 impl Default for GuessSpec {
     fn default() -> Self {
-        Self { kind: interp(), file: None, velocities: zero() }
+        Self {
+            kind: interp(),
+            file: None,
+            velocities: zero(),
+        }
     }
 }
 
@@ -290,26 +309,47 @@ impl Task {
     /// Read and check a task file.
     pub fn load(path: &Path) -> Result<LoadedTask, TaskError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io { file: file.clone(), source })?;
-        let dir = path.parent().map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        let dir = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
         Self::parse(&text, &file, &dir)
     }
 
     /// Parse and check task text; `file` names it in errors, `dir` resolves relative paths.
     pub fn parse(text: &str, file: &str, dir: &Path) -> Result<LoadedTask, TaskError> {
-        let task: Task = toml::from_str(text).map_err(|e| TaskError::Parse { file: file.into(), message: e.to_string() })?;
+        let task: Task = toml::from_str(text).map_err(|e| TaskError::Parse {
+            file: file.into(),
+            message: e.to_string(),
+        })?;
         let mut model = match robots::builtin(&task.model) {
             Ok(m) => m,
-            Err(robots::ModelError::UnknownBuiltin(_)) => robots::load_model(&dir.join(&task.model)).map_err(|e| TaskError::Model(e, file.into()))?,
+            Err(robots::ModelError::UnknownBuiltin(_)) => {
+                robots::load_model(&dir.join(&task.model))
+                    .map_err(|e| TaskError::Model(e, file.into()))?
+            }
             Err(e) => return Err(TaskError::Model(e, file.into())),
         };
         if let Some(g) = task.gravity {
             if !(g >= 0.0 && g.is_finite()) {
-                return Err(TaskError::Invalid { file: file.into(), key: "gravity".into(), message: format!("{g} is not a finite non-negative number") });
+                return Err(TaskError::Invalid {
+                    file: file.into(),
+                    key: "gravity".into(),
+                    message: format!("{g} is not a finite non-negative number"),
+                });
             }
             model.gravity = g;
         }
-        let lt = LoadedTask { task, model, file: file.into(), dir: dir.to_path_buf() };
+        let lt = LoadedTask {
+            task,
+            model,
+            file: file.into(),
+            dir: dir.to_path_buf(),
+        };
         lt.check()?;
         Ok(lt)
     }
@@ -317,18 +357,34 @@ impl Task {
 
 impl LoadedTask {
     pub(crate) fn invalid(&self, key: &str, message: impl Into<String>) -> TaskError {
-        TaskError::Invalid { file: self.file.clone(), key: key.into(), message: message.into() }
+        TaskError::Invalid {
+            file: self.file.clone(),
+            key: key.into(),
+            message: message.into(),
+        }
     }
 
     /// Resolve a state spec into per-coordinate optional values.
-    pub fn resolve_state(&self, key: &str, s: &Option<StateValues>) -> Result<Vec<Option<f64>>, TaskError> {
+    pub fn resolve_state(
+        &self,
+        key: &str,
+        s: &Option<StateValues>,
+    ) -> Result<Vec<Option<f64>>, TaskError> {
         let n = self.model.dof();
         let mut out = vec![None; n];
         match s {
             None => {}
             Some(StateValues::Full(v)) => {
                 if v.len() != n {
-                    return Err(self.invalid(key, format!("has {} values; the model '{}' has {n} coordinates ({})", v.len(), self.model.name, self.model.coordinates().join(", "))));
+                    return Err(self.invalid(
+                        key,
+                        format!(
+                            "has {} values; the model '{}' has {n} coordinates ({})",
+                            v.len(),
+                            self.model.name,
+                            self.model.coordinates().join(", ")
+                        ),
+                    ));
                 }
                 for (i, x) in v.iter().enumerate() {
                     out[i] = Some(self.finite(key, *x)?);
@@ -345,13 +401,36 @@ impl LoadedTask {
     }
 
     pub(crate) fn coordinate(&self, key: &str, name: &str) -> Result<usize, TaskError> {
-        self.model.coordinate(name).ok_or_else(|| self.invalid(key, format!("the model has no coordinate '{name}' (it has {})", self.model.coordinates().join(", "))))
+        self.model.coordinate(name).ok_or_else(|| {
+            self.invalid(
+                key,
+                format!(
+                    "the model has no coordinate '{name}' (it has {})",
+                    self.model.coordinates().join(", ")
+                ),
+            )
+        })
     }
 
     pub(crate) fn contact(&self, key: &str, name: &str) -> Result<usize, TaskError> {
-        self.model.contacts.iter().position(|c| c.name == name).ok_or_else(|| {
-            self.invalid(key, format!("the model has no contact '{name}' (it has {})", self.model.contacts.iter().map(|c| c.name.as_str()).collect::<Vec<_>>().join(", ")))
-        })
+        self.model
+            .contacts
+            .iter()
+            .position(|c| c.name == name)
+            .ok_or_else(|| {
+                self.invalid(
+                    key,
+                    format!(
+                        "the model has no contact '{name}' (it has {})",
+                        self.model
+                            .contacts
+                            .iter()
+                            .map(|c| c.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ),
+                )
+            })
     }
 
     fn finite(&self, key: &str, x: f64) -> Result<f64, TaskError> {
@@ -364,7 +443,15 @@ impl LoadedTask {
 
     fn knot_range(&self, key: &str, r: [usize; 2]) -> Result<(), TaskError> {
         if r[0] > r[1] || r[1] >= self.task.knots {
-            return Err(self.invalid(key, format!("knots [{}, {}] is not a range within 0..{}", r[0], r[1], self.task.knots - 1)));
+            return Err(self.invalid(
+                key,
+                format!(
+                    "knots [{}, {}] is not a range within 0..{}",
+                    r[0],
+                    r[1],
+                    self.task.knots - 1
+                ),
+            ));
         }
         Ok(())
     }
@@ -377,13 +464,28 @@ impl LoadedTask {
         match (t.time.h, t.time.duration) {
             (Some(h), None) if h > 0.0 && h.is_finite() => {}
             (None, Some([a, b])) if a > 0.0 && b >= a && b.is_finite() => {}
-            (Some(h), None) => return Err(self.invalid("time.h", format!("{h} is not a positive step"))),
-            (None, Some(d)) => return Err(self.invalid("time.duration", format!("{d:?} is not a range [min, max] with 0 < min <= max"))),
-            _ => return Err(self.invalid("time", "give exactly one of 'h' (fixed step) and 'duration' ([min, max], variable step)")),
+            (Some(h), None) => {
+                return Err(self.invalid("time.h", format!("{h} is not a positive step")))
+            }
+            (None, Some(d)) => {
+                return Err(self.invalid(
+                    "time.duration",
+                    format!("{d:?} is not a range [min, max] with 0 < min <= max"),
+                ))
+            }
+            _ => return Err(self.invalid(
+                "time",
+                "give exactly one of 'h' (fixed step) and 'duration' ([min, max], variable step)",
+            )),
         }
         match t.joint_limits.as_deref() {
             None | Some("complementarity") | Some("bounds") => {}
-            Some(o) => return Err(self.invalid("joint_limits", format!("'{o}' is neither 'complementarity' nor 'bounds'"))),
+            Some(o) => {
+                return Err(self.invalid(
+                    "joint_limits",
+                    format!("'{o}' is neither 'complementarity' nor 'bounds'"),
+                ))
+            }
         }
         self.resolve_state("initial.q", &t.initial.q)?;
         self.resolve_state("initial.v", &t.initial.v)?;
@@ -391,7 +493,10 @@ impl LoadedTask {
         self.resolve_state("final.v", &t.goal.v)?;
         for (i, w) in t.waypoints.iter().enumerate() {
             if w.knot >= t.knots {
-                return Err(self.invalid(&format!("waypoint[{i}].knot"), format!("{} is beyond the last knot {}", w.knot, t.knots - 1)));
+                return Err(self.invalid(
+                    &format!("waypoint[{i}].knot"),
+                    format!("{} is beyond the last knot {}", w.knot, t.knots - 1),
+                ));
             }
             self.resolve_state(&format!("waypoint[{i}].q"), &w.q)?;
             self.resolve_state(&format!("waypoint[{i}].v"), &w.v)?;
@@ -454,29 +559,46 @@ impl LoadedTask {
         }
         if let Some(w) = &t.cost.input_weights {
             if w.len() != self.model.n_inputs() {
-                return Err(self.invalid("cost.input_weights", format!("{} weights for {} inputs", w.len(), self.model.n_inputs())));
+                return Err(self.invalid(
+                    "cost.input_weights",
+                    format!("{} weights for {} inputs", w.len(), self.model.n_inputs()),
+                ));
             }
         }
         match t.guess.kind.as_str() {
             "interpolate" => {}
             "file" if t.guess.file.is_some() => {}
             "file" => return Err(self.invalid("guess.file", "a file guess needs 'file'")),
-            o => return Err(self.invalid("guess.kind", format!("'{o}' is neither 'interpolate' nor 'file'"))),
+            o => {
+                return Err(self.invalid(
+                    "guess.kind",
+                    format!("'{o}' is neither 'interpolate' nor 'file'"),
+                ))
+            }
         }
         if let Some(s) = &t.solver {
             if let Some(r) = &s.reformulation {
                 if !matches!(r.as_str(), "slack" | "product" | "penalty") {
-                    return Err(self.invalid("solver.reformulation", format!("'{r}' is not one of slack, product, penalty")));
+                    return Err(self.invalid(
+                        "solver.reformulation",
+                        format!("'{r}' is not one of slack, product, penalty"),
+                    ));
                 }
             }
             if let Some(h) = &s.hessian {
                 if !matches!(h.as_str(), "exact" | "bfgs") {
-                    return Err(self.invalid("solver.hessian", format!("'{h}' is neither 'exact' nor 'bfgs'")));
+                    return Err(self.invalid(
+                        "solver.hessian",
+                        format!("'{h}' is neither 'exact' nor 'bfgs'"),
+                    ));
                 }
             }
             if let Some(e) = &s.eps_schedule {
                 if e.is_empty() || e.iter().any(|x| !(*x >= 0.0 && x.is_finite())) {
-                    return Err(self.invalid("solver.eps_schedule", "must be a non-empty list of non-negative numbers"));
+                    return Err(self.invalid(
+                        "solver.eps_schedule",
+                        "must be a non-empty list of non-negative numbers",
+                    ));
                 }
             }
         }

@@ -22,9 +22,20 @@ pub fn check_with(p: TestProblem, st: &MpccSettings) {
     );
     assert_eq!(r.status(), SqpStatus::Optimal, "{}: status", p.name);
     let tol = 1e-6 * p.fstar.abs().max(1.0);
-    assert!((r.objective - p.fstar).abs() <= tol, "{}: f = {} but f* = {}", p.name, r.objective, p.fstar);
+    assert!(
+        (r.objective - p.fstar).abs() <= tol,
+        "{}: f = {} but f* = {}",
+        p.name,
+        r.objective,
+        p.fstar
+    );
     let f_direct = p.eval_objective(&r.x);
-    assert!((f_direct - p.fstar).abs() <= tol, "{}: direct f = {}", p.name, f_direct);
+    assert!(
+        (f_direct - p.fstar).abs() <= tol,
+        "{}: direct f = {}",
+        p.name,
+        f_direct
+    );
     let viol = p.eval_violation(&r.x);
     assert!(viol <= 1e-6, "{}: violation {}", p.name, viol);
 }

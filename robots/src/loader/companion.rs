@@ -1,7 +1,9 @@
 //! The TOML companion file: everything a planar contact model needs that URDF cannot say.
 
 use crate::error::ModelError;
-use crate::model::{Actuator, Attachment, Contact, ElementKind, ForceElement, Frame, Model, Surface, Terrain};
+use crate::model::{
+    Actuator, Attachment, Contact, ElementKind, ForceElement, Frame, Model, Surface, Terrain,
+};
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
@@ -110,31 +112,52 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn invalid(&self, element: &str, message: impl Into<String>) -> ModelError {
-        ModelError::Invalid { file: self.file.into(), element: element.into(), message: message.into() }
+        ModelError::Invalid {
+            file: self.file.into(),
+            element: element.into(),
+            message: message.into(),
+        }
     }
     fn finite(&self, element: &str, what: &str, v: f64) -> Result<f64, ModelError> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(ModelError::NotFinite { file: self.file.into(), element: element.into(), what: what.into(), value: v })
+            Err(ModelError::NotFinite {
+                file: self.file.into(),
+                element: element.into(),
+                what: what.into(),
+                value: v,
+            })
         }
     }
     fn unknown(&self, element: &str, kind: &'static str, name: &str) -> ModelError {
-        ModelError::Unknown { file: self.file.into(), element: element.into(), kind, name: name.into() }
+        ModelError::Unknown {
+            file: self.file.into(),
+            element: element.into(),
+            kind,
+            name: name.into(),
+        }
     }
 }
 
 impl Companion {
     /// Parse the TOML text; unknown keys and wrong types are errors naming the key.
     pub fn parse(text: &str, file: &str) -> Result<Companion, ModelError> {
-        toml::from_str(text).map_err(|e| ModelError::Companion { file: file.into(), message: e.to_string() })
+        toml::from_str(text).map_err(|e| ModelError::Companion {
+            file: file.into(),
+            message: e.to_string(),
+        })
     }
 
     pub(crate) fn base_is_planar(&self, file: &str) -> Result<bool, ModelError> {
         match self.base.as_deref() {
             None | Some("fixed") => Ok(false),
             Some("planar") => Ok(true),
-            Some(other) => Err(ModelError::Invalid { file: file.into(), element: "base".into(), message: format!("'{other}' is neither 'planar' nor 'fixed'") }),
+            Some(other) => Err(ModelError::Invalid {
+                file: file.into(),
+                element: "base".into(),
+                message: format!("'{other}' is neither 'planar' nor 'fixed'"),
+            }),
         }
     }
 
@@ -143,7 +166,10 @@ impl Companion {
         let ctx = Ctx { file };
         if let Some(g) = self.gravity {
             if ctx.finite("gravity", "gravity", g)? < 0.0 {
-                return Err(ctx.invalid("gravity", format!("{g} is negative (gravity acts along -z)")));
+                return Err(ctx.invalid(
+                    "gravity",
+                    format!("{g} is negative (gravity acts along -z)"),
+                ));
             }
             model.gravity = g;
         }
@@ -167,9 +193,14 @@ impl Companion {
 
 fn terrain(ctx: &Ctx, t: &TerrainSpec) -> Result<Terrain, ModelError> {
     match t.kind.as_str() {
-        "flat" => Ok(Terrain::Flat { height: ctx.finite("terrain", "height", t.height.unwrap_or(0.0))? }),
+        "flat" => Ok(Terrain::Flat {
+            height: ctx.finite("terrain", "height", t.height.unwrap_or(0.0))?,
+        }),
         "profile" => {
-            let pts = t.points.clone().ok_or_else(|| ctx.invalid("terrain", "a profile needs 'points'"))?;
+            let pts = t
+                .points
+                .clone()
+                .ok_or_else(|| ctx.invalid("terrain", "a profile needs 'points'"))?;
             if pts.is_empty() {
                 return Err(ctx.invalid("terrain", "a profile needs at least one point"));
             }
@@ -177,12 +208,18 @@ fn terrain(ctx: &Ctx, t: &TerrainSpec) -> Result<Terrain, ModelError> {
                 ctx.finite("terrain", &format!("points[{i}]"), p[0])?;
                 ctx.finite("terrain", &format!("points[{i}]"), p[1])?;
                 if i > 0 && p[0] < pts[i - 1][0] {
-                    return Err(ctx.invalid("terrain", format!("points[{i}] has x = {} < x of the point before it", p[0])));
+                    return Err(ctx.invalid(
+                        "terrain",
+                        format!("points[{i}] has x = {} < x of the point before it", p[0]),
+                    ));
                 }
             }
             Ok(Terrain::Profile { points: pts })
         }
-        other => Err(ctx.invalid("terrain", format!("type '{other}' is neither 'flat' nor 'profile'"))),
+        other => Err(ctx.invalid(
+            "terrain",
+            format!("type '{other}' is neither 'flat' nor 'profile'"),
+        )),
     }
 }
 
@@ -190,10 +227,20 @@ fn actuator(ctx: &Ctx, model: &Model, a: &ActuatorSpec) -> Result<Actuator, Mode
     let el = format!("actuator '{}'", a.name);
     let mut gains = Vec::new();
     match (&a.joint, &a.gains) {
-        (Some(j), None) => gains.push((model.coordinate(j).ok_or_else(|| ctx.unknown(&el, "joint", j))?, 1.0)),
+        (Some(j), None) => gains.push((
+            model
+                .coordinate(j)
+                .ok_or_else(|| ctx.unknown(&el, "joint", j))?,
+            1.0,
+        )),
         (None, Some(g)) => {
             for (j, &k) in g {
-                gains.push((model.coordinate(j).ok_or_else(|| ctx.unknown(&el, "joint", j))?, ctx.finite(&el, "gain", k)?));
+                gains.push((
+                    model
+                        .coordinate(j)
+                        .ok_or_else(|| ctx.unknown(&el, "joint", j))?,
+                    ctx.finite(&el, "gain", k)?,
+                ));
             }
         }
         _ => return Err(ctx.invalid(&el, "give exactly one of 'joint' and 'gains'")),
@@ -203,15 +250,27 @@ fn actuator(ctx: &Ctx, model: &Model, a: &ActuatorSpec) -> Result<Actuator, Mode
             return Err(ctx.invalid(&el, format!("effort_limit {l} is not positive")));
         }
     }
-    Ok(Actuator { name: a.name.clone(), gains, effort_limit: a.effort_limit })
+    Ok(Actuator {
+        name: a.name.clone(),
+        gains,
+        effort_limit: a.effort_limit,
+    })
 }
 
 /// A link's body and the link-frame point expressed in that body's frame.
-fn on_link(ctx: &Ctx, model: &Model, el: &str, link: &str, p: [f64; 2]) -> Result<(Option<usize>, [f64; 2], Frame), ModelError> {
+fn on_link(
+    ctx: &Ctx,
+    model: &Model,
+    el: &str,
+    link: &str,
+    p: [f64; 2],
+) -> Result<(Option<usize>, [f64; 2], Frame), ModelError> {
     if link == "world" {
         return Ok((None, p, Frame::IDENTITY));
     }
-    let lf = model.link(link).ok_or_else(|| ctx.unknown(el, "link", link))?;
+    let lf = model
+        .link(link)
+        .ok_or_else(|| ctx.unknown(el, "link", link))?;
     ctx.finite(el, "point", p[0])?;
     ctx.finite(el, "point", p[1])?;
     Ok((lf.body, lf.offset.apply(p), lf.offset))
@@ -220,7 +279,15 @@ fn on_link(ctx: &Ctx, model: &Model, el: &str, link: &str, p: [f64; 2]) -> Resul
 fn contact(ctx: &Ctx, model: &Model, c: &ContactSpec) -> Result<Contact, ModelError> {
     let el = format!("contact '{}'", c.name);
     let (body, point, _) = on_link(ctx, model, &el, &c.link, c.point)?;
-    let body = body.ok_or_else(|| ctx.invalid(&el, format!("link '{}' does not move: a contact point must be on a moving body", c.link)))?;
+    let body = body.ok_or_else(|| {
+        ctx.invalid(
+            &el,
+            format!(
+                "link '{}' does not move: a contact point must be on a moving body",
+                c.link
+            ),
+        )
+    })?;
     if !(ctx.finite(&el, "mu", c.mu)? >= 0.0) {
         return Err(ctx.invalid(&el, format!("mu = {} is negative", c.mu)));
     }
@@ -231,42 +298,88 @@ fn contact(ctx: &Ctx, model: &Model, c: &ContactSpec) -> Result<Contact, ModelEr
     let surface = match s.kind.as_str() {
         "ground" => Surface::Ground,
         "disc" | "ellipse" => {
-            let link = s.link.as_deref().ok_or_else(|| ctx.invalid(&el, "the surface needs a 'link' (or \"world\")"))?;
+            let link = s
+                .link
+                .as_deref()
+                .ok_or_else(|| ctx.invalid(&el, "the surface needs a 'link' (or \"world\")"))?;
             let (sb, center, offset) = on_link(ctx, model, &el, link, s.center)?;
             if sb == Some(body) {
                 return Err(ctx.invalid(&el, "the point and the surface are on the same body"));
             }
             if s.kind == "disc" {
-                let r = s.radius.ok_or_else(|| ctx.invalid(&el, "a disc surface needs 'radius'"))?;
+                let r = s
+                    .radius
+                    .ok_or_else(|| ctx.invalid(&el, "a disc surface needs 'radius'"))?;
                 if !(ctx.finite(&el, "surface radius", r)? > 0.0) {
                     return Err(ctx.invalid(&el, format!("disc radius {r} is not positive")));
                 }
-                Surface::Disc { body: sb, center, radius: r }
+                Surface::Disc {
+                    body: sb,
+                    center,
+                    radius: r,
+                }
             } else {
-                let [a, b] = s.semi_axes.ok_or_else(|| ctx.invalid(&el, "an ellipse surface needs 'semi_axes'"))?;
-                if !(ctx.finite(&el, "semi_axes", a)? > 0.0 && ctx.finite(&el, "semi_axes", b)? > 0.0) {
+                let [a, b] = s
+                    .semi_axes
+                    .ok_or_else(|| ctx.invalid(&el, "an ellipse surface needs 'semi_axes'"))?;
+                if !(ctx.finite(&el, "semi_axes", a)? > 0.0
+                    && ctx.finite(&el, "semi_axes", b)? > 0.0)
+                {
                     return Err(ctx.invalid(&el, format!("semi_axes [{a}, {b}] are not positive")));
                 }
-                let frame = offset.compose(&Frame { angle: ctx.finite(&el, "angle", s.angle)?, xz: s.center });
-                Surface::Ellipse { body: sb, frame, a, b }
+                let frame = offset.compose(&Frame {
+                    angle: ctx.finite(&el, "angle", s.angle)?,
+                    xz: s.center,
+                });
+                Surface::Ellipse {
+                    body: sb,
+                    frame,
+                    a,
+                    b,
+                }
             }
         }
-        other => return Err(ctx.invalid(&el, format!("surface type '{other}' is not one of ground, disc, ellipse"))),
+        other => {
+            return Err(ctx.invalid(
+                &el,
+                format!("surface type '{other}' is not one of ground, disc, ellipse"),
+            ))
+        }
     };
-    Ok(Contact { name: c.name.clone(), body, point, radius: c.radius, surface, mu: c.mu })
+    Ok(Contact {
+        name: c.name.clone(),
+        body,
+        point,
+        radius: c.radius,
+        surface,
+        mu: c.mu,
+    })
 }
 
 fn element(ctx: &Ctx, model: &mut Model, e: &ElementSpec) -> Result<ForceElement, ModelError> {
     let el = format!("element '{}'", e.name);
     let kind = match (&e.joint, &e.a, &e.b) {
-        (Some(j), None, None) => ElementKind::Joint { joint: model.coordinate(j).ok_or_else(|| ctx.unknown(&el, "joint", j))? },
+        (Some(j), None, None) => ElementKind::Joint {
+            joint: model
+                .coordinate(j)
+                .ok_or_else(|| ctx.unknown(&el, "joint", j))?,
+        },
         (None, Some(a), Some(b)) => {
             let (ba, pa, _) = on_link(ctx, model, &el, &a.link, a.point)?;
             let (bb, pb, _) = on_link(ctx, model, &el, &b.link, b.point)?;
             if ba.is_none() && bb.is_none() {
                 return Err(ctx.invalid(&el, "both ends are fixed to the world"));
             }
-            ElementKind::PointToPoint { a: Attachment { body: ba, point: pa }, b: Attachment { body: bb, point: pb } }
+            ElementKind::PointToPoint {
+                a: Attachment {
+                    body: ba,
+                    point: pa,
+                },
+                b: Attachment {
+                    body: bb,
+                    point: pb,
+                },
+            }
         }
         _ => return Err(ctx.invalid(&el, "give either 'joint', or both 'a' and 'b'")),
     };
@@ -277,12 +390,23 @@ fn element(ctx: &Ctx, model: &mut Model, e: &ElementSpec) -> Result<ForceElement
     if !(ctx.finite(&el, "damping", e.damping)? >= 0.0) {
         return Err(ctx.invalid(&el, format!("damping {} is negative", e.damping)));
     }
-    let clutch = e.clutch.as_ref().map(|name| match model.clutches.iter().position(|c| c == name) {
-        Some(k) => k,
-        None => {
-            model.clutches.push(name.clone());
-            model.clutches.len() - 1
-        }
-    });
-    Ok(ForceElement { name: e.name.clone(), kind, rest: e.rest, stiffness: e.stiffness.clone(), damping: e.damping, tendon: e.tendon, clutch })
+    let clutch =
+        e.clutch
+            .as_ref()
+            .map(|name| match model.clutches.iter().position(|c| c == name) {
+                Some(k) => k,
+                None => {
+                    model.clutches.push(name.clone());
+                    model.clutches.len() - 1
+                }
+            });
+    Ok(ForceElement {
+        name: e.name.clone(),
+        kind,
+        rest: e.rest,
+        stiffness: e.stiffness.clone(),
+        damping: e.damping,
+        tendon: e.tendon,
+        clutch,
+    })
 }

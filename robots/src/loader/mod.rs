@@ -14,22 +14,44 @@ use std::path::Path;
 /// Load a model from its companion TOML file; the URDF path inside it is relative to it.
 pub fn load_model(companion_path: &Path) -> Result<Model, ModelError> {
     let file = companion_path.display().to_string();
-    let text = std::fs::read_to_string(companion_path).map_err(|source| ModelError::Io { file: file.clone(), source })?;
+    let text = std::fs::read_to_string(companion_path).map_err(|source| ModelError::Io {
+        file: file.clone(),
+        source,
+    })?;
     let comp = Companion::parse(&text, &file)?;
-    let urdf_path = companion_path.parent().unwrap_or(Path::new(".")).join(&comp.urdf);
+    let urdf_path = companion_path
+        .parent()
+        .unwrap_or(Path::new("."))
+        .join(&comp.urdf);
     let urdf_file = urdf_path.display().to_string();
-    let urdf_text = std::fs::read_to_string(&urdf_path).map_err(|source| ModelError::Io { file: urdf_file.clone(), source })?;
+    let urdf_text = std::fs::read_to_string(&urdf_path).map_err(|source| ModelError::Io {
+        file: urdf_file.clone(),
+        source,
+    })?;
     build_model(&comp, &file, &urdf_text, &urdf_file)
 }
 
 /// Build a model from the texts of a companion file and its URDF (names used in errors).
-pub fn load_model_from_strings(companion: &str, companion_file: &str, urdf: &str, urdf_file: &str) -> Result<Model, ModelError> {
+pub fn load_model_from_strings(
+    companion: &str,
+    companion_file: &str,
+    urdf: &str,
+    urdf_file: &str,
+) -> Result<Model, ModelError> {
     let comp = Companion::parse(companion, companion_file)?;
     build_model(&comp, companion_file, urdf, urdf_file)
 }
 
-fn build_model(comp: &Companion, comp_file: &str, urdf: &str, urdf_file: &str) -> Result<Model, ModelError> {
-    let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Urdf { file: urdf_file.to_string(), message: e.to_string() })?;
+fn build_model(
+    comp: &Companion,
+    comp_file: &str,
+    urdf: &str,
+    urdf_file: &str,
+) -> Result<Model, ModelError> {
+    let robot = urdf_rs::read_from_string(urdf).map_err(|e| ModelError::Urdf {
+        file: urdf_file.to_string(),
+        message: e.to_string(),
+    })?;
     let mut model = tree::build_tree(&robot, comp.base_is_planar(comp_file)?, urdf_file)?;
     model.name = comp.name.clone().unwrap_or_else(|| robot.name.clone());
     comp.apply(&mut model, comp_file)?;

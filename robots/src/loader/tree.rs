@@ -1,7 +1,9 @@
 //! From a URDF robot to a planar kinematic tree in topological order.
 
 use crate::error::ModelError;
-use crate::model::{Body, Frame, Joint, JointKind, JointLimit, LimitSide, LinkFrame, Model, Terrain};
+use crate::model::{
+    Body, Frame, Joint, JointKind, JointLimit, LimitSide, LinkFrame, Model, Terrain,
+};
 use std::collections::HashMap;
 
 const PLANAR_TOL: f64 = 1e-9;
@@ -15,11 +17,20 @@ impl Ctx<'_> {
         if v.is_finite() {
             Ok(v)
         } else {
-            Err(ModelError::NotFinite { file: self.file.into(), element: element.into(), what: what.into(), value: v })
+            Err(ModelError::NotFinite {
+                file: self.file.into(),
+                element: element.into(),
+                what: what.into(),
+                value: v,
+            })
         }
     }
     fn non_planar(&self, element: &str, why: String) -> ModelError {
-        ModelError::NonPlanar { file: self.file.into(), element: element.into(), why }
+        ModelError::NonPlanar {
+            file: self.file.into(),
+            element: element.into(),
+            why,
+        }
     }
 }
 
@@ -30,30 +41,50 @@ fn planar_frame(ctx: &Ctx, element: &str, pose: &urdf_rs::Pose) -> Result<Frame,
     }
     let [r, p, y] = pose.rpy.0;
     if r.abs() > PLANAR_TOL || y.abs() > PLANAR_TOL {
-        return Err(ctx.non_planar(element, format!("origin rpy = [{r}, {p}, {y}] has roll or yaw")));
+        return Err(ctx.non_planar(
+            element,
+            format!("origin rpy = [{r}, {p}, {y}] has roll or yaw"),
+        ));
     }
     // A rotation by +pitch about +y is a clockwise planar rotation in the x-z plane.
-    Ok(Frame { angle: -p, xz: [pose.xyz.0[0], pose.xyz.0[2]] })
+    Ok(Frame {
+        angle: -p,
+        xz: [pose.xyz.0[0], pose.xyz.0[2]],
+    })
 }
 
 /// Build the tree. With `planar_base`, the root link gets a floating base (x, z, pitch).
-pub fn build_tree(robot: &urdf_rs::Robot, planar_base: bool, file: &str) -> Result<Model, ModelError> {
+pub fn build_tree(
+    robot: &urdf_rs::Robot,
+    planar_base: bool,
+    file: &str,
+) -> Result<Model, ModelError> {
     let ctx = Ctx { file };
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
         if link_index.insert(l.name.as_str(), i).is_some() {
-            return Err(ModelError::DuplicateLink { file: file.into(), link: l.name.clone() });
+            return Err(ModelError::DuplicateLink {
+                file: file.into(),
+                link: l.name.clone(),
+            });
         }
     }
     let mut parent_joint: HashMap<&str, &str> = HashMap::new();
     let mut seen_joints: HashMap<&str, ()> = HashMap::new();
     for j in &robot.joints {
         if seen_joints.insert(j.name.as_str(), ()).is_some() {
-            return Err(ModelError::DuplicateJoint { file: file.into(), joint: j.name.clone() });
+            return Err(ModelError::DuplicateJoint {
+                file: file.into(),
+                joint: j.name.clone(),
+            });
         }
         for l in [&j.parent.link, &j.child.link] {
             if !link_index.contains_key(l.as_str()) {
-                return Err(ModelError::MissingLink { file: file.into(), joint: j.name.clone(), link: l.clone() });
+                return Err(ModelError::MissingLink {
+                    file: file.into(),
+                    joint: j.name.clone(),
+                    link: l.clone(),
+                });
             }
         }
         if let Some(first) = parent_joint.insert(j.child.link.as_str(), j.name.as_str()) {
@@ -65,12 +96,29 @@ pub fn build_tree(robot: &urdf_rs::Robot, planar_base: bool, file: &str) -> Resu
             });
         }
     }
-    let roots: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|n| !parent_joint.contains_key(n)).collect();
+    let roots: Vec<&str> = robot
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|n| !parent_joint.contains_key(n))
+        .collect();
     if roots.is_empty() {
-        return Err(ModelError::Cycle { file: file.into(), links: robot.links.iter().map(|l| l.name.clone()).collect::<Vec<_>>().join(", ") });
+        return Err(ModelError::Cycle {
+            file: file.into(),
+            links: robot
+                .links
+                .iter()
+                .map(|l| l.name.clone())
+                .collect::<Vec<_>>()
+                .join(", "),
+        });
     }
     if roots.len() > 1 {
-        return Err(ModelError::ManyRoots { file: file.into(), count: roots.len(), links: roots.join(", ") });
+        return Err(ModelError::ManyRoots {
+            file: file.into(),
+            count: roots.len(),
+            links: roots.join(", "),
+        });
     }
     let root = roots[0];
 
@@ -93,7 +141,8 @@ pub fn build_tree(robot: &urdf_rs::Robot, planar_base: bool, file: &str) -> Resu
         None
     };
     // Depth-first, children in declaration order, so that each leg's joints are contiguous.
-    let mut stack: Vec<(&str, Option<usize>, Frame, Option<&urdf_rs::Joint>)> = vec![(root, root_body, Frame::IDENTITY, None)];
+    let mut stack: Vec<(&str, Option<usize>, Frame, Option<&urdf_rs::Joint>)> =
+        vec![(root, root_body, Frame::IDENTITY, None)];
     while let Some((name, parent_body, parent_offset, via)) = stack.pop() {
         let (body, offset) = match via {
             None => (parent_body, parent_offset),
@@ -101,22 +150,49 @@ pub fn build_tree(robot: &urdf_rs::Robot, planar_base: bool, file: &str) -> Resu
         };
         let link = &robot.links[link_index[name]];
         add_inertial(&ctx, &mut model, link, body, &offset)?;
-        model.links.push(LinkFrame { name: name.to_string(), body, offset });
-        for j in robot.joints.iter().filter(|j| j.parent.link == name).collect::<Vec<_>>().into_iter().rev() {
+        model.links.push(LinkFrame {
+            name: name.to_string(),
+            body,
+            offset,
+        });
+        for j in robot
+            .joints
+            .iter()
+            .filter(|j| j.parent.link == name)
+            .collect::<Vec<_>>()
+            .into_iter()
+            .rev()
+        {
             stack.push((j.child.link.as_str(), body, offset, Some(j)));
         }
     }
     if model.links.len() != robot.links.len() {
         let reached: Vec<&str> = model.links.iter().map(|l| l.name.as_str()).collect();
-        let missing: Vec<&str> = robot.links.iter().map(|l| l.name.as_str()).filter(|n| !reached.contains(n)).collect();
-        return Err(ModelError::Cycle { file: file.into(), links: missing.join(", ") });
+        let missing: Vec<&str> = robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|n| !reached.contains(n))
+            .collect();
+        return Err(ModelError::Cycle {
+            file: file.into(),
+            links: missing.join(", "),
+        });
     }
     for (i, j) in model.joints.iter().enumerate() {
         if let Some(lo) = j.lower {
-            model.limits.push(JointLimit { joint: i, side: LimitSide::Lower, value: lo });
+            model.limits.push(JointLimit {
+                joint: i,
+                side: LimitSide::Lower,
+                value: lo,
+            });
         }
         if let Some(hi) = j.upper {
-            model.limits.push(JointLimit { joint: i, side: LimitSide::Upper, value: hi });
+            model.limits.push(JointLimit {
+                joint: i,
+                side: LimitSide::Upper,
+                value: hi,
+            });
         }
     }
     Ok(model)
@@ -124,8 +200,18 @@ pub fn build_tree(robot: &urdf_rs::Robot, planar_base: bool, file: &str) -> Resu
 
 /// Create the joint `j` below `body` (a link at `offset` in it); returns the child link's body
 /// and offset (welded links share their parent's body).
-fn attach(ctx: &Ctx, model: &mut Model, j: &urdf_rs::Joint, body: Option<usize>, offset: &Frame) -> Result<(Option<usize>, Frame), ModelError> {
-    let origin = offset.compose(&planar_frame(ctx, &format!("joint '{}'", j.name), &j.origin)?);
+fn attach(
+    ctx: &Ctx,
+    model: &mut Model,
+    j: &urdf_rs::Joint,
+    body: Option<usize>,
+    offset: &Frame,
+) -> Result<(Option<usize>, Frame), ModelError> {
+    let origin = offset.compose(&planar_frame(
+        ctx,
+        &format!("joint '{}'", j.name),
+        &j.origin,
+    )?);
     let child = j.child.link.as_str();
     let axis = j.axis.xyz.0;
     for a in axis {
@@ -136,28 +222,66 @@ fn attach(ctx: &Ctx, model: &mut Model, j: &urdf_rs::Joint, body: Option<usize>,
         urdf_rs::JointType::Revolute | urdf_rs::JointType::Continuous => {
             let n = (axis[0] * axis[0] + axis[1] * axis[1] + axis[2] * axis[2]).sqrt();
             if n == 0.0 || axis[0].abs() > PLANAR_TOL * n || axis[2].abs() > PLANAR_TOL * n {
-                return Err(ctx.non_planar(&format!("joint '{}'", j.name), format!("revolute axis {axis:?} is not along y")));
+                return Err(ctx.non_planar(
+                    &format!("joint '{}'", j.name),
+                    format!("revolute axis {axis:?} is not along y"),
+                ));
             }
-            let (lower, upper) = if j.joint_type == urdf_rs::JointType::Revolute { limits(ctx, j)? } else { (None, None) };
+            let (lower, upper) = if j.joint_type == urdf_rs::JointType::Revolute {
+                limits(ctx, j)?
+            } else {
+                (None, None)
+            };
             // Positive rotation about +y is clockwise in the x-z plane.
             let sign = -axis[1].signum();
-            push_joint(model, &j.name, JointKind::Revolute { sign }, body, origin, lower, upper, child)
+            push_joint(
+                model,
+                &j.name,
+                JointKind::Revolute { sign },
+                body,
+                origin,
+                lower,
+                upper,
+                child,
+            )
         }
         urdf_rs::JointType::Prismatic => {
             let n = (axis[0] * axis[0] + axis[2] * axis[2]).sqrt();
             if n == 0.0 || axis[1].abs() > PLANAR_TOL * n.max(axis[1].abs()) {
-                return Err(ctx.non_planar(&format!("joint '{}'", j.name), format!("prismatic axis {axis:?} leaves the x-z plane")));
+                return Err(ctx.non_planar(
+                    &format!("joint '{}'", j.name),
+                    format!("prismatic axis {axis:?} leaves the x-z plane"),
+                ));
             }
             let (lower, upper) = limits(ctx, j)?;
-            push_joint(model, &j.name, JointKind::Prismatic { axis: [axis[0] / n, axis[2] / n] }, body, origin, lower, upper, child)
+            push_joint(
+                model,
+                &j.name,
+                JointKind::Prismatic {
+                    axis: [axis[0] / n, axis[2] / n],
+                },
+                body,
+                origin,
+                lower,
+                upper,
+                child,
+            )
         }
         urdf_rs::JointType::Planar => {
             if axis[0].abs() > PLANAR_TOL || axis[2].abs() > PLANAR_TOL || axis[1] == 0.0 {
-                return Err(ctx.non_planar(&format!("joint '{}'", j.name), format!("planar joint normal {axis:?} is not along y")));
+                return Err(ctx.non_planar(
+                    &format!("joint '{}'", j.name),
+                    format!("planar joint normal {axis:?} is not along y"),
+                ));
             }
             add_planar(model, body, origin, &j.name, child)
         }
-        other => return Err(ctx.non_planar(&format!("joint '{}'", j.name), format!("joint type {other:?} is not supported in a planar model"))),
+        other => {
+            return Err(ctx.non_planar(
+                &format!("joint '{}'", j.name),
+                format!("joint type {other:?} is not supported in a planar model"),
+            ))
+        }
     };
     Ok((Some(child_body), Frame::IDENTITY))
 }
@@ -167,42 +291,119 @@ fn attach(ctx: &Ctx, model: &mut Model, j: &urdf_rs::Joint, body: Option<usize>,
 fn limits(ctx: &Ctx, j: &urdf_rs::Joint) -> Result<(Option<f64>, Option<f64>), ModelError> {
     let (lo, hi) = (j.limit.lower, j.limit.upper);
     if lo.is_nan() || hi.is_nan() {
-        return Err(ModelError::NotFinite { file: ctx.file.into(), element: format!("joint '{}'", j.name), what: "limit".into(), value: f64::NAN });
+        return Err(ModelError::NotFinite {
+            file: ctx.file.into(),
+            element: format!("joint '{}'", j.name),
+            what: "limit".into(),
+            value: f64::NAN,
+        });
     }
     if lo == hi {
         return Ok((None, None));
     }
     if lo > hi {
-        return Err(ModelError::Invalid { file: ctx.file.into(), element: format!("joint '{}'", j.name), message: format!("limit lower = {lo} exceeds upper = {hi}") });
+        return Err(ModelError::Invalid {
+            file: ctx.file.into(),
+            element: format!("joint '{}'", j.name),
+            message: format!("limit lower = {lo} exceeds upper = {hi}"),
+        });
     }
     Ok((lo.is_finite().then_some(lo), hi.is_finite().then_some(hi)))
 }
 
 #[allow(clippy::too_many_arguments)]
-fn push_joint(model: &mut Model, name: &str, kind: JointKind, parent: Option<usize>, origin: Frame, lower: Option<f64>, upper: Option<f64>, body: &str) -> usize {
-    model.joints.push(Joint { name: name.to_string(), kind, parent, origin, lower, upper });
-    model.bodies.push(Body { name: body.to_string(), mass: 0.0, com: [0.0, 0.0], inertia: 0.0 });
+fn push_joint(
+    model: &mut Model,
+    name: &str,
+    kind: JointKind,
+    parent: Option<usize>,
+    origin: Frame,
+    lower: Option<f64>,
+    upper: Option<f64>,
+    body: &str,
+) -> usize {
+    model.joints.push(Joint {
+        name: name.to_string(),
+        kind,
+        parent,
+        origin,
+        lower,
+        upper,
+    });
+    model.bodies.push(Body {
+        name: body.to_string(),
+        mass: 0.0,
+        com: [0.0, 0.0],
+        inertia: 0.0,
+    });
     model.joints.len() - 1
 }
 
 /// A planar floating joint as three joints x, z, pitch; returns the body of `link`.
-fn add_planar(model: &mut Model, parent: Option<usize>, origin: Frame, prefix: &str, link: &str) -> usize {
-    let bx = push_joint(model, &format!("{prefix}_x"), JointKind::Prismatic { axis: [1.0, 0.0] }, parent, origin, None, None, &format!("{link}(x)"));
-    let bz = push_joint(model, &format!("{prefix}_z"), JointKind::Prismatic { axis: [0.0, 1.0] }, Some(bx), Frame::IDENTITY, None, None, &format!("{link}(z)"));
-    push_joint(model, &format!("{prefix}_pitch"), JointKind::Revolute { sign: 1.0 }, Some(bz), Frame::IDENTITY, None, None, link)
+fn add_planar(
+    model: &mut Model,
+    parent: Option<usize>,
+    origin: Frame,
+    prefix: &str,
+    link: &str,
+) -> usize {
+    let bx = push_joint(
+        model,
+        &format!("{prefix}_x"),
+        JointKind::Prismatic { axis: [1.0, 0.0] },
+        parent,
+        origin,
+        None,
+        None,
+        &format!("{link}(x)"),
+    );
+    let bz = push_joint(
+        model,
+        &format!("{prefix}_z"),
+        JointKind::Prismatic { axis: [0.0, 1.0] },
+        Some(bx),
+        Frame::IDENTITY,
+        None,
+        None,
+        &format!("{link}(z)"),
+    );
+    push_joint(
+        model,
+        &format!("{prefix}_pitch"),
+        JointKind::Revolute { sign: 1.0 },
+        Some(bz),
+        Frame::IDENTITY,
+        None,
+        None,
+        link,
+    )
 }
 
 /// Merge a link's inertia into the body it is (or is welded to).
-fn add_inertial(ctx: &Ctx, model: &mut Model, link: &urdf_rs::Link, body: Option<usize>, offset: &Frame) -> Result<(), ModelError> {
+fn add_inertial(
+    ctx: &Ctx,
+    model: &mut Model,
+    link: &urdf_rs::Link,
+    body: Option<usize>,
+    offset: &Frame,
+) -> Result<(), ModelError> {
     let el = format!("link '{}'", link.name);
     let m = ctx.finite(&el, "mass", link.inertial.mass.value)?;
     let iyy = ctx.finite(&el, "inertia iyy", link.inertial.inertia.iyy)?;
     let origin = planar_frame(ctx, &format!("{el} inertial"), &link.inertial.origin)?;
     if m < 0.0 || (m == 0.0 && iyy > 0.0) {
-        return Err(ModelError::NonPositiveMass { file: ctx.file.into(), link: link.name.clone(), mass: m });
+        return Err(ModelError::NonPositiveMass {
+            file: ctx.file.into(),
+            link: link.name.clone(),
+            mass: m,
+        });
     }
     if iyy < 0.0 {
-        return Err(ModelError::InertiaNotPositive { file: ctx.file.into(), link: link.name.clone(), iyy });
+        return Err(ModelError::InertiaNotPositive {
+            file: ctx.file.into(),
+            link: link.name.clone(),
+            iyy,
+        });
     }
     if m == 0.0 {
         return Ok(());
@@ -211,7 +412,10 @@ fn add_inertial(ctx: &Ctx, model: &mut Model, link: &urdf_rs::Link, body: Option
     let c = offset.apply(origin.xz);
     let body = &mut model.bodies[b];
     let mt = body.mass + m;
-    let com = [(body.mass * body.com[0] + m * c[0]) / mt, (body.mass * body.com[1] + m * c[1]) / mt];
+    let com = [
+        (body.mass * body.com[0] + m * c[0]) / mt,
+        (body.mass * body.com[1] + m * c[1]) / mt,
+    ];
     let d2 = |p: [f64; 2]| (p[0] - com[0]).powi(2) + (p[1] - com[1]).powi(2);
     body.inertia = body.inertia + body.mass * d2(body.com) + iyy + m * d2(c);
     body.mass = mt;
@@ -231,7 +435,10 @@ pub fn check_mass_matrix(model: &Model, file: &str) -> Result<(), ModelError> {
     let mut h = nalgebra::DMatrix::zeros(n, n);
     crate::dynamics::mass_matrix(model, &mut ws, &mut h);
     // Cholesky by hand to find the first coordinate whose pivot vanishes.
-    let scale = (0..n).map(|i| h[(i, i)].abs()).fold(0.0, f64::max).max(1e-300);
+    let scale = (0..n)
+        .map(|i| h[(i, i)].abs())
+        .fold(0.0, f64::max)
+        .max(1e-300);
     let mut l = h.clone();
     for j in 0..n {
         let mut d = l[(j, j)];
@@ -239,7 +446,10 @@ pub fn check_mass_matrix(model: &Model, file: &str) -> Result<(), ModelError> {
             d -= l[(j, k)] * l[(j, k)];
         }
         if d <= 1e-12 * scale {
-            return Err(ModelError::SingularMassMatrix { file: file.into(), joint: model.joints[j].name.clone() });
+            return Err(ModelError::SingularMassMatrix {
+                file: file.into(),
+                joint: model.joints[j].name.clone(),
+            });
         }
         let d = d.sqrt();
         l[(j, j)] = d;

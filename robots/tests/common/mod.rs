@@ -40,10 +40,16 @@ pub fn random_q(model: &Model, rng: &mut Rng) -> Vec<f64> {
 }
 
 pub fn all_models() -> Vec<Model> {
-    robots::builtin::builtin_names().into_iter().map(|n| robots::builtin(n).expect("built-in model loads")).collect()
+    robots::builtin::builtin_names()
+        .into_iter()
+        .map(|n| robots::builtin(n).expect("built-in model loads"))
+        .collect()
 }
 
 pub fn assert_close(a: f64, b: f64, tol: f64, what: &str) {
     let scale = 1.0f64.max(a.abs()).max(b.abs());
-    assert!((a - b).abs() <= tol * scale, "{what}: {a} vs {b} (tol {tol})");
+    assert!(
+        (a - b).abs() <= tol * scale,
+        "{what}: {a} vs {b} (tol {tol})"
+    );
 }

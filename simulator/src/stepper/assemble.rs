@@ -10,7 +10,8 @@ use robots::{ContactMode, LimitMode, LimitSide, Model, Workspace};
 pub struct Bilateral {
     pub name: String,
     /// Returns `(rows, errors)`: `rows[r]` has length dof, `errors[r]` the position error.
-    pub eval: Box<dyn Fn(&Model, &Workspace<f64>, &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) + Send + Sync>,
+    pub eval:
+        Box<dyn Fn(&Model, &Workspace<f64>, &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) + Send + Sync>,
 }
 
 /// Dense Cholesky `H = L L'` of a row-major `n x n` matrix, in place (lower triangle).
@@ -21,7 +22,9 @@ fn cholesky(a: &mut [f64], n: usize) -> Result<(), String> {
             d -= a[j * n + k] * a[j * n + k];
         }
         if !(d > 0.0) || !d.is_finite() {
-            return Err(format!("the mass matrix is not positive definite (pivot {j} = {d:e})"));
+            return Err(format!(
+                "the mass matrix is not positive definite (pivot {j} = {d:e})"
+            ));
         }
         let d = d.sqrt();
         a[j * n + j] = d;
@@ -110,7 +113,11 @@ impl Assembly {
         let nb = self.g_rows.len();
         if nb > 0 {
             // x <- x - Y S^-1 G x
-            let mut gx: Vec<f64> = self.g_rows.iter().map(|g| g.iter().zip(x.iter()).map(|(a, b)| a * b).sum()).collect();
+            let mut gx: Vec<f64> = self
+                .g_rows
+                .iter()
+                .map(|g| g.iter().zip(x.iter()).map(|(a, b)| a * b).sum())
+                .collect();
             chol_solve(&self.s_l, nb, &mut gx);
             for (r, yr) in self.y.iter().enumerate() {
                 for i in 0..self.n {
@@ -122,7 +129,17 @@ impl Assembly {
 
     /// Kinematics, dynamics and the unconstrained (but bilateral-projected) velocity.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn free_step(&mut self, model: &Model, bil: &[super::Bilateral], q: &[f64], v: &[f64], u: &[f64], clutch: &[f64], h: f64, _s: &StepperSettings) -> Result<(), String> {
+    pub(crate) fn free_step(
+        &mut self,
+        model: &Model,
+        bil: &[super::Bilateral],
+        q: &[f64],
+        v: &[f64],
+        u: &[f64],
+        clutch: &[f64],
+        h: f64,
+        _s: &StepperSettings,
+    ) -> Result<(), String> {
         let n = self.n;
         self.ws.update(model, q);
         mass_matrix(model, &mut self.ws, &mut self.h);
@@ -166,10 +183,15 @@ impl Assembly {
             self.s_l = vec![0.0; nb * nb];
             for r in 0..nb {
                 for c in 0..nb {
-                    self.s_l[r * nb + c] = self.g_rows[r].iter().zip(&self.y[c]).map(|(a, b)| a * b).sum();
+                    self.s_l[r * nb + c] = self.g_rows[r]
+                        .iter()
+                        .zip(&self.y[c])
+                        .map(|(a, b)| a * b)
+                        .sum();
                 }
             }
-            cholesky(&mut self.s_l, nb).map_err(|e| format!("bilateral constraints are redundant or singular: {e}"))?;
+            cholesky(&mut self.s_l, nb)
+                .map_err(|e| format!("bilateral constraints are redundant or singular: {e}"))?;
         }
         // v_free = v + A h f, then satisfy G v_free + g/h = 0.
         let mut dv: Vec<f64> = self.f.iter().map(|x| h * x).collect();
@@ -178,7 +200,16 @@ impl Assembly {
             self.v_free[i] = v[i] + dv[i];
         }
         if nb > 0 {
-            let mut viol: Vec<f64> = (0..nb).map(|r| self.g_rows[r].iter().zip(&self.v_free).map(|(a, b)| a * b).sum::<f64>() + g_err[r] / h).collect();
+            let mut viol: Vec<f64> = (0..nb)
+                .map(|r| {
+                    self.g_rows[r]
+                        .iter()
+                        .zip(&self.v_free)
+                        .map(|(a, b)| a * b)
+                        .sum::<f64>()
+                        + g_err[r] / h
+                })
+                .collect();
             chol_solve(&self.s_l, nb, &mut viol);
             for (r, yr) in self.y.iter().enumerate() {
                 for i in 0..n {
@@ -190,7 +221,12 @@ impl Assembly {
     }
 
     /// Pick the contacts and limits that may be active after this step; returns their ids.
-    pub(crate) fn select_active(&mut self, model: &Model, h: f64, s: &StepperSettings) -> Vec<usize> {
+    pub(crate) fn select_active(
+        &mut self,
+        model: &Model,
+        h: f64,
+        s: &StepperSettings,
+    ) -> Vec<usize> {
         let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
         self.act_c.clear();
         self.act_l.clear();
@@ -200,7 +236,11 @@ impl Assembly {
             }
         }
         for (k, l) in model.limits.iter().enumerate() {
-            let sg = if l.side == LimitSide::Lower { 1.0 } else { -1.0 };
+            let sg = if l.side == LimitSide::Lower {
+                1.0
+            } else {
+                -1.0
+            };
             if self.phi_l[k] + h * sg * self.v_free[l.joint] < s.limit_margin {
                 self.act_l.push(k);
             }
@@ -217,7 +257,11 @@ impl Assembly {
         for &k in &self.act_l {
             let l = &model.limits[k];
             let mut col = vec![0.0; self.n];
-            col[l.joint] = if l.side == LimitSide::Lower { 1.0 } else { -1.0 };
+            col[l.joint] = if l.side == LimitSide::Lower {
+                1.0
+            } else {
+                -1.0
+            };
             self.w.push(col);
         }
         self.aw.clear();
@@ -236,7 +280,12 @@ impl Assembly {
     }
 
     /// The LCP in `z = (lambda_n, beta, lambda_l, gamma)` (impulses).
-    pub(crate) fn lcp(&self, m: &mut nalgebra::DMatrix<f64>, q: &mut nalgebra::DVector<f64>, h: f64) {
+    pub(crate) fn lcp(
+        &self,
+        m: &mut nalgebra::DMatrix<f64>,
+        q: &mut nalgebra::DVector<f64>,
+        h: f64,
+    ) {
         let nca = self.act_c.len();
         let p = self.w.len();
         m.fill(0.0);
@@ -268,7 +317,16 @@ impl Assembly {
 
     /// Apply the impulses, integrate the positions, and record forces and modes.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn finish(&mut self, model: &Model, q: &mut [f64], v: &mut [f64], z: &[f64], h: f64, s: &StepperSettings, rec: &mut StepRecord) -> Result<(), String> {
+    pub(crate) fn finish(
+        &mut self,
+        model: &Model,
+        q: &mut [f64],
+        v: &mut [f64],
+        z: &[f64],
+        h: f64,
+        s: &StepperSettings,
+        rec: &mut StepRecord,
+    ) -> Result<(), String> {
         let n = self.n;
         let nca = self.act_c.len();
         let p = self.w.len();

@@ -21,7 +21,7 @@ mod assemble;
 pub use assemble::Bilateral;
 
 use crate::lcp::{LcpProblem, LcpSolution, LcpStatus, LemkeSettings, LemkeSolver};
-use robots::{ContactMode, LimitMode, Model, ModeTolerances};
+use robots::{ContactMode, LimitMode, ModeTolerances, Model};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
@@ -91,9 +91,19 @@ pub struct StepRecord {
 #[derive(Debug, thiserror::Error)]
 pub enum StepError {
     #[error("step {step} (t = {time:.6} s): the LCP ended in {status} after {pivots} pivots; the LCP was written to {dump}")]
-    Lcp { step: usize, time: f64, status: LcpStatus, pivots: usize, dump: String },
+    Lcp {
+        step: usize,
+        time: f64,
+        status: LcpStatus,
+        pivots: usize,
+        dump: String,
+    },
     #[error("step {step} (t = {time:.6} s): {what}")]
-    Numerical { step: usize, time: f64, what: String },
+    Numerical {
+        step: usize,
+        time: f64,
+        what: String,
+    },
     #[error("bad input: {0}")]
     Input(String),
 }
@@ -117,14 +127,38 @@ impl Stepper {
     pub fn new(model: Model, settings: StepperSettings) -> Self {
         let asm = assemble::Assembly::new(&model);
         let lemke = LemkeSolver::new(settings.lemke.clone());
-        Self { model, settings, bilateral: vec![], asm, lemke, last_basis: vec![], last_active: vec![], lcp_m: None, lcp_q: None, lcp_out: LcpSolution::default() }
+        Self {
+            model,
+            settings,
+            bilateral: vec![],
+            asm,
+            lemke,
+            last_basis: vec![],
+            last_active: vec![],
+            lcp_m: None,
+            lcp_q: None,
+            lcp_out: LcpSolution::default(),
+        }
     }
 
     /// Advance `(q, v)` in place by one step of length `h` with inputs `u` and clutch
     /// engagements `clutch`. `step` and `time` only label errors.
-    pub fn step(&mut self, q: &mut [f64], v: &mut [f64], u: &[f64], clutch: &[f64], h: f64, step: usize, time: f64) -> Result<StepRecord, StepError> {
+    pub fn step(
+        &mut self,
+        q: &mut [f64],
+        v: &mut [f64],
+        u: &[f64],
+        clutch: &[f64],
+        h: f64,
+        step: usize,
+        time: f64,
+    ) -> Result<StepRecord, StepError> {
         let n = self.model.dof();
-        if q.len() != n || v.len() != n || u.len() != self.model.n_inputs() || clutch.len() != self.model.clutches.len() {
+        if q.len() != n
+            || v.len() != n
+            || u.len() != self.model.n_inputs()
+            || clutch.len() != self.model.clutches.len()
+        {
             return Err(StepError::Input(format!(
                 "expected q, v of length {n}, u of length {}, clutch of length {}; got {}, {}, {}, {}",
                 self.model.n_inputs(),
@@ -136,27 +170,60 @@ impl Stepper {
             )));
         }
         if !(h > 0.0 && h.is_finite()) {
-            return Err(StepError::Input(format!("time step h = {h} is not positive")));
+            return Err(StepError::Input(format!(
+                "time step h = {h} is not positive"
+            )));
         }
         let num = |what: String| StepError::Numerical { step, time, what };
-        if let Some(i) = q.iter().chain(v.iter()).chain(u.iter()).position(|x| !x.is_finite()) {
-            return Err(num(format!("non-finite state or input (entry {i} of q, v, u)")));
+        if let Some(i) = q
+            .iter()
+            .chain(v.iter())
+            .chain(u.iter())
+            .position(|x| !x.is_finite())
+        {
+            return Err(num(format!(
+                "non-finite state or input (entry {i} of q, v, u)"
+            )));
         }
-        self.asm.free_step(&self.model, &self.bilateral, q, v, u, clutch, h, &self.settings).map_err(num)?;
+        self.asm
+            .free_step(
+                &self.model,
+                &self.bilateral,
+                q,
+                v,
+                u,
+                clutch,
+                h,
+                &self.settings,
+            )
+            .map_err(num)?;
         let active = self.asm.select_active(&self.model, h, &self.settings);
         let size = self.asm.lcp_size();
-        let mut rec = StepRecord { lcp_size: size, lcp_status: LcpStatus::Solved, ..Default::default() };
+        let mut rec = StepRecord {
+            lcp_size: size,
+            lcp_status: LcpStatus::Solved,
+            ..Default::default()
+        };
         let mut z = vec![0.0; size];
         if size > 0 {
             let (mut m, mut qv) = match (self.lcp_m.take(), self.lcp_q.take()) {
                 (Some(m), Some(qv)) if m.nrows() == size => (m, qv),
-                _ => (nalgebra::DMatrix::zeros(size, size), nalgebra::DVector::zeros(size)),
+                _ => (
+                    nalgebra::DMatrix::zeros(size, size),
+                    nalgebra::DVector::zeros(size),
+                ),
             };
             self.asm.lcp(&mut m, &mut qv, h);
             let problem = LcpProblem::new(m, qv).map_err(|e| num(format!("LCP data: {e}")))?;
-            let warm = self.settings.warm_start && active == self.last_active && self.last_basis.len() == size;
+            let warm = self.settings.warm_start
+                && active == self.last_active
+                && self.last_basis.len() == size;
             let basis = std::mem::take(&mut self.last_basis);
-            let res = self.lemke.solve_into(&problem, if warm { Some(&basis) } else { None }, &mut self.lcp_out);
+            let res = self.lemke.solve_into(
+                &problem,
+                if warm { Some(&basis) } else { None },
+                &mut self.lcp_out,
+            );
             res.map_err(|e| num(format!("LCP settings: {e}")))?;
             let sol = &self.lcp_out;
             rec.lcp_status = sol.status;
@@ -165,18 +232,30 @@ impl Stepper {
             let scale = problem.q().iter().fold(1.0f64, |a, x| a.max(x.abs()));
             let r = &sol.residuals;
             let loose = sol.status == LcpStatus::NumericalFailure
-                && [-r.min_z, -r.min_w, r.complementarity, r.linear].iter().all(|e| *e <= self.settings.accept_tolerance * scale);
+                && [-r.min_z, -r.min_w, r.complementarity, r.linear]
+                    .iter()
+                    .all(|e| *e <= self.settings.accept_tolerance * scale);
             if loose {
                 rec.loose = true;
             }
             if sol.status != LcpStatus::Solved && !loose {
-                let dir = self.settings.dump_dir.clone().unwrap_or_else(std::env::temp_dir);
+                let dir = self
+                    .settings
+                    .dump_dir
+                    .clone()
+                    .unwrap_or_else(std::env::temp_dir);
                 let path = dir.join(format!("ctopt-lcp-step{step}-{}.json", std::process::id()));
                 let dump = match problem.write_json(&path) {
                     Ok(()) => path.display().to_string(),
                     Err(e) => format!("(could not write {}: {e})", path.display()),
                 };
-                return Err(StepError::Lcp { step, time, status: sol.status, pivots: sol.pivots, dump });
+                return Err(StepError::Lcp {
+                    step,
+                    time,
+                    status: sol.status,
+                    pivots: sol.pivots,
+                    dump,
+                });
             }
             z.copy_from_slice(sol.z.as_slice());
             self.last_basis = sol.basis.clone();
@@ -185,9 +264,17 @@ impl Stepper {
             self.lcp_q = Some(qv);
         }
         self.last_active = active;
-        self.asm.finish(&self.model, q, v, &z, h, &self.settings, &mut rec).map_err(num)?;
-        if let Some(i) = v.iter().position(|x| !x.is_finite() || x.abs() > self.settings.max_speed) {
-            return Err(num(format!("blow-up: v[{i}] = {} ({})", v[i], self.model.joints[i].name)));
+        self.asm
+            .finish(&self.model, q, v, &z, h, &self.settings, &mut rec)
+            .map_err(num)?;
+        if let Some(i) = v
+            .iter()
+            .position(|x| !x.is_finite() || x.abs() > self.settings.max_speed)
+        {
+            return Err(num(format!(
+                "blow-up: v[{i}] = {} ({})",
+                v[i], self.model.joints[i].name
+            )));
         }
         Ok(rec)
     }

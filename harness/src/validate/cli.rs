@@ -1,0 +1,227 @@
+//! `ctopt validate PLAN.json` and `ctopt run TASK.toml`: command-line arguments and drivers.
+
+use super::{load_plan, summary_lines, validate, write_outputs, Engine, Options, Thresholds};
+use optimizer::transcription::Plan;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Validation options shared by `ctopt validate` and `ctopt run`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ValidateFlags {
+    /// Engines to replay in, comma-separated: `lcp`, `rapier` [default: lcp,rapier; an engine
+    /// that cannot represent the model is then skipped with a message, while an explicitly
+    /// requested one is an error].
+    #[arg(long, value_delimiter = ',')]
+    pub engines: Option<Vec<String>>,
+    /// Engine steps per knot interval, inputs held [default: 1 for lcp (the plan's own step),
+    /// 4 for rapier].
+    #[arg(long)]
+    pub substeps: Option<usize>,
+    /// Largest allowed drift: position-error norm (over coordinates, max over knots); also the
+    /// threshold of the reported time of first exceedance.
+    #[arg(long, default_value_t = 0.05)]
+    pub drift_threshold: f64,
+    /// Smallest allowed fraction of intervals whose mode equals the plan's, per contact and per
+    /// joint limit.
+    #[arg(long, default_value_t = 0.9)]
+    pub min_mode_agreement: f64,
+    /// Largest allowed penetration of a replay (m).
+    #[arg(long, default_value_t = 5e-3)]
+    pub max_penetration: f64,
+    /// Largest allowed joint-limit violation of a replay (rad or m).
+    #[arg(long, default_value_t = 1e-2)]
+    pub max_limit_violation: f64,
+    /// Also check the plan's own recomputed constraint residuals (dynamics, complementarity,
+    /// penetration, friction cone, joint limits) against this [default: not checked].
+    #[arg(long)]
+    pub max_plan_residual: Option<f64>,
+    /// Model to validate against (built-in name or model file) [default: the plan's `model`].
+    #[arg(long)]
+    pub model: Option<String>,
+}
+
+/// Arguments of `ctopt validate`.
+#[derive(clap::Args, Debug)]
+pub struct ValidateArgs {
+    /// A plan file written by `ctopt plan` (plan.json).
+    pub plan: PathBuf,
+    /// Output folder for validation.json and validation.mcap [default: the plan's folder].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub flags: ValidateFlags,
+}
+
+/// Arguments of `ctopt run`.
+#[derive(clap::Args, Debug)]
+pub struct RunArgs {
+    /// The task file (TOML).
+    pub task: PathBuf,
+    /// Output folder for plan.json, the plots, validation.json and validation.mcap.
+    #[arg(long, default_value = "out")]
+    pub out: PathBuf,
+    /// Print the full SQP iteration log to stderr.
+    #[arg(long)]
+    pub verbose: bool,
+    /// Do not draw the SVG plots.
+    #[arg(long)]
+    pub no_plots: bool,
+    #[command(flatten)]
+    pub flags: ValidateFlags,
+}
+
+impl ValidateFlags {
+    /// The validation options these flags describe.
+    pub fn options(&self) -> Result<Options, String> {
+        let mut o = Options::default();
+        if let Some(list) = &self.engines {
+            let mut engines = Vec::new();
+            for s in list.iter().filter(|s| !s.trim().is_empty()) {
+                let e = Engine::parse(s).ok_or_else(|| {
+                    format!("--engines: unknown engine '{s}' (known: lcp, rapier)")
+                })?;
+                if !engines.contains(&e) {
+                    engines.push(e);
+                }
+            }
+            if engines.is_empty() {
+                return Err("--engines: no engine given".into());
+            }
+            o.engines = engines;
+            o.explicit = true;
+        }
+        if let Some(k) = self.substeps {
+            if k == 0 {
+                return Err("--substeps must be at least 1".into());
+            }
+            o.lcp_substeps = k;
+            o.rapier.substeps = k;
+        }
+        let pos = |name: &str, x: f64| {
+            if x.is_finite() && x >= 0.0 {
+                Ok(x)
+            } else {
+                Err(format!("--{name} {x} must be a finite non-negative number"))
+            }
+        };
+        o.thresholds = Thresholds {
+            drift: pos("drift-threshold", self.drift_threshold)?,
+            min_mode_agreement: pos("min-mode-agreement", self.min_mode_agreement)?,
+            max_penetration: pos("max-penetration", self.max_penetration)?,
+            max_limit_violation: pos("max-limit-violation", self.max_limit_violation)?,
+            max_plan_residual: self
+                .max_plan_residual
+                .map(|x| pos("max-plan-residual", x))
+                .transpose()?,
+        };
+        Ok(o)
+    }
+}
+
+/// Validate an in-memory plan, write the outputs into `out`, print the summary; exit code
+/// 0 (every check passed), 1 (a check failed) or 2 (bad input).
+pub fn validate_and_report(
+    plan: &Plan,
+    raw: &serde_json::Value,
+    plan_file: &str,
+    out: &Path,
+    flags: &ValidateFlags,
+) -> ExitCode {
+    match validate_inner(plan, raw, plan_file, out, flags) {
+        Ok(true) => ExitCode::SUCCESS,
+        Ok(false) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("ctopt validate: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn validate_inner(
+    plan: &Plan,
+    raw: &serde_json::Value,
+    plan_file: &str,
+    out: &Path,
+    flags: &ValidateFlags,
+) -> Result<bool, String> {
+    let opts = flags.options()?;
+    let model_name = flags.model.clone().unwrap_or_else(|| plan.model.clone());
+    let model = robots::resolve(&model_name)
+        .map_err(|e| format!("{plan_file}: model '{model_name}': {e}"))?;
+    let o = validate(&model, plan, plan_file, &opts).map_err(|e| e.0)?;
+    write_outputs(out, &model, &o, raw)?;
+    for l in summary_lines(&o.report) {
+        println!("{l}");
+    }
+    println!(
+        "{}: {}; wrote {} and {}",
+        plan_file,
+        if o.report.pass {
+            "all checks passed"
+        } else {
+            "CHECKS FAILED"
+        },
+        out.join("validation.json").display(),
+        out.join("validation.mcap").display()
+    );
+    Ok(o.report.pass)
+}
+
+/// `ctopt validate`.
+pub fn run_validate(a: &ValidateArgs) -> ExitCode {
+    let file = a.plan.display().to_string();
+    let (plan, raw) = match load_plan(&a.plan) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("ctopt validate: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let out = a.out.clone().unwrap_or_else(|| {
+        a.plan
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))
+    });
+    validate_and_report(&plan, &raw, &file, &out, &a.flags)
+}
+
+/// `ctopt run`: plan with `planner` (writes OUT/plan.json), then validate into OUT. Exit code
+/// 2 when planning could not run, 1 when the solver did not reach "optimal" or a check failed.
+pub fn run_task(
+    a: &RunArgs,
+    planner: impl Fn(&Path, &Path, bool, bool) -> Result<Plan, String>,
+) -> ExitCode {
+    if let Err(e) = a.flags.options() {
+        eprintln!("ctopt run: {e}");
+        return ExitCode::from(2);
+    }
+    let plan = match planner(&a.task, &a.out, a.verbose, !a.no_plots) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("ctopt run: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    println!(
+        "{}: plan {} in {} SQP iterations, {:.3} s; objective {:.6}; wrote {}",
+        a.task.display(),
+        plan.status,
+        plan.iterations,
+        plan.solve_time_s,
+        plan.objective,
+        a.out.join("plan.json").display()
+    );
+    let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
+    let file = a.out.join("plan.json").display().to_string();
+    let code = validate_and_report(&plan, &raw, &file, &a.out, &a.flags);
+    if plan.status != "optimal" && code == ExitCode::SUCCESS {
+        eprintln!(
+            "ctopt run: the solver stopped with status {} ({})",
+            plan.status, plan.message
+        );
+        return ExitCode::from(1);
+    }
+    code
+}

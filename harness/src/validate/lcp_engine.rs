@@ -1,0 +1,121 @@
+//! Replay in the Stewart-Trinkle LCP time-stepper (`simulator`), converted to the
+//! engine-independent [`Trajectory`] of `crate::replay`.
+
+use crate::replay::Trajectory;
+use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
+use simulator::rollout::{simulate, InputSchedule, Rollout};
+use simulator::stepper::StepperSettings;
+
+/// Replay `inputs` (held over knot intervals of length `h`) with `substeps` stepper steps of
+/// `h / substeps` each, sampled at the knots.
+///
+/// Forces are averaged over the substeps of an interval. Modes are classified the same way as
+/// the plan's ([`optimizer::transcription::evaluate`]) and the rapier replay's: from the
+/// interval's average normal force and the tangential velocity `Jt(q) v` at the end of the
+/// interval; limit modes from the average limit force.
+pub fn replay(
+    model: &Model,
+    q0: &[f64],
+    v0: &[f64],
+    inputs: &[Vec<f64>],
+    h: f64,
+    substeps: usize,
+    settings: &StepperSettings,
+) -> Result<(Trajectory, Rollout), String> {
+    let k = substeps.max(1);
+    if !(h.is_finite() && h > 0.0) {
+        return Err(format!("knot length h = {h} must be positive"));
+    }
+    for (i, u) in inputs.iter().enumerate() {
+        if u.len() != model.n_inputs() {
+            return Err(format!(
+                "u[{i}] has {} values; the model has {} inputs",
+                u.len(),
+                model.n_inputs()
+            ));
+        }
+    }
+    let per_step: Vec<Vec<f64>> = inputs
+        .iter()
+        .flat_map(|u| std::iter::repeat_n(u.clone(), k))
+        .collect();
+    let n = inputs.len();
+    let r = if n == 0 {
+        Rollout {
+            model: model.name.clone(),
+            h,
+            t: vec![0.0],
+            q: vec![q0.to_vec()],
+            v: vec![v0.to_vec()],
+            ..Default::default()
+        }
+    } else {
+        simulate(
+            model,
+            q0,
+            v0,
+            &InputSchedule::PerStep(per_step),
+            h / k as f64,
+            n * k,
+            settings,
+        )
+        .map_err(|e| format!("LCP stepper: {e}"))?
+    };
+    Ok((from_rollout(model, &r, k, &settings.modes), r))
+}
+
+/// Sample a rollout with `k` steps per knot interval at the knots.
+pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) -> Trajectory {
+    let k = k.max(1);
+    let n = r.u.len() / k;
+    let (nc, nl, dof) = (model.n_contacts(), model.n_limits(), model.dof());
+    let mut tr = Trajectory {
+        engine: "lcp".into(),
+        t: Vec::with_capacity(n + 1),
+        q: Vec::with_capacity(n + 1),
+        v: Vec::with_capacity(n + 1),
+        u: Vec::with_capacity(n),
+        lambda_n: Vec::with_capacity(n),
+        lambda_t: Vec::with_capacity(n),
+        contact_modes: Vec::with_capacity(n),
+        limit_modes: Vec::with_capacity(n),
+    };
+    let hk = r.h * k as f64;
+    let mut ws = Workspace::<f64>::new(model);
+    let (mut jn, mut jt) = (vec![0.0; dof], vec![0.0; dof]);
+    for i in 0..=n {
+        tr.t.push(i as f64 * hk);
+        tr.q.push(r.q[i * k].clone());
+        tr.v.push(r.v[i * k].clone());
+    }
+    for i in 0..n {
+        let s = i * k..(i + 1) * k;
+        let avg = |rows: &[Vec<f64>], m: usize| -> Vec<f64> {
+            let mut a = vec![0.0; m];
+            for row in &rows[s.clone()] {
+                for (x, y) in a.iter_mut().zip(row) {
+                    *x += y / k as f64;
+                }
+            }
+            a
+        };
+        let ln = avg(&r.lambda_n, nc);
+        let lt = avg(&r.lambda_t, nc);
+        let ll = avg(&r.lambda_l, nl);
+        tr.u.push(r.u[i * k].clone());
+        let (q1, v1) = (&tr.q[i + 1], &tr.v[i + 1]);
+        ws.update(model, q1);
+        let mut cm = Vec::with_capacity(nc);
+        for c in 0..nc {
+            model.contact_jacobians(&ws, c, &mut jn, &mut jt);
+            let psi: f64 = jt.iter().zip(v1).map(|(a, b)| a * b).sum();
+            cm.push(ContactMode::classify(ln[c], psi, tol));
+        }
+        tr.contact_modes.push(cm);
+        tr.limit_modes
+            .push(ll.iter().map(|&l| LimitMode::classify(l, tol)).collect());
+        tr.lambda_n.push(ln);
+        tr.lambda_t.push(lt);
+    }
+    tr
+}

@@ -1,0 +1,467 @@
+//! Validation harness: replays of plans made from LCP-stepper rollouts (no optimizer needed),
+//! corrupted plans, regression checks and the MCAP file read back with the mcap crate.
+
+use harness::regress::{compare, Limits, Summary};
+use harness::validate::{
+    self, lcp_engine, modes, plan_from_rollout, validate, write_outputs, Engine, Options, Outcome,
+};
+use optimizer::transcription::Plan;
+use robots::{builtin, ContactMode, Model};
+use simulator::rollout::{simulate, InputSchedule};
+use simulator::stepper::StepperSettings;
+use std::collections::BTreeMap;
+
+/// The brick resting on its corners, pushed with 8 N for 0.5 s, then left to slide to rest
+/// (h = 0.02 s, 50 intervals): sliding+ then sticking.
+pub fn brick_push() -> (Model, Plan) {
+    let m = builtin("brick").unwrap();
+    let q0 = vec![0.0, 0.1, 0.0];
+    let v0 = vec![0.0; 3];
+    let h = 0.02;
+    let u: Vec<Vec<f64>> = (0..50)
+        .map(|k| vec![if k < 25 { 8.0 } else { 0.0 }])
+        .collect();
+    let r = simulate(
+        &m,
+        &q0,
+        &v0,
+        &InputSchedule::PerStep(u),
+        h,
+        50,
+        &StepperSettings::default(),
+    )
+    .unwrap();
+    let p = plan_from_rollout(&m, &r, "brick_push (test)");
+    (m, p)
+}
+
+fn opts(engines: &[Engine]) -> Options {
+    Options {
+        engines: engines.to_vec(),
+        explicit: true,
+        ..Options::default()
+    }
+}
+
+fn engine<'a>(o: &'a Outcome, name: &str) -> &'a validate::EngineReport {
+    o.report
+        .engines
+        .iter()
+        .find(|e| e.engine == name)
+        .unwrap_or_else(|| {
+            panic!(
+                "no engine {name} in {:?}",
+                o.report
+                    .engines
+                    .iter()
+                    .map(|e| &e.engine)
+                    .collect::<Vec<_>>()
+            )
+        })
+}
+
+#[test]
+fn lcp_replay_of_a_stepper_rollout_reproduces_it() {
+    let (m, p) = brick_push();
+    // The plan has both phases (otherwise the mode checks below would be vacuous).
+    let runs = modes::named_runs(&p.modes.iter().map(|x| x.contacts[0]).collect::<Vec<_>>());
+    assert_eq!(
+        runs.first().map(|r| r.0.as_str()),
+        Some("sliding+"),
+        "{runs:?}"
+    );
+    assert_eq!(
+        runs.last().map(|r| r.0.as_str()),
+        Some("sticking"),
+        "{runs:?}"
+    );
+    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp])).unwrap();
+    let e = engine(&o, "lcp");
+    let d = e.drift.as_ref().unwrap();
+    assert!(
+        d.position.max < 1e-9 && d.velocity.max < 1e-9,
+        "drift {d:?}"
+    );
+    assert_eq!(d.first_exceed_time, None);
+    let md = e.modes.as_ref().unwrap();
+    assert_eq!(md.all, 1.0);
+    assert_eq!(md.edit_distance, 0);
+    for c in &md.columns {
+        assert_eq!(c.plan_runs, c.replay_runs);
+        assert_eq!(c.plan_runs, runs);
+    }
+    assert!(e.pass && o.report.pass, "{:?}", e.checks);
+    // Energy bookkeeping: the replay's energy and work equal the plan's.
+    let (pe, re) = (&o.report.plan.energetics, e.energetics.as_ref().unwrap());
+    assert!((pe.work - re.work).abs() < 1e-9 && (pe.last - re.last).abs() < 1e-9);
+    // Work of 8 N over the pushed distance; cost of transport is defined (the brick moves).
+    let pushed = p.q[25][0] - p.q[0][0];
+    assert!(
+        (pe.work - 8.0 * pushed).abs() < 1e-9,
+        "work {} vs {}",
+        pe.work,
+        8.0 * pushed
+    );
+    let cot = pe.cost_of_transport.unwrap();
+    assert!((cot - 8.0 * pushed / (9.81 * (p.q[50][0] - p.q[0][0]))).abs() < 1e-9);
+}
+
+#[test]
+fn hopper_lcp_replay_with_limits_and_flight_reproduces_it() {
+    let m = builtin("hopper").unwrap();
+    let mut q0 = m.home();
+    let (iz, ir) = (m.coordinate("z").unwrap(), m.coordinate("r").unwrap());
+    q0[iz] = 0.6;
+    q0[ir] = 0.5;
+    let u: Vec<Vec<f64>> = (0..60)
+        .map(|k| vec![0.0, if (20..30).contains(&k) { 40.0 } else { 5.0 }])
+        .collect();
+    let r = simulate(
+        &m,
+        &q0,
+        &vec![0.0; m.dof()],
+        &InputSchedule::PerStep(u),
+        0.01,
+        60,
+        &StepperSettings::default(),
+    )
+    .unwrap();
+    let p = plan_from_rollout(&m, &r, "hopper drop (test)");
+    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp])).unwrap();
+    let e = engine(&o, "lcp");
+    assert!(e.drift.as_ref().unwrap().position.max < 1e-9);
+    assert_eq!(e.modes.as_ref().unwrap().edit_distance, 0);
+    let foot = modes::named_runs(&p.modes.iter().map(|x| x.contacts[0]).collect::<Vec<_>>());
+    assert!(
+        foot.len() >= 2 && foot[0].0 == "separated",
+        "the hopper falls, then lands: {foot:?}"
+    );
+}
+
+#[test]
+fn substeps_change_the_lcp_replay_but_stay_close() {
+    let (m, p) = brick_push();
+    let mut o = opts(&[Engine::Lcp]);
+    o.lcp_substeps = 4;
+    let v = validate(&m, &p, "test", &o).unwrap();
+    let d = engine(&v, "lcp").drift.clone().unwrap();
+    assert_eq!(engine(&v, "lcp").substeps, 4);
+    // Finer steps integrate differently (not bit-identical), but the push is the same.
+    assert!(d.position.max > 1e-9 && d.position.max < 0.03, "{d:?}");
+}
+
+/// Honest tolerances for the rapier replay of the brick push (4 rapier steps per interval):
+/// soft contacts (it settles ~0.03 mm into the ground) and its own friction solver. Measured:
+/// final position error 1.7e-4 m, largest 1.5e-2 m during the slide (the brick lags, then
+/// catches up when it sticks), modes identical. Allowed: 1e-3 m final, 3e-2 m largest.
+#[test]
+fn brick_push_replayed_in_both_engines_ends_near_the_plan() {
+    let (m, p) = brick_push();
+    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp, Engine::Rapier])).unwrap();
+    let lcp = engine(&o, "lcp").drift.clone().unwrap();
+    assert!(lcp.final_position_error < 1e-9, "lcp {lcp:?}");
+    let ra = engine(&o, "rapier");
+    assert!(ra.error.is_none(), "{:?}", ra.error);
+    let d = ra.drift.as_ref().unwrap();
+    let fin = &p.q[p.q.len() - 1];
+    let rep = &o.replays[1].q[o.replays[1].q.len() - 1];
+    eprintln!(
+        "rapier: final error {:.3e} (x {} vs {}), max {:.3e}, modes {:?}",
+        d.final_position_error,
+        rep[0],
+        fin[0],
+        d.position.max,
+        ra.modes.as_ref().map(|m| (m.min, m.all, m.edit_distance))
+    );
+    assert!(
+        d.final_position_error < 1e-3,
+        "rapier ends {:.3e} m from the plan",
+        d.final_position_error
+    );
+    assert!(
+        d.position.max < 3e-2,
+        "rapier drifts {:.3e} m",
+        d.position.max
+    );
+    assert!(
+        d.final_velocity_error < 2e-2,
+        "rapier final velocity error {:.3e}",
+        d.final_velocity_error
+    );
+    assert!(ra.violations.as_ref().unwrap().penetration < 1e-3);
+}
+
+fn corrupted(p: &Plan, factor: f64) -> Plan {
+    let mut c = p.clone();
+    for u in &mut c.u {
+        for x in u {
+            *x *= factor;
+        }
+    }
+    c
+}
+
+#[test]
+fn corrupted_plan_is_reported_with_large_drift_and_fails_regression() {
+    let (m, p) = brick_push();
+    let good = validate(&m, &p, "good", &opts(&[Engine::Lcp])).unwrap();
+    let bad_plan = corrupted(&p, 3.0);
+    let bad = validate(&m, &bad_plan, "bad", &opts(&[Engine::Lcp])).unwrap();
+    let d = engine(&bad, "lcp").drift.clone().unwrap();
+    // 24 N instead of 8 N: the brick goes several metres further than planned.
+    assert!(
+        d.position.max > 1.0 && d.final_position_error > 1.0,
+        "{d:?}"
+    );
+    assert!(d.first_exceed_time.unwrap() < 0.3, "{d:?}");
+    assert!(!engine(&bad, "lcp").pass && !bad.report.pass);
+    assert!(engine(&bad, "lcp")
+        .checks
+        .iter()
+        .any(|c| c.name == "drift" && !c.pass));
+    // Regression: the good run as baseline, the corrupted run as current.
+    let lim = Limits {
+        engines: vec!["lcp".into()],
+        ..Limits::default()
+    };
+    let base = Summary::of("brick_push", &p, &good.report);
+    let ok = compare(&base, Some(&base), &lim, true);
+    assert!(ok.iter().all(|c| c.pass), "{ok:?}");
+    let cur = Summary::of("brick_push", &bad_plan, &bad.report);
+    let checks = compare(&cur, Some(&base), &lim, true);
+    let drift = checks.iter().find(|c| c.name == "drift/lcp").unwrap();
+    assert!(!drift.pass, "{checks:?}");
+    // Objective, feasibility and baseline rules.
+    let mut worse = base.clone();
+    worse.objective = base.objective + 1.0;
+    assert!(
+        !compare(&worse, Some(&base), &lim, true)
+            .iter()
+            .find(|c| c.name == "objective")
+            .unwrap()
+            .pass
+    );
+    let mut infeasible = base.clone();
+    infeasible.status = "iteration_limit".into();
+    assert!(
+        !compare(&infeasible, Some(&base), &lim, true)
+            .iter()
+            .find(|c| c.name == "feasible")
+            .unwrap()
+            .pass
+    );
+    assert!(compare(&base, None, &lim, true)
+        .iter()
+        .any(|c| c.name == "baseline" && !c.pass));
+}
+
+#[test]
+fn bad_plans_are_rejected_with_a_message() {
+    let (m, p) = brick_push();
+    let mut short = p.clone();
+    short.u.pop();
+    let e = validate(&m, &short, "short.json", &opts(&[Engine::Lcp])).unwrap_err();
+    assert!(
+        e.0.contains("short.json") && e.0.contains("u has 49 rows"),
+        "{e}"
+    );
+    let hopper = builtin("hopper").unwrap();
+    let e = validate(&hopper, &p, "p.json", &opts(&[Engine::Lcp])).unwrap_err();
+    assert!(e.0.contains("p.json"), "{e}");
+    let mut nan = p.clone();
+    nan.q[3][0] = f64::NAN;
+    assert!(validate(&m, &nan, "nan.json", &opts(&[Engine::Lcp]))
+        .unwrap_err()
+        .0
+        .contains("q[3][0]"));
+}
+
+#[test]
+fn lcp_engine_sampling_averages_substep_forces() {
+    let (m, p) = brick_push();
+    let (tr, roll) = lcp_engine::replay(
+        &m,
+        &p.q[0],
+        &p.v[0],
+        &p.u,
+        p.h,
+        2,
+        &StepperSettings::default(),
+    )
+    .unwrap();
+    assert_eq!(tr.q.len(), 51);
+    assert_eq!(roll.q.len(), 101);
+    assert_eq!(tr.q[10], roll.q[20]);
+    let avg = 0.5 * (roll.lambda_n[20][0] + roll.lambda_n[21][0]);
+    assert!((tr.lambda_n[10][0] - avg).abs() < 1e-12);
+    assert_eq!(tr.contact_modes[0][0], ContactMode::SlidingPositive);
+}
+
+#[test]
+fn mcap_file_reads_back_with_the_mcap_crate() {
+    let (m, p) = brick_push();
+    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp, Engine::Rapier])).unwrap();
+    let dir = std::env::temp_dir().join(format!("ctopt-validate-mcap-{}", std::process::id()));
+    let mut raw = serde_json::to_value(&p).unwrap();
+    raw["log"] = serde_json::json!([{"iter": 0, "objective": 1.0}, {"iter": 1, "objective": 0.5}]);
+    raw["stages"] = serde_json::json!([{"parameter": 0.01, "iterations": 1}]);
+    write_outputs(&dir, &m, &o, &raw).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("validation.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["engines"].as_array().unwrap().len(), 2);
+    assert_eq!(json["plan"]["mode_runs"][0][1][0][0], "sliding+");
+    let bytes = std::fs::read(dir.join("validation.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("summary section");
+    let mut topics: BTreeMap<String, (String, String)> = BTreeMap::new();
+    for ch in summary.channels.values() {
+        let s = ch.schema.as_ref().expect("every channel has a schema");
+        assert_eq!(ch.message_encoding, "json");
+        assert_eq!(s.encoding, "jsonschema");
+        let schema: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
+        assert_eq!(schema["title"], s.name.as_str());
+        topics.insert(
+            ch.topic.clone(),
+            (s.name.clone(), ch.message_encoding.clone()),
+        );
+    }
+    let n = p.u.len();
+    let mut expected: BTreeMap<&str, usize> = BTreeMap::new();
+    for src in ["plan", "lcp", "rapier"] {
+        for (kind, count) in [
+            ("state", n + 1),
+            ("contacts", n),
+            ("tf", n + 1),
+            ("scene", n + 1),
+        ] {
+            expected.insert(Box::leak(format!("/{src}/{kind}").into_boxed_str()), count);
+        }
+    }
+    expected.insert("/plan/input", n);
+    expected.insert("/metrics", 1);
+    expected.insert("/solver/log", 2);
+    expected.insert("/scene/ground", 1);
+    assert_eq!(
+        topics.keys().map(String::as_str).collect::<Vec<_>>(),
+        expected.keys().copied().collect::<Vec<_>>()
+    );
+    assert_eq!(topics["/lcp/tf"].0, "foxglove.FrameTransforms");
+    assert_eq!(topics["/rapier/scene"].0, "foxglove.SceneUpdate");
+    assert_eq!(topics["/plan/state"].0, "ctopt.State");
+    let stats = summary.stats.as_ref().unwrap();
+    assert_eq!(
+        stats.message_count as usize,
+        expected.values().sum::<usize>()
+    );
+    assert_eq!(stats.message_start_time, 0);
+    assert_eq!(stats.message_end_time, (p.t[n] * 1e9).round() as u64);
+    assert_eq!(stats.metadata_count, 1);
+    let md = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+    assert_eq!(md.name, "ctopt");
+    assert_eq!(md.metadata["model"], "brick");
+    assert_eq!(md.metadata["software_version"], env!("CARGO_PKG_VERSION"));
+    assert!(md.metadata["solver_stages"].contains("0.01"));
+    // Messages: counts per topic, timestamps on the knots, contents.
+    let mut counts: BTreeMap<String, usize> = BTreeMap::new();
+    for msg in mcap::MessageStream::new(&bytes).unwrap() {
+        let msg = msg.unwrap();
+        let topic = msg.channel.topic.clone();
+        *counts.entry(topic.clone()).or_default() += 1;
+        let v: serde_json::Value = serde_json::from_slice(&msg.data).unwrap();
+        assert_eq!(msg.log_time, msg.publish_time);
+        if topic.ends_with("/state") {
+            let t = v["t"].as_f64().unwrap();
+            assert_eq!(msg.log_time, (t * 1e9).round() as u64);
+            let k = (t / p.h).round() as usize;
+            assert!((t - p.t[k]).abs() < 1e-12);
+            if topic == "/plan/state" {
+                assert_eq!(v["q"][0].as_f64().unwrap(), p.q[k][0]);
+            }
+        }
+        if topic == "/lcp/tf" {
+            let tf = &v["transforms"][0];
+            assert_eq!(tf["parent_frame_id"], "world");
+            assert!(tf["child_frame_id"].as_str().unwrap().starts_with("lcp/"));
+            let (w, y) = (
+                tf["rotation"]["w"].as_f64().unwrap(),
+                tf["rotation"]["y"].as_f64().unwrap(),
+            );
+            assert!((w * w + y * y - 1.0).abs() < 1e-12);
+            assert_eq!(tf["translation"]["y"], 0.0);
+            let sec = tf["timestamp"]["sec"].as_u64().unwrap() * 1_000_000_000
+                + tf["timestamp"]["nsec"].as_u64().unwrap();
+            assert_eq!(sec, msg.log_time);
+        }
+        if topic == "/plan/scene" && msg.log_time > 0 && msg.log_time < 400_000_000 {
+            // While pushed and sliding, each corner carries a force arrow.
+            let ent = &v["entities"][0];
+            assert_eq!(ent["arrows"].as_array().unwrap().len(), 2, "{ent}");
+            assert!(!ent["lines"].as_array().unwrap().is_empty());
+        }
+        if topic == "/metrics" {
+            assert_eq!(v["model"], "brick");
+        }
+    }
+    for (t, c) in &expected {
+        assert_eq!(counts.get(*t).copied().unwrap_or(0), *c, "messages on {t}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn pitch_quaternion_follows_the_x_z_convention() {
+    // A counter-clockwise pitch a in x-z is a rotation of -a about +y: it maps +x to
+    // (cos a, 0, sin a).
+    let a = 0.7f64;
+    let q = harness::validate::mcap_out::pitch_quaternion(a);
+    let (w, y) = (q["w"].as_f64().unwrap(), q["y"].as_f64().unwrap());
+    assert!((w - (-a / 2.0).cos()).abs() < 1e-15 && (y - (-a / 2.0).sin()).abs() < 1e-15);
+    // Rotate +x by the quaternion: x' = 1 - 2 y^2, z' = -2 w y (for q = (w, 0, y, 0)).
+    let (xr, zr) = (1.0 - 2.0 * y * y, -2.0 * w * y);
+    assert!((xr - a.cos()).abs() < 1e-12 && (zr - a.sin()).abs() < 1e-12);
+}
+
+#[test]
+fn run_length_and_edit_distance_on_hand_made_sequences() {
+    use ContactMode::*;
+    let plan = [
+        Sticking,
+        Sticking,
+        Sticking,
+        Separated,
+        Separated,
+        Sticking,
+        SlidingPositive,
+    ];
+    assert_eq!(
+        modes::named_runs(&plan),
+        vec![
+            ("sticking".into(), 3),
+            ("separated".into(), 2),
+            ("sticking".into(), 1),
+            ("sliding+".into(), 1)
+        ]
+    );
+    // Same phases, shifted switch: distance 0; a missing phase: 1 per missing run.
+    let shifted = [
+        Sticking,
+        Sticking,
+        Separated,
+        Separated,
+        Separated,
+        Sticking,
+        SlidingPositive,
+    ];
+    assert_eq!(modes::run_edit_distance(&plan, &shifted), 0);
+    let no_slide = [
+        Sticking, Sticking, Sticking, Separated, Separated, Sticking, Sticking,
+    ];
+    assert_eq!(modes::run_edit_distance(&plan, &no_slide), 1);
+    let wrong = [SlidingNegative; 7];
+    assert_eq!(modes::run_edit_distance(&plan, &wrong), 4);
+    assert_eq!(modes::levenshtein(&[1, 2, 3], &[1, 3]), 1);
+    assert_eq!(modes::levenshtein(&[1, 2, 3], &[3, 2, 1]), 2);
+    assert_eq!(modes::agreement(&plan, &shifted), 6.0 / 7.0);
+}
