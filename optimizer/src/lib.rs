@@ -29,6 +29,7 @@ pub mod mpcc;
 pub mod nlp;
 pub mod problems;
 pub mod sqp;
+pub mod stationarity;
 pub mod transcription;
 
 pub use ad::{Affine, AnyResidual, Residual, Scalar};

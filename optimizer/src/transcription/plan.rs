@@ -74,6 +74,9 @@ pub struct Plan {
     pub gamma: Vec<Vec<f64>>,
     pub modes: Vec<IntervalModes>,
     pub residuals: PlanResiduals,
+    /// The MPCC stationarity certificate at the returned point (written, not read back).
+    #[serde(default, skip_deserializing)]
+    pub stationarity: Option<crate::stationarity::Stationarity>,
     /// Per-stage summaries of the eps schedule (written, not read back).
     #[serde(default, skip_deserializing)]
     pub stages: Vec<StageSummary>,
@@ -132,9 +135,31 @@ pub fn plan(
     let res = solve_mpcc_observed(&tr.builder, settings, observer);
     let mut p = tr.extract(&res.x);
     p.task = lt.file.clone();
-    p.status = format!("{:?}", res.status());
-    p.status = snake(&p.status);
+    p.status = snake(&format!("{:?}", res.status()));
     p.message = res.sqp.message.clone();
+    // The NLP's KKT test can fail at biactive pairs where no NLP multipliers exist; the
+    // MPCC's own stationarity conditions decide then (crate::stationarity).
+    let cert = crate::stationarity::certify(&tr.builder, &res.x, 1e-6);
+    let r = &p.residuals;
+    let feasible = r
+        .dynamics
+        .max(r.complementarity_min)
+        .max(r.penetration)
+        .max(r.friction_cone)
+        .max(r.joint_limits)
+        <= 1e-6
+        && cert.feasibility <= 1e-6;
+    let tol = settings.sqp.tol;
+    if p.status != "optimal" && feasible && res.status() != crate::SqpStatus::NumericalFailure {
+        if cert.strong <= tol {
+            p.message = format!("strongly stationary point of the MPCC (multiplier residual {:.1e}, {} biactive pairs); the reformulated NLP's own test said: {}", cert.strong, cert.biactive, p.message);
+            p.status = "optimal".into();
+        } else if cert.weak <= tol {
+            p.message = format!("weakly stationary point of the MPCC (residual {:.1e}; strong {:.1e}); the reformulated NLP's own test said: {}", cert.weak, cert.strong, p.message);
+            p.status = "acceptable".into();
+        }
+    }
+    p.stationarity = Some(cert);
     p.solver = res.sqp.solver.to_string();
     p.objective = res.objective;
     p.iterations = res.iterations;

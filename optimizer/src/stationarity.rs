@@ -1,0 +1,205 @@
+//! A certificate of MPCC stationarity for a computed point.
+//!
+//! At a solution of an MPCC with biactive pairs (`G_i = H_i = 0`, e.g. a sticking contact's
+//! friction pairs) the NLP multipliers of the reformulated problem need not exist, so an NLP
+//! KKT test can fail at a perfectly good point. This module checks the MPCC's own conditions
+//! instead (Scheel & Scholtes 2000): with the active constraints at `x`,
+//!
+//! ```text
+//! grad f = sum_eq lambda_e grad c_e + sum_active mu_a grad c_a + sum_bounds nu_j e_j
+//!        + sum_pairs (xi_i grad G_i + eta_i grad H_i)
+//! ```
+//! with `mu, nu` of the sign of their active side, `xi_i` free where only `G_i = 0` (and
+//! `eta_i = 0`), and vice versa; at biactive pairs **strong** stationarity asks
+//! `xi_i, eta_i >= 0`, **weak** stationarity leaves them free. The best multipliers in the
+//! least-squares sense come from one convex QP (Clarabel); the relative residual
+//! `||r||_inf / max(1, ||grad f||_inf)` is the stationarity measure.
+
+use crate::builder::ProgramBuilder;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+
+/// The result of [`certify`].
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Stationarity {
+    /// Relative stationarity residual with strong-stationarity signs at biactive pairs.
+    pub strong: f64,
+    /// The same with free biactive multipliers (weak stationarity).
+    pub weak: f64,
+    /// Max violation of constraints, bounds and complementarity (`max |min(G, H)|`).
+    pub feasibility: f64,
+    /// Number of biactive complementarity pairs.
+    pub biactive: usize,
+    /// Number of active constraints and bounds used.
+    pub active: usize,
+}
+
+/// Sign of an active term's multiplier.
+#[derive(Clone, Copy, PartialEq)]
+enum Sign {
+    Free,
+    NonNegative,
+    NonPositive,
+}
+
+/// Check MPCC stationarity of `builder`'s problem at its original variables `x`, treating
+/// constraints within `act_tol` of a bound as active.
+pub fn certify(builder: &ProgramBuilder, x: &[f64], act_tol: f64) -> Stationarity {
+    let n = builder.num_vars();
+    let mut grad = vec![0.0; n];
+    for c in &builder.costs {
+        let jac = c.binding.jacobian(x);
+        let k = c.binding.vars.len();
+        for i in 0..c.binding.n_out() {
+            for (j, &v) in c.binding.vars.iter().enumerate() {
+                grad[v] += c.weight * jac[i * k + j];
+            }
+        }
+    }
+    // Active terms: (sparse gradient, sign, biactive?).
+    let mut terms: Vec<(Vec<(usize, f64)>, Sign, bool)> = Vec::new();
+    let mut feas: f64 = 0.0;
+    let row = |jac: &[f64], vars: &[usize], i: usize| -> Vec<(usize, f64)> {
+        let k = vars.len();
+        vars.iter()
+            .enumerate()
+            .map(|(j, &v)| (v, jac[i * k + j]))
+            .filter(|(_, a)| *a != 0.0)
+            .collect()
+    };
+    for c in &builder.constraints {
+        let val = c.binding.eval(x);
+        let jac = c.binding.jacobian(x);
+        for i in 0..val.len() {
+            let (lo, hi) = (c.lb[i], c.ub[i]);
+            feas = feas.max(lo - val[i]).max(val[i] - hi);
+            let sign = if lo == hi {
+                Some(Sign::Free)
+            } else if val[i] - lo <= act_tol {
+                Some(Sign::NonNegative)
+            } else if hi - val[i] <= act_tol {
+                Some(Sign::NonPositive)
+            } else {
+                None
+            };
+            if let Some(s) = sign {
+                terms.push((row(&jac, &c.binding.vars, i), s, false));
+            }
+        }
+    }
+    let (xl, xu) = builder.bounds();
+    for j in 0..n {
+        feas = feas.max(xl[j] - x[j]).max(x[j] - xu[j]);
+        if xl[j] == xu[j] {
+            terms.push((vec![(j, 1.0)], Sign::Free, false));
+        } else if x[j] - xl[j] <= act_tol {
+            terms.push((vec![(j, 1.0)], Sign::NonNegative, false));
+        } else if xu[j] - x[j] <= act_tol {
+            terms.push((vec![(j, 1.0)], Sign::NonPositive, false));
+        }
+    }
+    let mut biactive = 0;
+    for p in &builder.complementarities {
+        let (gv, hv) = (p.g.eval(x), p.h.eval(x));
+        let (gj, hj) = (p.g.jacobian(x), p.h.jacobian(x));
+        for i in 0..gv.len() {
+            feas = feas.max(gv[i].min(hv[i]).abs()).max(-gv[i]).max(-hv[i]);
+            // At a complementary point the smaller side is active; both are when both are small.
+            let (ga, ha) = (
+                gv[i] <= act_tol || gv[i] <= hv[i],
+                hv[i] <= act_tol || hv[i] < gv[i],
+            );
+            if ga && ha {
+                biactive += 1;
+                terms.push((row(&gj, &p.g.vars, i), Sign::NonNegative, true));
+                terms.push((row(&hj, &p.h.vars, i), Sign::NonNegative, true));
+            } else if ga {
+                terms.push((row(&gj, &p.g.vars, i), Sign::Free, false));
+            } else if ha {
+                terms.push((row(&hj, &p.h.vars, i), Sign::Free, false));
+            }
+        }
+    }
+    let scale = grad.iter().fold(1.0f64, |a, g| a.max(g.abs()));
+    let strong = residual(&grad, &terms, true) / scale;
+    let weak = if biactive > 0 {
+        residual(&grad, &terms, false) / scale
+    } else {
+        strong
+    };
+    Stationarity {
+        strong,
+        weak,
+        feasibility: feas,
+        biactive,
+        active: terms.len(),
+    }
+}
+
+/// `min 0.5 |r|^2` over multipliers with sign constraints, `r = grad - sum coef_k a_k`;
+/// returns `|r|_inf` (infinity if the QP fails).
+fn residual(grad: &[f64], terms: &[(Vec<(usize, f64)>, Sign, bool)], strong: bool) -> f64 {
+    let n = grad.len();
+    let p = terms.len();
+    // z = [coef (p), r (n)]; rows: A' coef + r = grad (zero cone), then sign rows.
+    let (mut ai, mut aj, mut av) = (vec![], vec![], vec![]);
+    for (k, (a, _, _)) in terms.iter().enumerate() {
+        for &(v, val) in a {
+            ai.push(v);
+            aj.push(k);
+            av.push(val);
+        }
+    }
+    for i in 0..n {
+        ai.push(i);
+        aj.push(p + i);
+        av.push(1.0);
+    }
+    let mut b = grad.to_vec();
+    let mut nsign = 0;
+    for (k, (_, s, bi)) in terms.iter().enumerate() {
+        let s = if *bi && !strong { Sign::Free } else { *s };
+        let coef = match s {
+            Sign::Free => continue,
+            Sign::NonNegative => -1.0,
+            Sign::NonPositive => 1.0,
+        };
+        ai.push(n + nsign);
+        aj.push(k);
+        av.push(coef);
+        b.push(0.0);
+        nsign += 1;
+    }
+    let a = CscMatrix::new_from_triplets(n + nsign, p + n, ai, aj, av);
+    let pm = CscMatrix::new_from_triplets(
+        p + n,
+        p + n,
+        (p..p + n).collect(),
+        (p..p + n).collect(),
+        vec![1.0; n],
+    );
+    let q = vec![0.0; p + n];
+    let mut cones = vec![SupportedConeT::ZeroConeT(n)];
+    if nsign > 0 {
+        cones.push(SupportedConeT::NonnegativeConeT(nsign));
+    }
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .build()
+        .expect("valid settings");
+    let Ok(mut solver) = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) else {
+        return f64::INFINITY;
+    };
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => solver.solution.x[p..]
+            .iter()
+            .fold(0.0f64, |m, r| m.max(r.abs())),
+        _ => f64::INFINITY,
+    }
+}
