@@ -136,6 +136,25 @@ fn hopper_lcp_replay_with_limits_and_flight_reproduces_it() {
         foot.len() >= 2 && foot[0].0 == "separated",
         "the hopper falls, then lands: {foot:?}"
     );
+    let md = e.modes.as_ref().unwrap();
+    let limits: Vec<_> = md.columns.iter().filter(|c| c.kind == "limit").collect();
+    assert_eq!(limits.len(), m.n_limits());
+    eprintln!(
+        "hopper limit runs: {:?}",
+        limits
+            .iter()
+            .map(|c| (&c.name, &c.plan_runs))
+            .collect::<Vec<_>>()
+    );
+    assert!(
+        limits
+            .iter()
+            .any(|c| c.plan_runs.iter().any(|r| r.0 == "at_limit")),
+        "a joint limit engages"
+    );
+    assert!(limits
+        .iter()
+        .all(|c| c.plan_runs == c.replay_runs && c.agreement == 1.0));
 }
 
 #[test]
@@ -464,4 +483,55 @@ fn run_length_and_edit_distance_on_hand_made_sequences() {
     assert_eq!(modes::levenshtein(&[1, 2, 3], &[1, 3]), 1);
     assert_eq!(modes::levenshtein(&[1, 2, 3], &[3, 2, 1]), 2);
     assert_eq!(modes::agreement(&plan, &shifted), 6.0 / 7.0);
+}
+
+#[test]
+fn quick_suite_loads_and_every_task_has_a_baseline() {
+    use harness::regress::{normalize, Suite};
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let suite = Suite::load(&root.join("robots/suites/quick.toml")).unwrap();
+    let names: Vec<&str> = suite.tasks.iter().map(|t| t.0.as_str()).collect();
+    assert_eq!(names, ["brick_pt", "brick_blk", "hopper"]);
+    for (name, file, lim) in &suite.tasks {
+        assert!(file.exists(), "{}", file.display());
+        assert_eq!(lim.engines, ["lcp", "rapier"]);
+        let b = std::fs::read_to_string(suite.baselines.join(format!("{name}.json")))
+            .unwrap_or_else(|e| panic!("baseline of {name}: {e}"));
+        let b: Summary = serde_json::from_str(&b).unwrap();
+        assert_eq!(&b.name, name);
+        assert!(
+            b.objective.is_finite()
+                && b.engines.contains_key("lcp")
+                && b.engines.contains_key("rapier")
+        );
+    }
+    assert_eq!(
+        normalize(std::path::Path::new("robots/suites/../hopper.toml")),
+        std::path::PathBuf::from("robots/hopper.toml")
+    );
+    assert_eq!(
+        normalize(std::path::Path::new("../a/./b")),
+        std::path::PathBuf::from("../a/b")
+    );
+    // Per-task overrides and bad suites.
+    let s = Suite::parse("[defaults]\ndrift_threshold = 0.1\n[[task]]\nname = \"a\"\nfile = \"a.toml\"\nmin_mode_agreement = 0.5\n", std::path::Path::new("s/x.toml")).unwrap();
+    assert_eq!(
+        (
+            s.tasks[0].2.drift_threshold,
+            s.tasks[0].2.min_mode_agreement
+        ),
+        (0.1, 0.5)
+    );
+    assert_eq!(s.tasks[0].1, std::path::PathBuf::from("s/a.toml"));
+    assert!(Suite::parse(
+        "[[task]]\nname = \"a\"\nfile = \"a.toml\"\nengines = [\"ode\"]\n",
+        std::path::Path::new("x.toml")
+    )
+    .unwrap_err()
+    .contains("unknown engine"));
+    assert!(Suite::parse(
+        "[[task]]\nname = \"a\"\nfile = \"a.toml\"\ntypo = 1\n",
+        std::path::Path::new("x.toml")
+    )
+    .is_err());
 }

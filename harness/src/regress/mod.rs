@@ -156,17 +156,38 @@ impl Suite {
                     ));
                 }
             }
-            tasks.push((t.name.clone(), dir.join(&t.file), lim));
+            tasks.push((t.name.clone(), normalize(&dir.join(&t.file)), lim));
         }
         if tasks.is_empty() {
             return Err(format!("{}: no [[task]]", path.display()));
         }
         Ok(Suite {
             file: path.to_path_buf(),
-            baselines: dir.join(f.baselines.as_deref().unwrap_or("../baselines")),
+            baselines: normalize(&dir.join(f.baselines.as_deref().unwrap_or("../baselines"))),
             tasks,
         })
     }
+}
+
+/// Lexical normalisation: `robots/suites/../hopper.toml` -> `robots/hopper.toml`.
+pub fn normalize(p: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out = PathBuf::new();
+    for c in p.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir
+                if matches!(out.components().next_back(), Some(Component::Normal(_))) =>
+            {
+                out.pop();
+            }
+            other => out.push(other.as_os_str()),
+        }
+    }
+    if out.as_os_str().is_empty() {
+        out.push(".");
+    }
+    out
 }
 
 /// Replay metrics of one engine kept in a baseline.
@@ -406,7 +427,9 @@ pub fn run_task(
         )
         .map_err(|e| e.0)?;
         validate::write_outputs(out, &model, &v, &raw)?;
-        Ok(Summary::of(name, &plan, &v.report))
+        let mut s = Summary::of(name, &plan, &v.report);
+        s.task = file.display().to_string();
+        Ok(s)
     })();
     match res {
         Ok(s) => {
@@ -433,8 +456,15 @@ pub fn run_task(
     o
 }
 
+/// A labelled metric of a table row.
+type Row<T, R> = (&'static str, fn(&T) -> R);
+
 fn fmt_opt(x: Option<f64>) -> String {
-    x.map(|v| format!("{v:.4e}")).unwrap_or_else(|| "-".into())
+    match x {
+        Some(v) if v.fract() == 0.0 && v.abs() < 1e9 => format!("{v:.0}"),
+        Some(v) => format!("{v:.4e}"),
+        None => "-".into(),
+    }
 }
 
 fn delta(a: Option<f64>, b: Option<f64>) -> String {
@@ -485,7 +515,7 @@ pub fn report_markdown(suite: &Path, outcomes: &[TaskOutcome], report_dir: &Path
             b.map(|b| b.status.as_str()).unwrap_or("-"),
             c.map(|c| c.status.as_str()).unwrap_or("-")
         ));
-        let rows: [(&str, fn(&Summary) -> f64); 4] = [
+        let rows: [Row<Summary, f64>; 4] = [
             ("objective", |x| x.objective),
             ("max residual", |x| x.max_residual),
             ("iterations", |x| x.iterations as f64),
@@ -514,7 +544,7 @@ pub fn report_markdown(suite: &Path, outcomes: &[TaskOutcome], report_dir: &Path
                 b.and_then(|b| b.engines.get(e)),
                 c.and_then(|c| c.engines.get(e)),
             );
-            let rows: [(&str, fn(&EngineSummary) -> Option<f64>); 4] = [
+            let rows: [Row<EngineSummary, Option<f64>>; 4] = [
                 ("drift max", |x| x.drift_max),
                 ("drift final", |x| x.drift_final),
                 ("mode agreement (min)", |x| x.mode_agreement),

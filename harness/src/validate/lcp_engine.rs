@@ -65,6 +65,7 @@ pub fn replay(
 }
 
 /// Sample a rollout with `k` steps per knot interval at the knots.
+#[allow(clippy::needless_range_loop)]
 pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) -> Trajectory {
     let k = k.max(1);
     let n = r.u.len() / k;

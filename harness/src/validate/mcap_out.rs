@@ -385,11 +385,9 @@ struct Channels {
     scene: u16,
 }
 
+/// The channels written once (not per source).
 struct Ids {
-    state: u16,
-    contacts: u16,
     input: u16,
-    tf: u16,
     scene: u16,
     metrics: u16,
     log: u16,
@@ -565,15 +563,11 @@ pub fn mcap_bytes(model: &Model, o: &Outcome, raw: &Value) -> mcap::McapResult<V
         sources.push((tr, ch));
     }
     let ids = Ids {
-        state: 0,
-        contacts: 0,
         input: w.add_channel(s_input, "/plan/input", "json", &none)?,
-        tf: 0,
         scene: w.add_channel(s_scene, "/scene/ground", "json", &none)?,
         metrics: w.add_channel(s_metrics, "/metrics", "json", &none)?,
         log: w.add_channel(s_log, "/solver/log", "json", &none)?,
     };
-    let _ = (ids.state, ids.contacts, ids.tf);
 
     // Metadata, metrics, solver log and ground first (t = 0).
     let mut md = BTreeMap::new();

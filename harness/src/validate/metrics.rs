@@ -116,6 +116,7 @@ pub struct Energetics {
 }
 
 /// Drift of `r` from the plan `p` (same number of knots; extra knots of either are ignored).
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN error exceeds any threshold
 pub fn drift(model: &Model, p: &Trajectory, r: &Trajectory, threshold: f64) -> Drift {
     let n = p.q.len().min(r.q.len());
     let dof = model.dof();

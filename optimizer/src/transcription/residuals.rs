@@ -224,6 +224,15 @@ impl Residual for LimitPhi {
     }
 }
 
+/// The factor h of a per-second cost: 1, a fixed step, or the variable `x[at]`.
+fn step_factor<T: Scalar>(times_h: bool, fixed: Option<f64>, x: &[T], at: usize) -> T {
+    match (times_h, fixed) {
+        (false, _) => T::from(1.0),
+        (true, Some(h)) => T::from(h),
+        (true, None) => x[at],
+    }
+}
+
 /// Weighted squares `w_i (x_i - target_i)^2`, optionally times h (the last variable).
 #[derive(Clone)]
 pub struct Squares {
@@ -240,14 +249,7 @@ impl Residual for Squares {
     }
     fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
         let n = self.weights.len();
-        let h = if !self.times_h {
-            T::from(1.0)
-        } else {
-            match self.h {
-                Some(h) => T::from(h),
-                None => x[n],
-            }
-        };
+        let h = step_factor(self.times_h, self.h, x, n);
         for i in 0..n {
             let d = x[i] - self.targets[i];
             out[i] = d * d * self.weights[i] * h;
@@ -315,14 +317,7 @@ impl Residual for WeightedSum {
         for i in 0..n {
             s += x[i] * self.coeffs[i];
         }
-        let h = if !self.times_h {
-            T::from(1.0)
-        } else {
-            match self.h {
-                Some(h) => T::from(h),
-                None => x[n],
-            }
-        };
+        let h = step_factor(self.times_h, self.h, x, n);
         out[0] = s * h;
     }
     fn is_linear(&self) -> bool {

@@ -1,5 +1,6 @@
 //! The TOML companion file: everything a planar contact model needs that URDF cannot say.
 
+use super::Ctx;
 use crate::error::ModelError;
 use crate::model::{
     Actuator, Attachment, Contact, ElementKind, ForceElement, Frame, Model, Surface, Terrain,
@@ -104,40 +105,6 @@ pub struct ElementSpec {
     #[serde(default)]
     pub tendon: bool,
     pub clutch: Option<String>,
-}
-
-struct Ctx<'a> {
-    file: &'a str,
-}
-
-impl Ctx<'_> {
-    fn invalid(&self, element: &str, message: impl Into<String>) -> ModelError {
-        ModelError::Invalid {
-            file: self.file.into(),
-            element: element.into(),
-            message: message.into(),
-        }
-    }
-    fn finite(&self, element: &str, what: &str, v: f64) -> Result<f64, ModelError> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(ModelError::NotFinite {
-                file: self.file.into(),
-                element: element.into(),
-                what: what.into(),
-                value: v,
-            })
-        }
-    }
-    fn unknown(&self, element: &str, kind: &'static str, name: &str) -> ModelError {
-        ModelError::Unknown {
-            file: self.file.into(),
-            element: element.into(),
-            kind,
-            name: name.into(),
-        }
-    }
 }
 
 impl Companion {

@@ -42,6 +42,48 @@ pub fn load_model_from_strings(
     build_model(&comp, companion_file, urdf, urdf_file)
 }
 
+/// The file being checked, for error messages.
+pub(crate) struct Ctx<'a> {
+    pub(crate) file: &'a str,
+}
+
+impl Ctx<'_> {
+    pub(crate) fn invalid(&self, element: &str, message: impl Into<String>) -> ModelError {
+        ModelError::Invalid {
+            file: self.file.into(),
+            element: element.into(),
+            message: message.into(),
+        }
+    }
+    pub(crate) fn finite(&self, element: &str, what: &str, v: f64) -> Result<f64, ModelError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(ModelError::NotFinite {
+                file: self.file.into(),
+                element: element.into(),
+                what: what.into(),
+                value: v,
+            })
+        }
+    }
+    pub(crate) fn unknown(&self, element: &str, kind: &'static str, name: &str) -> ModelError {
+        ModelError::Unknown {
+            file: self.file.into(),
+            element: element.into(),
+            kind,
+            name: name.into(),
+        }
+    }
+    pub(crate) fn non_planar(&self, element: &str, why: String) -> ModelError {
+        ModelError::NonPlanar {
+            file: self.file.into(),
+            element: element.into(),
+            why,
+        }
+    }
+}
+
 fn build_model(
     comp: &Companion,
     comp_file: &str,

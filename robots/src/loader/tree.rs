@@ -1,5 +1,6 @@
 //! From a URDF robot to a planar kinematic tree in topological order.
 
+use super::Ctx;
 use crate::error::ModelError;
 use crate::model::{
     Body, Frame, Joint, JointKind, JointLimit, LimitSide, LinkFrame, Model, Terrain,
@@ -7,32 +8,6 @@ use crate::model::{
 use std::collections::HashMap;
 
 const PLANAR_TOL: f64 = 1e-9;
-
-struct Ctx<'a> {
-    file: &'a str,
-}
-
-impl Ctx<'_> {
-    fn finite(&self, element: &str, what: &str, v: f64) -> Result<f64, ModelError> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(ModelError::NotFinite {
-                file: self.file.into(),
-                element: element.into(),
-                what: what.into(),
-                value: v,
-            })
-        }
-    }
-    fn non_planar(&self, element: &str, why: String) -> ModelError {
-        ModelError::NonPlanar {
-            file: self.file.into(),
-            element: element.into(),
-            why,
-        }
-    }
-}
 
 /// URDF pose (xyz, rpy) to a planar frame; only pitch may be non-zero.
 fn planar_frame(ctx: &Ctx, element: &str, pose: &urdf_rs::Pose) -> Result<Frame, ModelError> {
