@@ -11,6 +11,14 @@
 //! - [`mpcc`]: complementarity reformulations and the eps schedule ([`solve_mpcc`]).
 //! - [`sqp`]: the SQP method ([`SqpSolver`], [`SqpSettings`], [`SqpResult`]).
 //!
+//! Defaults (measured with `cargo run --release -p optimizer --bin sqp_bench -- compare` over
+//! 32 HS + 20 MacMPEC problems and the N = 100 trajectory): exact AD Hessian with the
+//! `rho J_A'J_A` / per-block eigenvalue-clipping convexification (all 52 solved, fewest
+//! iterations; damped block BFGS solved 49 and failed the trajectory; a plain `delta I`
+//! shift solved 50 and converged linearly), Fletcher's slack form with the schedule
+//! `eps = [1e-2, 1e-4, 0]`, branch fixing before the last solve and the degenerate-pair
+//! polish after it.
+//!
 //! ```
 //! use optimizer::*;
 //! residual!(Obj, 1, |x, out| { out[0] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 2.0) * (x[1] - 2.0); });

@@ -90,6 +90,21 @@ pub fn simulate(
     settings: &StepperSettings,
 ) -> Result<Rollout, StepError> {
     let mut stepper = Stepper::new(model.clone(), settings.clone());
+    simulate_with(&mut stepper, q0, v0, inputs, h, steps)
+}
+
+/// [`simulate`] with a stepper the caller keeps (for its settings, bilateral constraints and
+/// dump paths).
+pub fn simulate_with(
+    stepper: &mut Stepper,
+    q0: &[f64],
+    v0: &[f64],
+    inputs: &InputSchedule,
+    h: f64,
+    steps: usize,
+) -> Result<Rollout, StepError> {
+    let model = stepper.model.clone();
+    let model = &model;
     let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
     let clutch = vec![0.0; model.clutches.len()];
     let mut r = Rollout {

@@ -236,15 +236,20 @@ fn main() {
         Some("scaling") => scaling(a.get(2).map(|s| s.as_str()).unwrap_or("exact")),
         Some("table") => table(),
         Some("probe") => {
-            for n in [25usize, 50, 100, 200, 400, 800] {
+            // Fixed work: the first 10 SQP iterations of the eps = 1e-2 stage at each N.
+            let mut pts = Vec::new();
+            for n in [25usize, 50, 100, 200, 400] {
                 let t = synthetic::swing_up(n);
                 let mut st = MpccSettings::default();
                 st.eps_schedule = vec![1e-2];
                 st.branch_polish = false;
-                st.sqp.max_iter = 3;
+                st.sqp.max_iter = 10;
                 let r = solve_mpcc(&t.builder, &st);
+                let per = 1e3 * r.sqp.time / r.sqp.iterations.max(1) as f64;
+                pts.push((n as f64, per));
                 println!(
-                    "N={n:4} qp_solves={} ipm_iters={} ms/ipm_iter={:.3} ms/qp={:.3} eval_ms/iter={:.3}",
+                    "N={n:4} sqp_iters={} ms/sqp_iter={per:.3} qp_solves={} ipm_iters={} ms/ipm_iter={:.3} ms/qp={:.3} eval_ms/iter={:.3}",
+                    r.sqp.iterations,
                     r.sqp.qp_solves,
                     r.sqp.qp_iterations,
                     1e3 * r.sqp.qp_time / r.sqp.qp_iterations.max(1) as f64,
@@ -252,6 +257,11 @@ fn main() {
                     1e3 * r.sqp.eval_time / r.sqp.iterations.max(1) as f64
                 );
             }
+            let k = pts.len() as f64;
+            let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0.ln() / k, a.1 + p.1.ln() / k));
+            let num: f64 = pts.iter().map(|p| (p.0.ln() - mx) * (p.1.ln() - my)).sum();
+            let den: f64 = pts.iter().map(|p| (p.0.ln() - mx).powi(2)).sum();
+            println!("fitted exponent of ms per SQP iteration (fixed 10 iterations) vs N: {:.3}", num / den);
         }
         Some("compare") => compare(),
         _ => {

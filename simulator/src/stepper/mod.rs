@@ -43,6 +43,8 @@ pub struct StepperSettings {
     pub warm_start: bool,
     /// Where a failing step's LCP is written (default: the system temporary folder).
     pub dump_dir: Option<PathBuf>,
+    /// Steps whose LCP is written to `dump_dir` even when it solves (for `ctopt lcp solve`).
+    pub dump_steps: Vec<usize>,
     /// |v| above this is reported as a blow-up. Default 1e4.
     pub max_speed: f64,
     /// A step whose LCP ended in `numerical_failure` is still accepted when the returned
@@ -61,6 +63,7 @@ impl Default for StepperSettings {
             lemke: LemkeSettings::default(),
             warm_start: true,
             dump_dir: None,
+            dump_steps: vec![],
             max_speed: 1e4,
             accept_tolerance: 1e-6,
         }
@@ -85,6 +88,8 @@ pub struct StepRecord {
     pub warm_started: bool,
     /// The LCP ended in `numerical_failure` but its point met `accept_tolerance`.
     pub loose: bool,
+    /// Where this step's LCP was written, if it was asked for (`dump_steps`).
+    pub dump: Option<String>,
 }
 
 /// Why a step failed.
@@ -139,6 +144,12 @@ impl Stepper {
             lcp_q: None,
             lcp_out: LcpSolution::default(),
         }
+    }
+
+    /// Where the LCP of `step` is written.
+    pub fn dump_path(&self, step: usize) -> PathBuf {
+        let dir = self.settings.dump_dir.clone().unwrap_or_else(std::env::temp_dir);
+        dir.join(format!("ctopt-lcp-step{step}-{}.json", std::process::id()))
     }
 
     /// Advance `(q, v)` in place by one step of length `h` with inputs `u` and clutch
@@ -215,6 +226,11 @@ impl Stepper {
             };
             self.asm.lcp(&mut m, &mut qv, h);
             let problem = LcpProblem::new(m, qv).map_err(|e| num(format!("LCP data: {e}")))?;
+            if self.settings.dump_steps.contains(&step) {
+                let path = self.dump_path(step);
+                problem.write_json(&path).map_err(|e| num(format!("cannot dump the LCP to {}: {e}", path.display())))?;
+                rec.dump = Some(path.display().to_string());
+            }
             let warm = self.settings.warm_start
                 && active == self.last_active
                 && self.last_basis.len() == size;
