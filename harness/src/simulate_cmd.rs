@@ -142,13 +142,27 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
     let steps = (a.duration / a.dt).round().max(1.0) as usize;
     let sched = inputs(&a.input, model.n_inputs())?;
     let t0 = std::time::Instant::now();
-    let dump_dir = a.out.parent().filter(|d| !d.as_os_str().is_empty()).map(|d| d.to_path_buf()).unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&dump_dir).map_err(|e| format!("{}: cannot create: {e}", dump_dir.display()))?;
-    let settings = StepperSettings { dump_dir: Some(dump_dir), dump_steps: a.dump_lcp.clone(), ..Default::default() };
+    let dump_dir = a
+        .out
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .map(|d| d.to_path_buf())
+        .unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&dump_dir)
+        .map_err(|e| format!("{}: cannot create: {e}", dump_dir.display()))?;
+    let settings = StepperSettings {
+        dump_dir: Some(dump_dir),
+        dump_steps: a.dump_lcp.clone(),
+        ..Default::default()
+    };
     let mut stepper = simulator::stepper::Stepper::new(model.clone(), settings);
-    let r = simulator::rollout::simulate_with(&mut stepper, &q0, &v0, &sched, a.dt, steps).map_err(|e| e.to_string())?;
+    let r = simulator::rollout::simulate_with(&mut stepper, &q0, &v0, &sched, a.dt, steps)
+        .map_err(|e| e.to_string())?;
     for k in a.dump_lcp.iter().filter(|k| **k < steps) {
-        eprintln!("step {k}: LCP written to {}", stepper.dump_path(*k).display());
+        eprintln!(
+            "step {k}: LCP written to {}",
+            stepper.dump_path(*k).display()
+        );
     }
     let wall = t0.elapsed().as_secs_f64();
     write_json(&a.out, &r)?;

@@ -258,10 +258,15 @@ fn main() {
                 );
             }
             let k = pts.len() as f64;
-            let (mx, my) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0.ln() / k, a.1 + p.1.ln() / k));
+            let (mx, my) = pts
+                .iter()
+                .fold((0.0, 0.0), |a, p| (a.0 + p.0.ln() / k, a.1 + p.1.ln() / k));
             let num: f64 = pts.iter().map(|p| (p.0.ln() - mx) * (p.1.ln() - my)).sum();
             let den: f64 = pts.iter().map(|p| (p.0.ln() - mx).powi(2)).sum();
-            println!("fitted exponent of ms per SQP iteration (fixed 10 iterations) vs N: {:.3}", num / den);
+            println!(
+                "fitted exponent of ms per SQP iteration (fixed 10 iterations) vs N: {:.3}",
+                num / den
+            );
         }
         Some("compare") => compare(),
         _ => {

@@ -148,7 +148,11 @@ impl Stepper {
 
     /// Where the LCP of `step` is written.
     pub fn dump_path(&self, step: usize) -> PathBuf {
-        let dir = self.settings.dump_dir.clone().unwrap_or_else(std::env::temp_dir);
+        let dir = self
+            .settings
+            .dump_dir
+            .clone()
+            .unwrap_or_else(std::env::temp_dir);
         dir.join(format!("ctopt-lcp-step{step}-{}.json", std::process::id()))
     }
 
@@ -228,7 +232,9 @@ impl Stepper {
             let problem = LcpProblem::new(m, qv).map_err(|e| num(format!("LCP data: {e}")))?;
             if self.settings.dump_steps.contains(&step) {
                 let path = self.dump_path(step);
-                problem.write_json(&path).map_err(|e| num(format!("cannot dump the LCP to {}: {e}", path.display())))?;
+                problem
+                    .write_json(&path)
+                    .map_err(|e| num(format!("cannot dump the LCP to {}: {e}", path.display())))?;
                 rec.dump = Some(path.display().to_string());
             }
             let warm = self.settings.warm_start
