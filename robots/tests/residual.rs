@@ -6,6 +6,7 @@ use common::{all_models, random_q, Rng};
 use robots::residual::{residual, KnotInputs, KnotJacobian, KnotJacobianBlocks, ResidualWorkspace};
 use robots::Model;
 
+#[derive(Clone)]
 struct Knot {
     q1: Vec<f64>,
     v1: Vec<f64>,
@@ -76,28 +77,8 @@ fn knot_jacobian_blocks_match_central_differences() {
                          get: &dyn Fn(&mut Knot) -> &mut Vec<f64>,
                          col: &dyn Fn(usize, usize) -> f64| {
                 for j in 0..len {
-                    let mut kp = Knot {
-                        q1: k.q1.clone(),
-                        v1: k.v1.clone(),
-                        v0: k.v0.clone(),
-                        u: k.u.clone(),
-                        ln: k.ln.clone(),
-                        lt: k.lt.clone(),
-                        ll: k.ll.clone(),
-                        cl: k.cl.clone(),
-                        h: k.h,
-                    };
-                    let mut km = Knot {
-                        q1: k.q1.clone(),
-                        v1: k.v1.clone(),
-                        v0: k.v0.clone(),
-                        u: k.u.clone(),
-                        ln: k.ln.clone(),
-                        lt: k.lt.clone(),
-                        ll: k.ll.clone(),
-                        cl: k.cl.clone(),
-                        h: k.h,
-                    };
+                    let mut kp = k.clone();
+                    let mut km = k.clone();
                     get(&mut kp)[j] += e;
                     get(&mut km)[j] -= e;
                     let (rp, rm) = (eval(&model, &kp), eval(&model, &km));
@@ -129,16 +110,8 @@ fn knot_jacobian_blocks_match_central_differences() {
             });
             let mut kp = Knot {
                 h: k.h + e,
-                ..Knot::random(&model, &mut Rng::new(0))
+                ..k.clone()
             };
-            kp.q1 = k.q1.clone();
-            kp.v1 = k.v1.clone();
-            kp.v0 = k.v0.clone();
-            kp.u = k.u.clone();
-            kp.ln = k.ln.clone();
-            kp.lt = k.lt.clone();
-            kp.ll = k.ll.clone();
-            kp.cl = k.cl.clone();
             let rp = eval(&model, &kp);
             kp.h = k.h - e;
             let rm = eval(&model, &kp);
