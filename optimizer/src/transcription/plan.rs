@@ -109,6 +109,9 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         if let Some(t) = sp.tolerance {
             s.sqp.tol = t;
         }
+        if sp.convexify.as_deref() == Some("shift") {
+            s.sqp.convexify_jtj = false;
+        }
         if sp.hessian.as_deref() == Some("bfgs") {
             s.sqp.hessian = HessianMode::Bfgs;
         }

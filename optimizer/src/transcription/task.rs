@@ -253,6 +253,9 @@ pub struct SolverSpec {
     pub tolerance: Option<f64>,
     /// "exact" (default) or "bfgs".
     pub hessian: Option<String>,
+    /// Convexification of the exact Hessian: "active" (default: `rho J_A'J_A` on the active
+    /// set first) or "shift" (`delta I` only).
+    pub convexify: Option<String>,
 }
 
 /// The whole task file.
@@ -591,6 +594,11 @@ impl LoadedTask {
                         "solver.hessian",
                         format!("'{h}' is neither 'exact' nor 'bfgs'"),
                     ));
+                }
+            }
+            if let Some(c) = &s.convexify {
+                if !matches!(c.as_str(), "active" | "shift") {
+                    return Err(self.invalid("solver.convexify", format!("'{c}' is neither 'active' nor 'shift'")));
                 }
             }
             if let Some(e) = &s.eps_schedule {
