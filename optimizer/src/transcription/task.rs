@@ -598,7 +598,10 @@ impl LoadedTask {
             }
             if let Some(c) = &s.convexify {
                 if !matches!(c.as_str(), "active" | "shift") {
-                    return Err(self.invalid("solver.convexify", format!("'{c}' is neither 'active' nor 'shift'")));
+                    return Err(self.invalid(
+                        "solver.convexify",
+                        format!("'{c}' is neither 'active' nor 'shift'"),
+                    ));
                 }
             }
             if let Some(e) = &s.eps_schedule {
