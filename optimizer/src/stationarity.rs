@@ -213,12 +213,27 @@ pub fn tightened(builder: &ProgramBuilder, x: &[f64]) -> ProgramBuilder {
     for p in &builder.complementarities {
         let (gv, hv) = (p.g.eval(x), p.h.eval(x));
         let inf = f64::INFINITY;
-        let g_ub: Vec<f64> = (0..gv.len()).map(|i| if gv[i] <= hv[i] { 0.0 } else { inf }).collect();
-        let h_ub: Vec<f64> = (0..gv.len()).map(|i| if gv[i] <= hv[i] { inf } else { 0.0 }).collect();
-        t.constraints.push(crate::builder::Constraint { binding: p.g.clone(), lb: vec![0.0; gv.len()], ub: g_ub });
-        t.constraints.push(crate::builder::Constraint { binding: p.h.clone(), lb: vec![0.0; hv.len()], ub: h_ub });
+        let g_ub: Vec<f64> = (0..gv.len())
+            .map(|i| if gv[i] <= hv[i] { 0.0 } else { inf })
+            .collect();
+        let h_ub: Vec<f64> = (0..gv.len())
+            .map(|i| if gv[i] <= hv[i] { inf } else { 0.0 })
+            .collect();
+        t.constraints.push(crate::builder::Constraint {
+            binding: p.g.clone(),
+            lb: vec![0.0; gv.len()],
+            ub: g_ub,
+        });
+        t.constraints.push(crate::builder::Constraint {
+            binding: p.h.clone(),
+            lb: vec![0.0; hv.len()],
+            ub: h_ub,
+        });
     }
-    let all = crate::builder::VarBlock { start: 0, len: builder.num_vars() };
+    let all = crate::builder::VarBlock {
+        start: 0,
+        len: builder.num_vars(),
+    };
     t.set_initial(all, x);
     t
 }

@@ -6,19 +6,44 @@ use e2e::{ctopt, temp_dir};
 #[test]
 fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
     let dir = temp_dir("plan-brick");
-    let task = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/brick_pt.toml")).unwrap();
+    let task = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../robots/brick_pt.toml"
+    ))
+    .unwrap();
     // A shorter schedule than the shipped file keeps the test at a few seconds.
     let task = task.replace("max_iterations = 100", "max_iterations = 30");
     std::fs::write(dir.join("brick_pt.toml"), task).unwrap();
     let out = dir.join("out");
-    let run = ctopt().arg("run").arg(dir.join("brick_pt.toml")).arg("--out").arg(&out).output().unwrap();
+    let run = ctopt()
+        .arg("run")
+        .arg(dir.join("brick_pt.toml"))
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
     let stderr = String::from_utf8_lossy(&run.stderr);
-    assert_eq!(run.status.code(), Some(0), "{}\n{stderr}", String::from_utf8_lossy(&run.stdout));
-    let p: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(0),
+        "{}\n{stderr}",
+        String::from_utf8_lossy(&run.stdout)
+    );
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
     assert_eq!(p["status"], "optimal");
     let last_stage = p["stages"].as_array().unwrap().last().unwrap();
-    assert_eq!(last_stage["parameter"].as_f64(), Some(0.0), "the final solve is at eps = 0");
-    for key in ["dynamics", "complementarity", "penetration", "friction_cone"] {
+    assert_eq!(
+        last_stage["parameter"].as_f64(),
+        Some(0.0),
+        "the final solve is at eps = 0"
+    );
+    for key in [
+        "dynamics",
+        "complementarity",
+        "penetration",
+        "friction_cone",
+    ] {
         let r = p["residuals"][key].as_f64().unwrap();
         assert!(r < 1e-6, "{key} residual {r}");
     }
@@ -26,20 +51,36 @@ fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
     // weight in every interval (z never moves, so lambda_z = m g exactly).
     let q = p["q"].as_array().unwrap();
     let last = q.last().unwrap();
-    assert!((last[0].as_f64().unwrap() - 1.0).abs() < 1e-9 && last[1].as_f64().unwrap().abs() < 1e-9);
+    assert!(
+        (last[0].as_f64().unwrap() - 1.0).abs() < 1e-9 && last[1].as_f64().unwrap().abs() < 1e-9
+    );
     for (k, l) in p["lambda"].as_array().unwrap().iter().enumerate() {
         let (ln, lt) = (l[0][0].as_f64().unwrap(), l[0][1].as_f64().unwrap());
         assert!((ln - 9.81).abs() < 1e-6, "interval {k}: normal force {ln}");
-        assert!(lt.abs() <= 0.5 * ln + 1e-6, "interval {k}: friction {lt} outside the cone");
+        assert!(
+            lt.abs() <= 0.5 * ln + 1e-6,
+            "interval {k}: friction {lt} outside the cone"
+        );
     }
     // Pushed 1 m against Coulomb friction: the input does at least mu m g * 1 m of work.
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("validation.json")).unwrap()).unwrap();
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("validation.json")).unwrap())
+            .unwrap();
     let work = v["plan"]["energetics"]["work"].as_f64().unwrap();
     assert!(work >= 0.5 * 9.81 * 1.0, "work {work} below mu m g d");
     assert_eq!(v["pass"], true, "validation checks");
     let s = v["engines"].to_string();
-    assert!(s.contains("lcp") && s.contains("rapier"), "both engines replayed");
-    for f in ["states.svg", "inputs.svg", "forces.svg", "modes.svg", "validation.mcap"] {
+    assert!(
+        s.contains("lcp") && s.contains("rapier"),
+        "both engines replayed"
+    );
+    for f in [
+        "states.svg",
+        "inputs.svg",
+        "forces.svg",
+        "modes.svg",
+        "validation.mcap",
+    ] {
         assert!(out.join(f).exists(), "{f} written");
     }
 }

@@ -225,7 +225,7 @@ fn regress_reports_infeasible_tasks_and_writes_baselines() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_pt.toml"),
     )
     .unwrap();
-    let task = task.replace("[solver]\n", "[solver]\nmax_iterations = 2\n");
+    let task = task.replace("max_iterations = 100", "max_iterations = 2");
     std::fs::write(dir.join("pt.toml"), task).unwrap();
     std::fs::write(dir.join("suite.toml"), "baselines = \"baselines\"\n[defaults]\nengines = [\"lcp\"]\n[[task]]\nname = \"pt\"\nfile = \"pt.toml\"\n").unwrap();
     let o = run(&["regress", "suite.toml", "--out", "r"], &dir);

@@ -140,15 +140,23 @@ pub fn plan(
         // Polish on the branch the solve identified: the tightened NLP is regular.
         let tn = crate::stationarity::tightened(&tr.builder, &res.x);
         let polished = crate::mpcc::solve_mpcc(&tn, settings);
-        if polished.status() == crate::SqpStatus::Optimal && polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0) {
-            let (iters, time) = (res.iterations + polished.iterations, res.time + polished.time);
+        if polished.status() == crate::SqpStatus::Optimal
+            && polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0)
+        {
+            let (iters, time) = (
+                res.iterations + polished.iterations,
+                res.time + polished.time,
+            );
             let mut stages = res.stages.clone();
             stages.extend(polished.stages.iter().cloned());
             res = polished;
             res.iterations = iters;
             res.time = time;
             res.stages = stages;
-            res.sqp.message = format!("optimal on the branch identified by the eps schedule (tightened NLP): {}", res.sqp.message);
+            res.sqp.message = format!(
+                "optimal on the branch identified by the eps schedule (tightened NLP): {}",
+                res.sqp.message
+            );
         }
     }
     let mut p = tr.extract(&res.x);
