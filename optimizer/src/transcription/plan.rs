@@ -109,6 +109,9 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         if let Some(t) = sp.tolerance {
             s.sqp.tol = t;
         }
+        if let Some(pen) = sp.penalty {
+            s.sqp.penalty_init = pen;
+        }
         if sp.convexify.as_deref() == Some("shift") {
             s.sqp.convexify_jtj = false;
         }

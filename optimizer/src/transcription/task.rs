@@ -256,6 +256,8 @@ pub struct SolverSpec {
     /// Convexification of the exact Hessian: "active" (default: `rho J_A'J_A` on the active
     /// set first) or "shift" (`delta I` only).
     pub convexify: Option<String>,
+    /// Initial exact-penalty weight of the elastic mode (scaled problem; default 10).
+    pub penalty: Option<f64>,
 }
 
 /// The whole task file.
@@ -594,6 +596,13 @@ impl LoadedTask {
                         "solver.hessian",
                         format!("'{h}' is neither 'exact' nor 'bfgs'"),
                     ));
+                }
+            }
+            if let Some(p) = s.penalty {
+                if !(p > 0.0 && p.is_finite()) {
+                    return Err(
+                        self.invalid("solver.penalty", format!("{p} is not a positive number"))
+                    );
                 }
             }
             if let Some(c) = &s.convexify {
