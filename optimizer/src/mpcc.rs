@@ -50,6 +50,11 @@ pub struct MpccSettings {
     /// the last solve regular where the relaxation has decided; wrong
     /// branches are flipped by the polish step using the bound multipliers.
     pub fix_branches: bool,
+    /// When the schedule ends feasible (complementarity <= 1e-6) but not `Optimal` (the NLP
+    /// test stalls near biactive pairs), solve the tightened NLP of the identified branch
+    /// ([`crate::stationarity::tightened`]) from that point, and keep it when it is optimal
+    /// and not worse. Default true.
+    pub tightened_polish: bool,
     /// Settings of each SQP solve (the final one uses `sqp.tol`).
     pub sqp: SqpSettings,
 }
@@ -63,6 +68,7 @@ impl Default for MpccSettings {
             intermediate_tol: 1e-4,
             branch_polish: true,
             fix_branches: true,
+            tightened_polish: true,
             sqp: SqpSettings::default(),
         }
     }
@@ -125,6 +131,42 @@ pub fn solve_mpcc(builder: &ProgramBuilder, settings: &MpccSettings) -> MpccResu
 
 /// [`solve_mpcc`] with an observer receiving the iteration records of every stage.
 pub fn solve_mpcc_observed(
+    builder: &ProgramBuilder,
+    settings: &MpccSettings,
+    observer: Option<IterationObserverBox<'_>>,
+) -> MpccResult {
+    let mut res = solve_schedule(builder, settings, observer);
+    let feasible_not_optimal = res.status() != SqpStatus::Optimal && res.complementarity <= 1e-6;
+    if settings.tightened_polish && !builder.complementarities.is_empty() && feasible_not_optimal {
+        let tn = crate::stationarity::tightened(builder, &res.x);
+        let plain = MpccSettings {
+            tightened_polish: false,
+            ..settings.clone()
+        };
+        let polished = solve_schedule(&tn, &plain, None);
+        let not_worse = polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0);
+        if polished.status() == SqpStatus::Optimal && not_worse {
+            let (iters, time) = (
+                res.iterations + polished.iterations,
+                res.time + polished.time,
+            );
+            let mut stages = std::mem::take(&mut res.stages);
+            stages.extend(polished.stages.iter().cloned());
+            res = polished;
+            res.iterations = iters;
+            res.time = time;
+            res.stages = stages;
+            res.sqp.message = format!(
+                "optimal on the branch the eps schedule identified (tightened NLP): {}",
+                res.sqp.message
+            );
+        }
+    }
+    res
+}
+
+/// The eps (or penalty) schedule with branch fixing, without the tightened-NLP polish.
+fn solve_schedule(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
     mut observer: Option<IterationObserverBox<'_>>,

@@ -451,7 +451,6 @@ impl Transcription {
             self.builder.set_bounds_vec(self.knots[k].q, &ql[k], &qu[k]);
             self.builder.set_bounds_vec(self.knots[k].v, &vl[k], &vu[k]);
         }
-        let nc = m.n_contacts();
         for (i, f) in t.forces.iter().enumerate() {
             let c = lt.contact(&format!("force[{i}]"), &f.contact)?;
             for k in f.knots[0]..=f.knots[1] {
@@ -480,7 +479,6 @@ impl Transcription {
                 );
             }
         }
-        let _ = nc;
         for (i, r) in t.regions.iter().enumerate() {
             let c = lt.contact(&format!("region[{i}]"), &r.contact)?;
             for k in r.knots[0]..=r.knots[1] {

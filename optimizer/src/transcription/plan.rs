@@ -7,7 +7,7 @@ use crate::mpcc::{solve_mpcc_observed, MpccSettings, Reformulation, StageSummary
 use crate::sqp::log::IterationRecord;
 use crate::sqp::{HessianMode, IterationObserverBox};
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
-use robots::{ContactMode, LimitMode, LimitSide, ModeTolerances, Model, Workspace};
+use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
 use serde::{Deserialize, Serialize};
 
 /// Constraint violations of a trajectory, recomputed from `q, v, u, lambda` with the model.
@@ -138,30 +138,7 @@ pub fn plan(
         }
         _ => tr.set_interpolated_guess(lt)?,
     }
-    let mut res = solve_mpcc_observed(&tr.builder, settings, observer);
-    if res.status() != crate::SqpStatus::Optimal && res.complementarity <= 1e-6 {
-        // Polish on the branch the solve identified: the tightened NLP is regular.
-        let tn = crate::stationarity::tightened(&tr.builder, &res.x);
-        let polished = crate::mpcc::solve_mpcc(&tn, settings);
-        if polished.status() == crate::SqpStatus::Optimal
-            && polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0)
-        {
-            let (iters, time) = (
-                res.iterations + polished.iterations,
-                res.time + polished.time,
-            );
-            let mut stages = res.stages.clone();
-            stages.extend(polished.stages.iter().cloned());
-            res = polished;
-            res.iterations = iters;
-            res.time = time;
-            res.stages = stages;
-            res.sqp.message = format!(
-                "optimal on the branch identified by the eps schedule (tightened NLP): {}",
-                res.sqp.message
-            );
-        }
-    }
+    let res = solve_mpcc_observed(&tr.builder, settings, observer);
     let mut p = tr.extract(&res.x);
     p.task = lt.file.clone();
     p.status = snake(&format!("{:?}", res.status()));
@@ -246,7 +223,6 @@ impl Transcription {
         let (nc, nl) = (m.n_contacts(), m.n_limits());
         let h = self.h_at(x, 0);
         let get = |b: crate::builder::VarBlock| x[b.range()].to_vec();
-        let nk = self.knots.len();
         let mut p = Plan {
             model: m.name.clone(),
             h,
@@ -281,7 +257,6 @@ impl Transcription {
                 None => vec![0.0; nl],
             });
         }
-        let _ = nk;
         let (res, modes) = evaluate(m, &p, &ModeTolerances::default());
         p.residuals = res;
         p.modes = modes;
@@ -385,11 +360,10 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
             cm.push(ContactMode::classify(ln[c], psi, tol));
         }
         let mut lmodes = Vec::with_capacity(nl);
-        for (li, l) in m.limits.iter().enumerate() {
+        for li in 0..m.limits.len() {
             let ll = p.lambda_l[j][li];
             r.complementarity = r.complementarity.max((phi_l[li] * ll).abs());
             r.complementarity_min = r.complementarity_min.max(phi_l[li].min(ll).abs());
-            let _ = l.side == LimitSide::Lower;
             lmodes.push(LimitMode::classify(ll, tol));
         }
         modes.push(IntervalModes {

@@ -257,24 +257,6 @@ impl Residual for Squares {
     }
 }
 
-/// `w (N - 1) h`: the total time of a variable-step trajectory. Variables `[h]`.
-#[derive(Clone)]
-pub struct TotalTime {
-    pub steps: f64,
-}
-
-impl Residual for TotalTime {
-    fn n_out(&self) -> usize {
-        1
-    }
-    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
-        out[0] = x[0] * self.steps;
-    }
-    fn is_linear(&self) -> bool {
-        true
-    }
-}
-
 /// Mechanical power of each actuator minus its positive/negative split (eq. 37):
 /// `u_a (b_a . v) - (p+_a - p-_a)`. Variables `[u, v, p+, p-]`.
 #[derive(Clone)]
