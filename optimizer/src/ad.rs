@@ -141,7 +141,7 @@ fn hess_small<R: Residual, const K: usize>(r: &R, x: &[f64], w: &[f64], hess: &m
     }
 }
 
-const CH: usize = 32;
+const CH: usize = 8;
 type Hd = HyperDualVec<f64, Const<CH>, Const<CH>>;
 
 fn hess_big<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {

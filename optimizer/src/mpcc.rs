@@ -19,6 +19,7 @@ use std::time::Instant;
 use crate::builder::{Program, ProgramBuilder};
 use crate::nlp::Nlp;
 use crate::sqp::{IterationObserverBox, SqpResult, SqpSettings, SqpSolver, SqpStatus};
+use crate::stationarity::{branches_at, piece, Branch};
 
 /// How complementarity constraints are turned into NLP constraints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -55,6 +56,19 @@ pub struct MpccSettings {
     /// ([`crate::stationarity::tightened`]) from that point, and keep it when it is optimal
     /// and not worse. Default true.
     pub tightened_polish: bool,
+    /// After each stage of the schedule, solve the piece NLP of the branch that stage
+    /// identified ([`crate::stationarity::piece`]), flipping biactive pairs whose multiplier
+    /// asks for it, and stop at the first piece solved to `Optimal` with no flip left (a
+    /// strongly stationary point). Default true.
+    pub piecewise: bool,
+    /// Iteration cap of the intermediate (`eps > 0`) stages when [`Self::piecewise`] is on:
+    /// they only have to identify a branch. Default 30.
+    pub identify_max_iter: usize,
+    /// Most piece NLPs solved after one stage (each after a round of flips). Default 6.
+    pub piece_rounds: usize,
+    /// Strong-stationarity residual ([`crate::stationarity::certify`]) below which a solved
+    /// piece needs no flips. Default `1e-5`.
+    pub strong_tol: f64,
     /// Settings of each SQP solve (the final one uses `sqp.tol`).
     pub sqp: SqpSettings,
 }
@@ -69,6 +83,10 @@ impl Default for MpccSettings {
             branch_polish: true,
             fix_branches: true,
             tightened_polish: true,
+            piecewise: true,
+            identify_max_iter: 10,
+            piece_rounds: 6,
+            strong_tol: 1e-5,
             sqp: SqpSettings::default(),
         }
     }
@@ -89,6 +107,10 @@ pub struct StageSummary {
     pub complementarity: f64,
     /// Seconds.
     pub time: f64,
+    /// Seconds inside the QP solver.
+    pub qp_time: f64,
+    /// Seconds in function and derivative evaluation.
+    pub eval_time: f64,
 }
 
 /// Result of [`solve_mpcc`].
@@ -114,6 +136,14 @@ impl MpccResult {
     /// Final status.
     pub fn status(&self) -> SqpStatus {
         self.sqp.status
+    }
+    /// Seconds inside the QP solver, over all stages.
+    pub fn qp_time(&self) -> f64 {
+        self.stages.iter().map(|s| s.qp_time).sum()
+    }
+    /// Seconds in function and derivative evaluation, over all stages.
+    pub fn eval_time(&self) -> f64 {
+        self.stages.iter().map(|s| s.eval_time).sum()
     }
 }
 
@@ -188,6 +218,7 @@ fn solve_schedule(
     let mut stages = Vec::new();
     let mut last: Option<SqpResult> = None;
     let mut total_iter = 0;
+    let piecewise = settings.piecewise && has_c && settings.reformulation != Reformulation::Penalty;
     for (k, &par) in params.iter().enumerate() {
         let final_stage = k + 1 == params.len();
         let mut st = settings.sqp.clone();
@@ -202,6 +233,9 @@ fn solve_schedule(
         if !final_stage {
             st.tol = settings.intermediate_tol.max(st.tol);
             st.acceptable_feas_tol = st.acceptable_feas_tol.max(st.tol);
+            if piecewise {
+                st.max_iter = st.max_iter.min(settings.identify_max_iter);
+            }
         }
         if final_stage
             && k > 0
@@ -230,6 +264,7 @@ fn solve_schedule(
             solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
         }
         let res = solver.solve_from(&prog, &x, lam.as_deref());
+        drop(solver);
         total_iter += res.iterations;
         let compl = prog.complementarity_residual(&res.x);
         stages.push(StageSummary {
@@ -239,6 +274,8 @@ fn solve_schedule(
             objective: original_objective(builder, &res.x),
             complementarity: compl,
             time: ts.elapsed().as_secs_f64(),
+            qp_time: res.qp_time,
+            eval_time: res.eval_time,
         });
         let usable = matches!(
             res.status,
@@ -247,6 +284,19 @@ fn solve_schedule(
         if usable {
             x.copy_from_slice(&res.x);
             lam = Some(res.lambda.clone());
+        }
+        if usable && piecewise {
+            let pr = solve_pieces(builder, settings, &x[..n0], observer.as_mut());
+            total_iter += pr.iterations;
+            stages.extend(pr.stages.iter().cloned());
+            if pr.status() == SqpStatus::Optimal {
+                return MpccResult {
+                    stages,
+                    iterations: total_iter,
+                    time: t0.elapsed().as_secs_f64(),
+                    ..pr
+                };
+            }
         }
         let done = settings.reformulation == Reformulation::Penalty
             && matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable)
@@ -322,6 +372,8 @@ fn solve_schedule(
                 objective: original_objective(builder, &res.x),
                 complementarity: compl,
                 time: ts.elapsed().as_secs_f64(),
+                qp_time: res.qp_time,
+                eval_time: res.eval_time,
             });
             let better = res.status == SqpStatus::Optimal
                 && (!optimal
@@ -349,6 +401,143 @@ fn solve_schedule(
         iterations: total_iter,
         time: t0.elapsed().as_secs_f64(),
     }
+}
+
+/// `max_i |min(G_i(x), H_i(x))|` over the pairs of `builder`.
+fn pair_residual(builder: &ProgramBuilder, x: &[f64]) -> f64 {
+    let mut r: f64 = 0.0;
+    for c in &builder.complementarities {
+        let (g, h) = (c.g.eval(x), c.h.eval(x));
+        for i in 0..g.len() {
+            r = r.max(g[i].min(h[i]).abs());
+        }
+    }
+    r
+}
+
+/// Piece NLPs from the branch at `x0` (original variables): solve, flip the biactive pairs
+/// whose fixed side's multiplier asks to leave zero (the objective decreases on the other
+/// branch), repeat. Each piece starts at the previous solution, which is feasible for the
+/// next piece too, so the objective never increases. Returns the last solved piece (its
+/// status `Optimal` only when no flip is left) or the failed solve.
+fn solve_pieces(
+    builder: &ProgramBuilder,
+    settings: &MpccSettings,
+    x0: &[f64],
+    mut observer: Option<&mut IterationObserverBox<'_>>,
+) -> MpccResult {
+    let t0 = Instant::now();
+    let nc = builder.constraints.len();
+    let mut branches = branches_at(builder, x0);
+    let mut x = x0.to_vec();
+    let mut lam: Option<Vec<f64>> = None;
+    let mut stages = Vec::new();
+    let mut total_iter = 0;
+    let mut out: Option<MpccResult> = None;
+    let mut prev_objective: Option<f64> = None;
+    for _round in 0..settings.piece_rounds.max(1) {
+        let pb = piece(builder, &x, &branches);
+        let prog = pb.build(Reformulation::Slack);
+        let ts = Instant::now();
+        let mut solver = SqpSolver::new(settings.sqp.clone());
+        solver.eps_label = 0.0;
+        if let Some(obs) = observer.as_mut() {
+            solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
+        }
+        let mut res = solver.solve_from(&prog, &x, lam.as_deref());
+        drop(solver);
+        total_iter += res.iterations;
+        let compl = pair_residual(builder, &res.x);
+        stages.push(StageSummary {
+            parameter: 0.0,
+            status: res.status,
+            iterations: res.iterations,
+            objective: original_objective(builder, &res.x),
+            complementarity: compl,
+            time: ts.elapsed().as_secs_f64(),
+            qp_time: res.qp_time,
+            eval_time: res.eval_time,
+        });
+        let optimal = res.status == SqpStatus::Optimal;
+        let mut flips = Vec::new();
+        let improved = prev_objective.is_none_or(|f0| res.objective < f0 - 1e-9 * (1.0 + f0.abs()));
+        let strong = optimal
+            && crate::stationarity::certify(builder, &res.x[..builder.num_vars()], 1e-6).strong
+                <= settings.strong_tol;
+        if optimal && improved && !strong {
+            let lmax = res.lambda.iter().fold(1.0f64, |a, l| a.max(l.abs()));
+            let flip_tol = settings.sqp.tol * lmax;
+            let zero = settings.sqp.tol;
+            for (k, p) in builder.complementarities.iter().enumerate() {
+                let (rg, rh) = (prog.row_offset(nc + 2 * k), prog.row_offset(nc + 2 * k + 1));
+                let (gv, hv) = (p.g.eval(&res.x), p.h.eval(&res.x));
+                for i in 0..gv.len() {
+                    let (row, other) = match branches[k][i] {
+                        Branch::G => (rg + i, hv[i]),
+                        Branch::H => (rh + i, gv[i]),
+                    };
+                    if other <= zero && res.lambda[row] > flip_tol {
+                        flips.push((k, i, row));
+                    }
+                }
+            }
+            if !flips.is_empty() {
+                res.status = SqpStatus::Acceptable;
+                res.message = format!(
+                    "piece optimal but {} biactive pairs ask to change branch",
+                    flips.len()
+                );
+            }
+        }
+        if !improved {
+            // The flips gained nothing (degenerate multipliers): keep the previous piece, an
+            // optimal point of its NLP that the certificate could not show strongly stationary.
+            if let Some(o) = out.as_mut() {
+                o.sqp.status = SqpStatus::Optimal;
+                o.sqp.message = "scaled KKT conditions satisfied; flipping the biactive pairs \
+                                 that asked for it did not lower the objective"
+                    .into();
+            }
+            break;
+        }
+        prev_objective = Some(res.objective);
+        let objective = original_objective(builder, &res.x);
+        let n0 = builder.num_vars();
+        out = Some(MpccResult {
+            x: res.x[..n0].to_vec(),
+            objective,
+            complementarity: compl,
+            stages: Vec::new(),
+            iterations: 0,
+            time: 0.0,
+            sqp: res,
+        });
+        if !optimal || flips.is_empty() {
+            break;
+        }
+        let r = &out.as_ref().unwrap().sqp;
+        x.copy_from_slice(&r.x[..n0]);
+        let mut l = r.lambda.clone();
+        for &(k, i, row) in &flips {
+            branches[k][i] = match branches[k][i] {
+                Branch::G => Branch::H,
+                Branch::H => Branch::G,
+            };
+            l[row] = 0.0;
+        }
+        lam = Some(l);
+    }
+    let mut r = out.expect("the first round always records its solve");
+    if r.sqp.status == SqpStatus::Optimal {
+        r.sqp.message = format!(
+            "optimal on a complementarity branch (piece NLP, strongly stationary): {}",
+            r.sqp.message
+        );
+    }
+    r.stages = stages;
+    r.iterations = total_iter;
+    r.time = t0.elapsed().as_secs_f64();
+    r
 }
 
 fn res_is_fatal(r: &SqpResult) -> bool {

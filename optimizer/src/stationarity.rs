@@ -204,30 +204,52 @@ fn residual(grad: &[f64], terms: &[(Vec<(usize, f64)>, Sign, bool)], strong: boo
     }
 }
 
-/// The tightened NLP at `x`: every complementarity pair replaced by its branch at `x`
-/// (`G_i = 0 <= H_i` where `G_i <= H_i`, else `H_i = 0 <= G_i`), a regular NLP whose
-/// solutions near `x` are MPCC solutions of that branch. Starts from `x`.
-pub fn tightened(builder: &ProgramBuilder, x: &[f64]) -> ProgramBuilder {
+/// Which side of a complementarity pair a piece NLP fixes to zero.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum Branch {
+    /// `G_i = 0 <= H_i`.
+    G,
+    /// `H_i = 0 <= G_i`.
+    H,
+}
+
+/// The branch of every pair at `x`: the smaller side is fixed (`G` on ties).
+pub fn branches_at(builder: &ProgramBuilder, x: &[f64]) -> Vec<Vec<Branch>> {
+    builder
+        .complementarities
+        .iter()
+        .map(|p| {
+            let (gv, hv) = (p.g.eval(x), p.h.eval(x));
+            (0..gv.len())
+                .map(|i| if gv[i] <= hv[i] { Branch::G } else { Branch::H })
+                .collect()
+        })
+        .collect()
+}
+
+/// The piece NLP of `branches`: every pair `0 <= G_i _|_ H_i >= 0` replaced by its branch
+/// (`G_i = 0 <= H_i` or `H_i = 0 <= G_i`), a regular NLP whose solutions are MPCC-feasible.
+/// The pair constraints follow the original ones, `G` then `H` for each pair, in order.
+/// Starts from `x`.
+pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> ProgramBuilder {
     let mut t = builder.clone();
     t.complementarities.clear();
-    for p in &builder.complementarities {
-        let (gv, hv) = (p.g.eval(x), p.h.eval(x));
-        let inf = f64::INFINITY;
-        let g_ub: Vec<f64> = (0..gv.len())
-            .map(|i| if gv[i] <= hv[i] { 0.0 } else { inf })
-            .collect();
-        let h_ub: Vec<f64> = (0..gv.len())
-            .map(|i| if gv[i] <= hv[i] { inf } else { 0.0 })
-            .collect();
+    let inf = f64::INFINITY;
+    for (p, br) in builder.complementarities.iter().zip(branches) {
+        let ub = |side: Branch| -> Vec<f64> {
+            br.iter()
+                .map(|&b| if b == side { 0.0 } else { inf })
+                .collect()
+        };
         t.constraints.push(crate::builder::Constraint {
             binding: p.g.clone(),
-            lb: vec![0.0; gv.len()],
-            ub: g_ub,
+            lb: vec![0.0; br.len()],
+            ub: ub(Branch::G),
         });
         t.constraints.push(crate::builder::Constraint {
             binding: p.h.clone(),
-            lb: vec![0.0; hv.len()],
-            ub: h_ub,
+            lb: vec![0.0; br.len()],
+            ub: ub(Branch::H),
         });
     }
     let all = crate::builder::VarBlock {
@@ -236,4 +258,10 @@ pub fn tightened(builder: &ProgramBuilder, x: &[f64]) -> ProgramBuilder {
     };
     t.set_initial(all, x);
     t
+}
+
+/// The tightened NLP at `x`: the [`piece`] of the branches at `x` ([`branches_at`]), a
+/// regular NLP whose solutions near `x` are MPCC solutions of that branch.
+pub fn tightened(builder: &ProgramBuilder, x: &[f64]) -> ProgramBuilder {
+    piece(builder, x, &branches_at(builder, x))
 }

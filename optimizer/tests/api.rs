@@ -48,17 +48,26 @@ fn complementarity_stages_and_bfgs_option() {
     b.add_cost(&[x], Obj);
     b.add_complementarity(&[x.at(0)], Id, &[x.at(1)], Id);
     for hess in [HessianMode::Exact, HessianMode::Bfgs] {
-        let mut st = MpccSettings::default();
-        st.sqp.hessian = hess;
-        let r = solve_mpcc(&b, &st);
-        assert_eq!(r.status(), SqpStatus::Optimal, "{hess:?}");
-        assert!(
-            (r.objective - 1.0).abs() < 1e-6,
-            "{hess:?}: {}",
-            r.objective
-        );
-        assert!(r.complementarity < 1e-6);
-        assert!(r.stages.len() >= st.eps_schedule.len());
-        assert_eq!(r.stages[0].parameter, st.eps_schedule[0]);
+        for piecewise in [true, false] {
+            let mut st = MpccSettings::default();
+            st.sqp.hessian = hess;
+            st.piecewise = piecewise;
+            let r = solve_mpcc(&b, &st);
+            assert_eq!(r.status(), SqpStatus::Optimal, "{hess:?} {piecewise}");
+            assert!(
+                (r.objective - 1.0).abs() < 1e-6,
+                "{hess:?} {piecewise}: {}",
+                r.objective
+            );
+            assert!(r.complementarity < 1e-6);
+            assert_eq!(r.stages[0].parameter, st.eps_schedule[0]);
+            if piecewise {
+                // The first stage identifies the branch x = 0; its piece NLP is the last solve.
+                assert_eq!(r.stages.last().unwrap().parameter, 0.0);
+                assert!(r.sqp.message.contains("piece NLP"), "{}", r.sqp.message);
+            } else {
+                assert!(r.stages.len() >= st.eps_schedule.len());
+            }
+        }
     }
 }

@@ -216,7 +216,7 @@ fn validate_bad_input_exits_2_naming_the_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A suite whose task gets 2 SQP iterations: planning is real but quick, ends in
+/// A suite whose task gets 1 SQP iteration per solve: planning is real but quick, ends in
 /// `iteration_limit`, and must be reported as a lost-feasibility regression (exit 1).
 #[test]
 fn regress_reports_infeasible_tasks_and_writes_baselines() {
@@ -225,7 +225,7 @@ fn regress_reports_infeasible_tasks_and_writes_baselines() {
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_pt.toml"),
     )
     .unwrap();
-    let task = task.replace("max_iterations = 100", "max_iterations = 2");
+    let task = task.replace("max_iterations = 100", "max_iterations = 1");
     std::fs::write(dir.join("pt.toml"), task).unwrap();
     std::fs::write(dir.join("suite.toml"), "baselines = \"baselines\"\n[defaults]\nengines = [\"lcp\"]\n[[task]]\nname = \"pt\"\nfile = \"pt.toml\"\n").unwrap();
     let o = run(&["regress", "suite.toml", "--out", "r"], &dir);

@@ -91,6 +91,9 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         eps_schedule: vec![1e-2, 1e-4, 1e-6, 0.0],
         ..Default::default()
     };
+    // Measured on brick_pt, brick_blk and hopper: a large initial elastic penalty keeps the
+    // first iterations from trading feasibility for objective (README, "Planning speed").
+    s.sqp.penalty_init = 1e4;
     if let Some(sp) = &lt.task.solver {
         if let Some(e) = &sp.eps_schedule {
             s.eps_schedule = e.clone();
@@ -114,6 +117,12 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         }
         if sp.convexify.as_deref() == Some("shift") {
             s.sqp.convexify_jtj = false;
+        }
+        if sp.strategy.as_deref() == Some("schedule") {
+            s.piecewise = false;
+        }
+        if let Some(k) = sp.identify_iterations {
+            s.identify_max_iter = k;
         }
         if sp.hessian.as_deref() == Some("bfgs") {
             s.sqp.hessian = HessianMode::Bfgs;
@@ -170,8 +179,8 @@ pub fn plan(
     p.objective = res.objective;
     p.iterations = res.iterations;
     p.solve_time_s = res.time;
-    p.qp_time_s = res.sqp.qp_time;
-    p.eval_time_s = res.sqp.eval_time;
+    p.qp_time_s = res.qp_time();
+    p.eval_time_s = res.eval_time();
     p.stages = res.stages.clone();
     p.log = res.sqp.log.clone();
     Ok(p)

@@ -256,8 +256,14 @@ pub struct SolverSpec {
     /// Convexification of the exact Hessian: "active" (default: `rho J_A'J_A` on the active
     /// set first) or "shift" (`delta I` only).
     pub convexify: Option<String>,
-    /// Initial exact-penalty weight of the elastic mode (scaled problem; default 10).
+    /// Initial exact-penalty weight of the elastic mode (scaled problem; default `1e4`).
     pub penalty: Option<f64>,
+    /// "piecewise" (default: each eps stage, capped at `identify_iterations`, only identifies
+    /// a branch, which is then solved as a regular piece NLP with branch flips) or
+    /// "schedule" (every stage solved in full).
+    pub strategy: Option<String>,
+    /// Iteration cap of the identifying eps stages of the piecewise strategy (default 10).
+    pub identify_iterations: Option<usize>,
 }
 
 /// The whole task file.
@@ -604,6 +610,17 @@ impl LoadedTask {
                         self.invalid("solver.penalty", format!("{p} is not a positive number"))
                     );
                 }
+            }
+            if let Some(g) = &s.strategy {
+                if !matches!(g.as_str(), "piecewise" | "schedule") {
+                    return Err(self.invalid(
+                        "solver.strategy",
+                        format!("'{g}' is neither 'piecewise' nor 'schedule'"),
+                    ));
+                }
+            }
+            if s.identify_iterations == Some(0) {
+                return Err(self.invalid("solver.identify_iterations", "must be at least 1"));
             }
             if let Some(c) = &s.convexify {
                 if !matches!(c.as_str(), "active" | "shift") {
