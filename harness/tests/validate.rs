@@ -494,10 +494,17 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     assert_eq!(names, ["brick_pt", "brick_blk", "hopper"]);
     for (name, file, lim) in &suite.tasks {
         assert!(file.exists(), "{}", file.display());
-        assert_eq!(lim.engines, ["lcp", "rapier"]);
-        // Baselines are committed once the quick-suite plans converge (robots/baselines);
-        // until then `ctopt regress` reports them as missing.
-        let _ = name;
+        // Per-task overrides: the hopper is checked in the LCP replay only (quick.toml says why).
+        let want: &[&str] = if name == "hopper" {
+            &["lcp"]
+        } else {
+            &["lcp", "rapier"]
+        };
+        assert_eq!(lim.engines, want, "{name}");
+        assert!(
+            suite.baselines.join(format!("{name}.json")).exists(),
+            "{name}: no committed baseline"
+        );
     }
     assert_eq!(
         normalize(std::path::Path::new("robots/suites/../hopper.toml")),

@@ -13,6 +13,13 @@
 //! `eps` from [`MpccSettings::eps_schedule`] (the last entry should be 0), each warm-started
 //! from the previous solution and multipliers. At `eps = 0` the problem has no constraint
 //! qualification; the elastic mode of the SQP keeps the QPs feasible (Anitescu 2005).
+//!
+//! By default ([`MpccSettings::piecewise`]) each eps stage only identifies a branch: it is
+//! capped at [`MpccSettings::identify_max_iter`] iterations, every pair is then fixed to its
+//! smaller side, and that piece NLP ([`crate::stationarity::piece`], regular, every point
+//! MPCC-feasible) is solved; biactive pairs whose multiplier asks to leave zero are flipped
+//! and the piece re-solved while the objective decreases. The first piece solved to optimal
+//! ends the solve; otherwise the schedule continues from the stage's point.
 
 use std::time::Instant;
 

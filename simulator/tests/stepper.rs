@@ -451,3 +451,71 @@ fn a_bilateral_constraint_turns_a_free_point_mass_into_a_pendulum() {
         "period {period} vs {expect}"
     );
 }
+
+/// `Evaluation::End` is backward Euler with every term at k+1 (the paper's eq. 7): each step
+/// must satisfy `H(q1)(v1 - v0) + h bias(q1, v1) = 0` with `q1 = q0 + h v1`, recomputed here
+/// from `robots::dynamics`; the semi-implicit `Start` step does not, and backward Euler
+/// dissipates the pendulum's energy step by step.
+#[test]
+fn end_of_step_evaluation_is_backward_euler() {
+    let urdf = r#"<robot name="pendulum"><link name="world"/>
+      <joint name="swing" type="continuous"><parent link="world"/><child link="bob"/><origin xyz="0 0 1"/><axis xyz="0 -1 0"/></joint>
+      <link name="bob"><inertial><origin xyz="0 0 -0.5"/><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0"/></inertial></link></robot>"#;
+    let model =
+        robots::load_model_from_strings("urdf = \"p.urdf\"\n", "p.toml", urdf, "p.urdf").unwrap();
+    let h = 0.02;
+    let residual = |q1: f64, v0: f64, v1: f64| {
+        let mut ws = robots::Workspace::new(&model);
+        ws.update(&model, &[q1]);
+        let mut hm = nalgebra::DMatrix::zeros(1, 1);
+        robots::dynamics::mass_matrix(&model, &mut ws, &mut hm);
+        let mut b = [0.0];
+        robots::dynamics::bias(&model, &mut ws, &[v1], &mut b);
+        hm[(0, 0)] * (v1 - v0) + h * b[0]
+    };
+    let energy = |q: f64, v: f64| {
+        let mut ws = robots::Workspace::new(&model);
+        ws.update(&model, &[q]);
+        robots::dynamics::kinetic_energy(&model, &mut ws, &[v])
+            + robots::dynamics::potential_energy(&model, &ws)
+    };
+    for (evaluation, backward) in [
+        (simulator::stepper::Evaluation::End, true),
+        (simulator::stepper::Evaluation::Start, false),
+    ] {
+        let settings = StepperSettings {
+            evaluation,
+            ..Default::default()
+        };
+        let mut st = Stepper::new(model.clone(), settings);
+        let (mut q, mut v) = (vec![1.2], vec![0.0]);
+        let mut worst: f64 = 0.0;
+        let mut e_prev = energy(q[0], v[0]);
+        for k in 0..60 {
+            let (q0, v0) = (q[0], v[0]);
+            let rec = st
+                .step(&mut q, &mut v, &[], &[], h, k, k as f64 * h)
+                .unwrap();
+            assert!((q[0] - (q0 + h * v[0])).abs() < 1e-14);
+            worst = worst.max(residual(q[0], v0, v[0]).abs());
+            if backward {
+                assert!(
+                    rec.end_change <= 1e-11,
+                    "step {k}: fixed point {}",
+                    rec.end_change
+                );
+                let e = energy(q[0], v[0]);
+                assert!(e <= e_prev + 1e-12, "step {k}: energy {e} > {e_prev}");
+                e_prev = e;
+            }
+        }
+        if backward {
+            assert!(worst < 1e-9, "backward Euler residual {worst:e}");
+        } else {
+            assert!(
+                worst > 1e-4,
+                "the semi-implicit step is not backward Euler: {worst:e}"
+            );
+        }
+    }
+}

@@ -17,6 +17,11 @@ pub struct ValidateFlags {
     /// 4 for rapier].
     #[arg(long)]
     pub substeps: Option<usize>,
+    /// Where the LCP stepper evaluates the model in each step: `end` (backward Euler at
+    /// q_k+1 by fixed-point iteration, the plan's own discretisation, eq. 7) or `start`
+    /// (semi-implicit at q_k, one LCP per step).
+    #[arg(long, default_value = "end")]
+    pub lcp_evaluation: String,
     /// Largest allowed drift: position-error norm (over coordinates, max over knots); also the
     /// threshold of the reported time of first exceedance.
     #[arg(long, default_value_t = 0.05)]
@@ -97,6 +102,15 @@ impl ValidateFlags {
             o.lcp_substeps = k;
             o.rapier.substeps = k;
         }
+        o.stepper.evaluation = match self.lcp_evaluation.as_str() {
+            "end" => simulator::stepper::Evaluation::End,
+            "start" => simulator::stepper::Evaluation::Start,
+            other => {
+                return Err(format!(
+                    "--lcp-evaluation: '{other}' is neither 'end' nor 'start'"
+                ))
+            }
+        };
         let pos = |name: &str, x: f64| {
             if x.is_finite() && x >= 0.0 {
                 Ok(x)

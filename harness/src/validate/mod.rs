@@ -101,7 +101,12 @@ impl Default for Options {
             engines: Engine::ALL.to_vec(),
             explicit: false,
             lcp_substeps: 1,
-            stepper: StepperSettings::default(),
+            // The plan's own discretisation (backward Euler, eq. 7): a plan replays without
+            // discretisation drift; `--lcp-evaluation start` gives the semi-implicit stepper.
+            stepper: StepperSettings {
+                evaluation: simulator::stepper::Evaluation::End,
+                ..StepperSettings::default()
+            },
             rapier: RapierSettings::default(),
             thresholds: Thresholds::default(),
             tolerances: ModeTolerances::default(),

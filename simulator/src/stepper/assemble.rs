@@ -140,6 +140,26 @@ impl Assembly {
         h: f64,
         _s: &StepperSettings,
     ) -> Result<(), String> {
+        self.free_step_at(model, bil, q, v, v, u, clutch, h, None)
+    }
+
+    /// [`Self::free_step`] with the dynamics, Jacobians and gaps evaluated at `(q_e, v_e)`
+    /// while the step starts from velocity `v0`. With `end = Some(v_e)`, `q_e` is the
+    /// predicted end of the step `q_k + h v_e`, and the gaps are shifted so that the LCP
+    /// keeps `phi(q_e) + h J (v+ - v_e) >= 0`, the linearisation of `phi(q_k + h v+)` there.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn free_step_at(
+        &mut self,
+        model: &Model,
+        bil: &[super::Bilateral],
+        q: &[f64],
+        v: &[f64],
+        v0: &[f64],
+        u: &[f64],
+        clutch: &[f64],
+        h: f64,
+        end: Option<&[f64]>,
+    ) -> Result<(), String> {
         let n = self.n;
         self.ws.update(model, q);
         mass_matrix(model, &mut self.ws, &mut self.h);
@@ -164,12 +184,31 @@ impl Assembly {
             self.phi[c] = fr.phi;
         }
         model.limit_distances(q, &mut self.phi_l);
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        if let Some(ve) = end {
+            for c in 0..model.n_contacts() {
+                self.phi[c] -= h * dot(&self.jn[c], ve);
+            }
+            for (k, l) in model.limits.iter().enumerate() {
+                let sg = if l.side == LimitSide::Lower {
+                    1.0
+                } else {
+                    -1.0
+                };
+                self.phi_l[k] -= h * sg * ve[l.joint];
+            }
+        }
         // Bilateral constraints: Y = H^-1 G', S = G Y.
         self.g_rows.clear();
         self.y.clear();
         let mut g_err = Vec::new();
         for b in bil {
-            let (rows, errs) = (b.eval)(model, &self.ws, q);
+            let (rows, mut errs) = (b.eval)(model, &self.ws, q);
+            if let Some(ve) = end {
+                for (e, r) in errs.iter_mut().zip(&rows) {
+                    *e -= h * dot(r, ve);
+                }
+            }
             self.g_rows.extend(rows);
             g_err.extend(errs);
         }
@@ -197,7 +236,7 @@ impl Assembly {
         let mut dv: Vec<f64> = self.f.iter().map(|x| h * x).collect();
         chol_solve(&self.l, n, &mut dv);
         for i in 0..n {
-            self.v_free[i] = v[i] + dv[i];
+            self.v_free[i] = v0[i] + dv[i];
         }
         if nb > 0 {
             let mut viol: Vec<f64> = (0..nb)

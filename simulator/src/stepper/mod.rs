@@ -52,6 +52,27 @@ pub struct StepperSettings {
     /// below this times `max(1, max |q|)`. Rank-deficient contact LCPs (two feet, four
     /// points, friction rows `+-Jt`) end there with errors of ~1e-8. Default 1e-6.
     pub accept_tolerance: f64,
+    /// Where mass matrix, forces, Jacobians and gaps are evaluated. Default
+    /// [`Evaluation::Start`].
+    pub evaluation: Evaluation,
+    /// Fixed-point iterations of [`Evaluation::End`] per step. Default 30.
+    pub end_iterations: usize,
+    /// [`Evaluation::End`] stops when `max |v+ - v_e|` is below this (m/s, rad/s). Default
+    /// `1e-11`.
+    pub end_tolerance: f64,
+}
+
+/// Where one step evaluates the model.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Evaluation {
+    /// At the start `q_k` (semi-implicit; one LCP per step).
+    #[default]
+    Start,
+    /// At the end `q_k+1 = q_k + h v+` (backward Euler, the paper's eq. 7 with every term at
+    /// k+1), by fixed-point iteration on `v+`, one LCP each: the discretisation of the
+    /// trajectory optimiser, so its plans replay without discretisation drift.
+    End,
 }
 
 impl Default for StepperSettings {
@@ -66,6 +87,9 @@ impl Default for StepperSettings {
             dump_steps: vec![],
             max_speed: 1e4,
             accept_tolerance: 1e-6,
+            evaluation: Evaluation::Start,
+            end_iterations: 30,
+            end_tolerance: 1e-11,
         }
     }
 }
@@ -90,6 +114,9 @@ pub struct StepRecord {
     pub loose: bool,
     /// Where this step's LCP was written, if it was asked for (`dump_steps`).
     pub dump: Option<String>,
+    /// [`Evaluation::End`]: fixed-point iterations used, and the last `max |v+ - v_e|`.
+    pub end_iterations: usize,
+    pub end_change: f64,
 }
 
 /// Why a step failed.
@@ -200,18 +227,71 @@ impl Stepper {
                 "non-finite state or input (entry {i} of q, v, u)"
             )));
         }
-        self.asm
-            .free_step(
-                &self.model,
-                &self.bilateral,
-                q,
-                v,
-                u,
-                clutch,
-                h,
-                &self.settings,
-            )
-            .map_err(num)?;
+        if self.settings.evaluation == Evaluation::Start {
+            self.asm
+                .free_step(
+                    &self.model,
+                    &self.bilateral,
+                    q,
+                    v,
+                    u,
+                    clutch,
+                    h,
+                    &self.settings,
+                )
+                .map_err(num)?;
+            return self.solve_step(q, v, h, step, time);
+        }
+        // Backward Euler by fixed-point iteration: v_e <- v+(q_k + h v_e, v_e).
+        let (q0, v0) = (q.to_vec(), v.to_vec());
+        let mut ve = v0.clone();
+        let mut qe = vec![0.0; n];
+        let mut last: Option<StepRecord> = None;
+        for it in 0..self.settings.end_iterations.max(1) {
+            for i in 0..n {
+                qe[i] = q0[i] + h * ve[i];
+            }
+            self.asm
+                .free_step_at(
+                    &self.model,
+                    &self.bilateral,
+                    &qe,
+                    &ve,
+                    &v0,
+                    u,
+                    clutch,
+                    h,
+                    Some(&ve),
+                )
+                .map_err(num)?;
+            q.copy_from_slice(&q0);
+            v.copy_from_slice(&v0);
+            let mut rec = self.solve_step(q, v, h, step, time)?;
+            let change = v
+                .iter()
+                .zip(&ve)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            ve.copy_from_slice(v);
+            rec.end_iterations = it + 1;
+            rec.end_change = change;
+            last = Some(rec);
+            if change <= self.settings.end_tolerance {
+                break;
+            }
+        }
+        Ok(last.expect("at least one iteration"))
+    }
+
+    /// The LCP of the assembled step, and the state update.
+    fn solve_step(
+        &mut self,
+        q: &mut [f64],
+        v: &mut [f64],
+        h: f64,
+        step: usize,
+        time: f64,
+    ) -> Result<StepRecord, StepError> {
+        let num = |what: String| StepError::Numerical { step, time, what };
         let active = self.asm.select_active(&self.model, h, &self.settings);
         let size = self.asm.lcp_size();
         let mut rec = StepRecord {

@@ -1,0 +1,57 @@
+//! Planning speed per task: `cargo run --release -p optimizer --bin task_bench -- [TASK.toml ...]`
+//! (default: the six shipped tasks). Prints, per task, the status, objective, SQP iterations
+//! over all stages, wall time, the shares of time in the QP solver and in function and
+//! derivative evaluation, and the strong-stationarity residual of the MPCC.
+
+use optimizer::transcription::{plan, settings_for, Task};
+use std::path::PathBuf;
+
+fn main() {
+    let mut tasks: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
+    if tasks.is_empty() {
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots");
+        for t in [
+            "brick_pt",
+            "brick_blk",
+            "hopper",
+            "finger_spin",
+            "finger_nogravity",
+            "gripper_lift",
+        ] {
+            tasks.push(root.join(format!("{t}.toml")));
+        }
+    }
+    println!(
+        "| task | status | objective | SQP iterations | time (s) | QP share | eval share | strong stationarity |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for path in &tasks {
+        let name = path.file_stem().unwrap_or_default().to_string_lossy();
+        let lt = match Task::load(path) {
+            Ok(lt) => lt,
+            Err(e) => {
+                eprintln!("{e}");
+                std::process::exit(2);
+            }
+        };
+        let settings = settings_for(&lt);
+        match plan(&lt, &settings, None) {
+            Ok(p) => {
+                let t = p.solve_time_s.max(1e-12);
+                println!(
+                    "| {name} | {} | {:.4} | {} | {:.2} | {:.0}% | {:.0}% | {} |",
+                    p.status,
+                    p.objective,
+                    p.iterations,
+                    p.solve_time_s,
+                    100.0 * p.qp_time_s / t,
+                    100.0 * p.eval_time_s / t,
+                    p.stationarity
+                        .as_ref()
+                        .map_or("-".into(), |s| format!("{:.1e}", s.strong)),
+                );
+            }
+            Err(e) => println!("| {name} | error: {e} | | | | | | |"),
+        }
+    }
+}

@@ -1,0 +1,98 @@
+//! The CI feasibility check: `ctopt regress` on the quick suite (robots/suites/quick.toml)
+//! plans brick_pt, brick_blk and hopper, replays them, and compares with the committed
+//! baselines (robots/baselines). Then the physical outcome of each plan, read from its
+//! plan.json: the bricks end at the goal at rest with the friction a sliding brick needs,
+//! and the hopper leaves the ground where the task asks for flight.
+
+use serde_json::Value;
+use std::path::Path;
+
+fn plan(dir: &Path, task: &str) -> Value {
+    let p = dir.join(task).join("plan.json");
+    serde_json::from_str(&std::fs::read_to_string(&p).expect("plan.json")).expect("JSON")
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().expect("number")
+}
+
+fn row(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(f).collect()
+}
+
+#[test]
+fn quick_suite_matches_baselines_and_physics() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let dir = e2e::temp_dir("quick-suite");
+    let o = e2e::ctopt()
+        .args(["regress", "robots/suites/quick.toml", "--out"])
+        .arg(&dir)
+        .current_dir(&root)
+        .output()
+        .expect("run ctopt");
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap_or_default();
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "stderr:\n{}\nreport:\n{md}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(md.contains("3 of 3 tasks passed"), "{md}");
+    // Every task was compared with a committed baseline (none missing).
+    assert!(!md.contains("| baseline | **FAIL** |"), "{md}");
+
+    for (task, goal) in [
+        ("brick_pt", vec![1.0, 0.0]),
+        ("brick_blk", vec![1.0, 0.1, 0.0]),
+    ] {
+        let p = plan(&dir, task);
+        assert_eq!(p["status"], "optimal", "{task}");
+        let q = p["q"].as_array().unwrap();
+        let v = p["v"].as_array().unwrap();
+        for (a, b) in row(q.last().unwrap()).iter().zip(&goal) {
+            assert!((a - b).abs() < 1e-6, "{task}: final q {a} vs goal {b}");
+        }
+        assert!(
+            row(v.last().unwrap()).iter().all(|x| x.abs() < 1e-6),
+            "{task}: at rest"
+        );
+        // Friction work: moving 1 m against mu m g needs at least mu m g * 1 m of push work,
+        // sum_k u_k h v_k (the input is a horizontal force on x).
+        let h = f(&p["h"]);
+        let u = p["u"].as_array().unwrap();
+        let work: f64 = (0..u.len())
+            .map(|k| row(&u[k])[0] * h * row(&v[k + 1])[0])
+            .sum();
+        assert!(work >= 0.5 * 9.81 - 1e-6, "{task}: push work {work}");
+        for r in p["residuals"].as_object().unwrap().values() {
+            assert!(f(r) < 1e-6, "{task}: residuals {}", p["residuals"]);
+        }
+    }
+
+    // hopper: q = (x, z, beta, theta, r), foot height z - r cos(theta).
+    let p = plan(&dir, "hopper");
+    assert_eq!(p["status"], "optimal");
+    let q: Vec<Vec<f64>> = p["q"].as_array().unwrap().iter().map(row).collect();
+    let goal = [0.5, 0.5, 0.0, 0.0, 0.5];
+    for (a, b) in q.last().unwrap().iter().zip(goal) {
+        assert!((a - b).abs() < 1e-6, "hopper: final q {a} vs goal {b}");
+    }
+    for (k, qk) in q.iter().enumerate().take(23).skip(18) {
+        let foot = qk[1] - qk[4] * qk[3].cos();
+        assert!(
+            foot >= 0.05 - 1e-6,
+            "hopper: foot height {foot} at knot {k}"
+        );
+        // Interval k-1 ends at knot k: no normal force in flight, mode separated.
+        let lam = &p["lambda"][k - 1][0];
+        assert!(
+            f(&lam[0]).abs() < 1e-6,
+            "hopper: normal force {lam} in flight"
+        );
+        assert_eq!(p["modes"][k - 1]["contacts"][0], "separated");
+    }
+    // And it pushes off and lands: the foot carries weight somewhere before and after.
+    let lam_n: Vec<f64> = (0..q.len() - 1).map(|i| f(&p["lambda"][i][0][0])).collect();
+    assert!(lam_n[..17].iter().any(|&l| l > 1.0) && lam_n[22..].iter().any(|&l| l > 1.0));
+    let _ = std::fs::remove_dir_all(&dir);
+}
