@@ -3,11 +3,10 @@
 mod io;
 mod lcp_cmd;
 mod model_cmd;
-mod plan_cmd;
-mod plots;
 mod simulate_cmd;
 
 use clap::{Parser, Subcommand};
+use harness::plan_cmd;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -78,7 +77,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate_cmd::run(&args),
         Command::Plan(args) => plan_cmd::run(&args),
         Command::Validate(args) => harness::validate::cli::run_validate(&args),
-        Command::Run(args) => harness::validate::cli::run_task(&args, plan_cmd::solve_task),
+        Command::Run(args) => harness::validate::cli::run_task(&args),
         Command::Regress(args) => {
             harness::regress::run(&args, &|task: &std::path::Path, out: &std::path::Path| {
                 plan_cmd::solve_task(task, out, false, true)

@@ -12,7 +12,8 @@ use std::process::ExitCode;
 pub struct PlanArgs {
     /// The task file (TOML; see robots/TASKS.md).
     pub task: PathBuf,
-    /// Output folder for plan.json and the SVG plots.
+    /// Output folder for plan.json and the SVG plots (and, for `ctopt run`, validation.json
+    /// and validation.mcap).
     #[arg(long, default_value = "out")]
     pub out: PathBuf,
     /// Print the full SQP iteration log (fixed columns) to stderr.

@@ -60,17 +60,9 @@ pub struct ValidateArgs {
 /// Arguments of `ctopt run`.
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
-    /// The task file (TOML).
-    pub task: PathBuf,
-    /// Output folder for plan.json, the plots, validation.json and validation.mcap.
-    #[arg(long, default_value = "out")]
-    pub out: PathBuf,
-    /// Print the full SQP iteration log to stderr.
-    #[arg(long)]
-    pub verbose: bool,
-    /// Do not draw the SVG plots.
-    #[arg(long)]
-    pub no_plots: bool,
+    /// What `ctopt plan` takes (validation.json and validation.mcap go to the same folder).
+    #[command(flatten)]
+    pub plan: crate::plan_cmd::PlanArgs,
     #[command(flatten)]
     pub flags: ValidateFlags,
 }
@@ -201,17 +193,15 @@ pub fn run_validate(a: &ValidateArgs) -> ExitCode {
     validate_and_report(&plan, &raw, &file, &out, &a.flags)
 }
 
-/// `ctopt run`: plan with `planner` (writes OUT/plan.json), then validate into OUT. Exit code
+/// `ctopt run`: plan (writes OUT/plan.json and the plots), then validate into OUT. Exit code
 /// 2 when planning could not run, 1 when the solver did not reach "optimal" or a check failed.
-pub fn run_task(
-    a: &RunArgs,
-    planner: impl Fn(&Path, &Path, bool, bool) -> Result<Plan, String>,
-) -> ExitCode {
-    if let Err(e) = a.flags.options() {
+pub fn run_task(args: &RunArgs) -> ExitCode {
+    let a = &args.plan;
+    if let Err(e) = args.flags.options() {
         eprintln!("ctopt run: {e}");
         return ExitCode::from(2);
     }
-    let plan = match planner(&a.task, &a.out, a.verbose, !a.no_plots) {
+    let plan = match crate::plan_cmd::solve_task(&a.task, &a.out, a.verbose, !a.no_plots) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("ctopt run: {e}");
@@ -229,7 +219,7 @@ pub fn run_task(
     );
     let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
     let file = a.out.join("plan.json").display().to_string();
-    let code = validate_and_report(&plan, &raw, &file, &a.out, &a.flags);
+    let code = validate_and_report(&plan, &raw, &file, &a.out, &args.flags);
     if plan.status != "optimal" && code == ExitCode::SUCCESS {
         eprintln!(
             "ctopt run: the solver stopped with status {} ({})",

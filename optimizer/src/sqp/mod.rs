@@ -433,6 +433,26 @@ impl<'a> SqpSolver<'a> {
         let mut feas_hist: Vec<f64> = Vec::new();
         let mut act_row: Vec<bool> = vec![false; m];
         let mut act_bnd: Vec<bool> = vec![false; n];
+        // Every exit: status, message, the point returned and its residuals.
+        macro_rules! exit {
+            ($status:expr, $message:expr, $point:expr, $residuals:expr) => {
+                return self.finish(
+                    $status,
+                    $message,
+                    $point,
+                    &lam,
+                    &mu,
+                    &sc,
+                    $residuals,
+                    iter,
+                    qp_iters_total,
+                    qp_solves,
+                    t0,
+                    &qp,
+                    log_records,
+                )
+            };
+        }
 
         loop {
             // ---- KKT test at the current point ----
@@ -484,21 +504,7 @@ impl<'a> SqpSolver<'a> {
             if stat <= st.tol && compl <= st.tol && feas <= st.tol {
                 status = SqpStatus::Optimal;
                 message = "scaled KKT conditions satisfied".into();
-                return self.finish(
-                    status,
-                    message,
-                    &p,
-                    &lam,
-                    &mu,
-                    &sc,
-                    residuals,
-                    iter,
-                    qp_iters_total,
-                    qp_solves,
-                    t0,
-                    &qp,
-                    log_records,
-                );
+                exit!(status, message, &p, residuals);
             }
             if stat <= st.acceptable_tol
                 && compl <= st.acceptable_tol
@@ -508,21 +514,7 @@ impl<'a> SqpSolver<'a> {
                 if acc_count >= st.acceptable_iter {
                     status = SqpStatus::Acceptable;
                     message = format!("acceptable level reached for {} iterations", acc_count);
-                    return self.finish(
-                        status,
-                        message,
-                        &p,
-                        &lam,
-                        &mu,
-                        &sc,
-                        residuals,
-                        iter,
-                        qp_iters_total,
-                        qp_solves,
-                        t0,
-                        &qp,
-                        log_records,
-                    );
+                    exit!(status, message, &p, residuals);
                 }
             } else {
                 acc_count = 0;
@@ -539,38 +531,15 @@ impl<'a> SqpSolver<'a> {
                 nu = (nu * 100.0).min(st.penalty_max);
             }
             if iter >= st.max_iter {
-                return self.finish(
+                exit!(
                     SqpStatus::IterationLimit,
                     "iteration limit".into(),
                     &p,
-                    &lam,
-                    &mu,
-                    &sc,
-                    residuals,
-                    iter,
-                    qp_iters_total,
-                    qp_solves,
-                    t0,
-                    &qp,
-                    log_records,
+                    residuals
                 );
             }
             if t0.elapsed().as_secs_f64() > st.time_limit {
-                return self.finish(
-                    SqpStatus::TimeLimit,
-                    "time limit".into(),
-                    &p,
-                    &lam,
-                    &mu,
-                    &sc,
-                    residuals,
-                    iter,
-                    qp_iters_total,
-                    qp_solves,
-                    t0,
-                    &qp,
-                    log_records,
-                );
+                exit!(SqpStatus::TimeLimit, "time limit".into(), &p, residuals);
             }
 
             // ---- Hessian ----
@@ -729,20 +698,11 @@ impl<'a> SqpSolver<'a> {
                         infeasibility: feas,
                         complementarity: compl,
                     };
-                    return self.finish(
+                    exit!(
                         SqpStatus::NumericalFailure,
                         "QP subproblem failed repeatedly".into(),
                         &p,
-                        &lam,
-                        &mu,
-                        &sc,
-                        r,
-                        iter,
-                        qp_iters_total,
-                        qp_solves,
-                        t0,
-                        &qp,
-                        log_records,
+                        r
                     );
                 }
             }
@@ -779,20 +739,11 @@ impl<'a> SqpSolver<'a> {
                             infeasibility: best_feas,
                             complementarity: compl,
                         };
-                        return self.finish(
+                        exit!(
                             SqpStatus::LocallyInfeasible,
                             "stationary point of the constraint violation".into(),
                             &pb,
-                            &lam,
-                            &mu,
-                            &sc,
-                            r,
-                            iter,
-                            qp_iters_total,
-                            qp_solves,
-                            t0,
-                            &qp,
-                            log_records,
+                            r
                         );
                     }
                     nu = (nu * 10.0).min(st.penalty_max);
@@ -923,29 +874,8 @@ impl<'a> SqpSolver<'a> {
                         infeasibility: feas,
                         complementarity: compl,
                     };
-                    let s = if stat <= st.acceptable_tol
-                        && compl <= st.acceptable_tol
-                        && feas <= st.acceptable_feas_tol
-                    {
-                        SqpStatus::Acceptable
-                    } else {
-                        SqpStatus::NumericalFailure
-                    };
-                    return self.finish(
-                        s,
-                        "line search failed repeatedly".into(),
-                        &p,
-                        &lam,
-                        &mu,
-                        &sc,
-                        r,
-                        iter,
-                        qp_iters_total,
-                        qp_solves,
-                        t0,
-                        &qp,
-                        log_records,
-                    );
+                    let s = stalled_status(&r, &st);
+                    exit!(s, "line search failed repeatedly".into(), &p, r);
                 }
                 rec_prev = (0.0, 0.0, Some(sol.status), qp_its, delta, false, clipped);
                 iter += 1;
@@ -1016,29 +946,8 @@ impl<'a> SqpSolver<'a> {
                     infeasibility: feas,
                     complementarity: compl,
                 };
-                let s = if stat <= st.acceptable_tol
-                    && compl <= st.acceptable_tol
-                    && feas <= st.acceptable_feas_tol
-                {
-                    SqpStatus::Acceptable
-                } else {
-                    SqpStatus::NumericalFailure
-                };
-                return self.finish(
-                    s,
-                    "step stalled".into(),
-                    &p,
-                    &lam,
-                    &mu,
-                    &sc,
-                    r,
-                    iter,
-                    qp_iters_total,
-                    qp_solves,
-                    t0,
-                    &qp,
-                    log_records,
-                );
+                let s = stalled_status(&r, &st);
+                exit!(s, "step stalled".into(), &p, r);
             }
         }
     }
@@ -1083,6 +992,19 @@ impl<'a> SqpSolver<'a> {
             eval_time: sc.eval_time,
             log,
         }
+    }
+}
+
+/// The status of a solve that cannot make progress: acceptable when its residuals reach the
+/// acceptable levels, numerical failure otherwise.
+fn stalled_status(r: &Residuals, st: &SqpSettings) -> SqpStatus {
+    if r.stationarity <= st.acceptable_tol
+        && r.complementarity <= st.acceptable_tol
+        && r.infeasibility <= st.acceptable_feas_tol
+    {
+        SqpStatus::Acceptable
+    } else {
+        SqpStatus::NumericalFailure
     }
 }
 
