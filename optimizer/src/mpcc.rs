@@ -71,7 +71,8 @@ pub struct MpccSettings {
     /// Iteration cap of the intermediate (`eps > 0`) stages when [`Self::piecewise`] is on:
     /// they only have to identify a branch. Default 30.
     pub identify_max_iter: usize,
-    /// Most piece NLPs solved after one stage (each after a round of flips). Default 6.
+    /// Most piece NLPs solved after one stage (each after a round of flips; every round
+    /// lowers the objective, so the rounds end). Default 40.
     pub piece_rounds: usize,
     /// Strong-stationarity residual ([`crate::stationarity::certify`]) below which a solved
     /// piece needs no flips. Default `1e-5`.
@@ -92,7 +93,7 @@ impl Default for MpccSettings {
             tightened_polish: true,
             piecewise: true,
             identify_max_iter: 10,
-            piece_rounds: 6,
+            piece_rounds: 40,
             strong_tol: 1e-5,
             sqp: SqpSettings::default(),
         }

@@ -739,6 +739,17 @@ impl<'a> SqpSolver<'a> {
                             infeasibility: best_feas,
                             complementarity: compl,
                         };
+                        if best_feas <= st.tol {
+                            // Not infeasible: a feasible point was seen, and is returned.
+                            exit!(
+                                SqpStatus::NumericalFailure,
+                                "the linearised constraints stopped reducing the violation; \
+                                 returning the feasible point seen earlier"
+                                    .into(),
+                                &pb,
+                                r
+                            );
+                        }
                         exit!(
                             SqpStatus::LocallyInfeasible,
                             "stationary point of the constraint violation".into(),
