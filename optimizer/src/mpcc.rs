@@ -551,3 +551,52 @@ fn solve_pieces(
 fn res_is_fatal(r: &SqpResult) -> bool {
     r.status == SqpStatus::TimeLimit
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::residual;
+
+    residual!(Obj, 1, |x, o| {
+        o[0] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] + 1.0) * (x[1] + 1.0);
+    });
+    residual!(linear Id, 1, |x, o| { o[0] = x[0]; });
+
+    /// min (x-1)^2 + (y+1)^2 s.t. 0 <= x _|_ y >= 0. From x = 0 < y the first piece fixes
+    /// x = 0 and ends at the biactive (0, 0), f = 2, where the multiplier of x = 0 asks x to
+    /// grow (df/dx = -2); the flip to y = 0 reaches the solution (1, 0), f = 1.
+    #[test]
+    fn a_biactive_pair_whose_multiplier_asks_for_it_is_flipped() {
+        let mut b = ProgramBuilder::new();
+        let x = b.add_variables("x", 2);
+        b.add_cost(&[x], Obj);
+        b.add_complementarity(&[x.at(0)], Id, &[x.at(1)], Id);
+        let st = MpccSettings::default();
+        let r = solve_pieces(&b, &st, &[0.0, 0.5], None);
+        assert_eq!(r.status(), SqpStatus::Optimal, "{}", r.sqp.message);
+        assert!(
+            (r.x[0] - 1.0).abs() < 1e-6 && r.x[1].abs() < 1e-6,
+            "{:?}",
+            r.x
+        );
+        assert!((r.objective - 1.0).abs() < 1e-8, "{}", r.objective);
+        assert_eq!(r.stages.len(), 2, "one piece, then the flipped one");
+        assert!(
+            (r.stages[0].objective - 2.0).abs() < 1e-6,
+            "{:?}",
+            r.stages[0]
+        );
+        // Without flips the first piece is all there is.
+        let one = MpccSettings {
+            piece_rounds: 1,
+            ..MpccSettings::default()
+        };
+        let r1 = solve_pieces(&b, &one, &[0.0, 0.5], None);
+        assert!((r1.objective - 2.0).abs() < 1e-6, "{}", r1.objective);
+        assert_ne!(
+            r1.status(),
+            SqpStatus::Optimal,
+            "a flip was still asked for"
+        );
+    }
+}
