@@ -65,11 +65,12 @@ pub struct MpccSettings {
     pub tightened_polish: bool,
     /// After each stage of the schedule, solve the piece NLP of the branch that stage
     /// identified ([`crate::stationarity::piece`]), flipping biactive pairs whose multiplier
-    /// asks for it, and stop at the first piece solved to `Optimal` with no flip left (a
-    /// strongly stationary point). Default true.
+    /// asks for it, and stop at the first piece solved to `Optimal` with no flip left
+    /// (strongly stationary when [`crate::stationarity::certify`] passes, which the result's
+    /// message says). Default true.
     pub piecewise: bool,
     /// Iteration cap of the intermediate (`eps > 0`) stages when [`Self::piecewise`] is on:
-    /// they only have to identify a branch. Default 30.
+    /// they only have to identify a branch. Default 10.
     pub identify_max_iter: usize,
     /// Most piece NLPs solved after one stage (each after a round of flips; every round
     /// lowers the objective, so the rounds end). Default 40.
@@ -443,6 +444,8 @@ fn solve_pieces(
     let mut total_iter = 0;
     let mut out: Option<MpccResult> = None;
     let mut prev_objective: Option<f64> = None;
+    // Strong-stationarity residual of the piece in `out` (certify).
+    let mut strong = f64::INFINITY;
     for _round in 0..settings.piece_rounds.max(1) {
         let pb = piece(builder, &x, &branches);
         let prog = pb.build(Reformulation::Slack);
@@ -467,12 +470,34 @@ fn solve_pieces(
             eval_time: res.eval_time,
         });
         let optimal = res.status == SqpStatus::Optimal;
-        let mut flips = Vec::new();
         let improved = prev_objective.is_none_or(|f0| res.objective < f0 - 1e-9 * (1.0 + f0.abs()));
-        let strong = optimal
-            && crate::stationarity::certify(builder, &res.x[..builder.num_vars()], 1e-6).strong
-                <= settings.strong_tol;
-        if optimal && improved && !strong {
+        if out.is_some() && !(optimal && improved) {
+            // Keep the previous piece. If the flipped piece solved without gain, the flip
+            // multipliers were degenerate and the previous piece stands as optimal (not
+            // certified); if its solve failed, the flips are undecided: the previous piece
+            // stays `Acceptable` and the caller goes on with the schedule.
+            if let Some(o) = out.as_mut() {
+                if optimal {
+                    o.sqp.status = SqpStatus::Optimal;
+                    o.sqp.message = "scaled KKT conditions satisfied; the piece with the \
+                                     biactive pairs that asked for it flipped is no better"
+                        .into();
+                } else {
+                    o.sqp.message = format!(
+                        "{}; the re-solve with them flipped ended {:?}",
+                        o.sqp.message, res.status
+                    );
+                }
+            }
+            break;
+        }
+        let mut flips = Vec::new();
+        strong = if optimal {
+            crate::stationarity::certify(builder, &res.x[..builder.num_vars()], 1e-6).strong
+        } else {
+            f64::INFINITY
+        };
+        if optimal && strong > settings.strong_tol {
             let lmax = res.lambda.iter().fold(1.0f64, |a, l| a.max(l.abs()));
             let flip_tol = settings.sqp.tol * lmax;
             let zero = settings.sqp.tol;
@@ -496,17 +521,6 @@ fn solve_pieces(
                     flips.len()
                 );
             }
-        }
-        if !improved {
-            // The flips gained nothing (degenerate multipliers): keep the previous piece, an
-            // optimal point of its NLP that the certificate could not show strongly stationary.
-            if let Some(o) = out.as_mut() {
-                o.sqp.status = SqpStatus::Optimal;
-                o.sqp.message = "scaled KKT conditions satisfied; flipping the biactive pairs \
-                                 that asked for it did not lower the objective"
-                    .into();
-            }
-            break;
         }
         prev_objective = Some(res.objective);
         let objective = original_objective(builder, &res.x);
@@ -537,10 +551,19 @@ fn solve_pieces(
     }
     let mut r = out.expect("the first round always records its solve");
     if r.sqp.status == SqpStatus::Optimal {
-        r.sqp.message = format!(
-            "optimal on a complementarity branch (piece NLP, strongly stationary): {}",
-            r.sqp.message
-        );
+        r.sqp.message = if strong <= settings.strong_tol {
+            format!(
+                "optimal on a complementarity branch (piece NLP, strongly stationary: residual \
+                 {strong:.1e}): {}",
+                r.sqp.message
+            )
+        } else {
+            format!(
+                "optimal on a complementarity branch (piece NLP; not certified strongly \
+                 stationary: residual {strong:.1e}): {}",
+                r.sqp.message
+            )
+        };
     }
     r.stages = stages;
     r.iterations = total_iter;

@@ -62,7 +62,7 @@ fn complementarity_stages_and_bfgs_option() {
             assert!(r.complementarity < 1e-6);
             assert_eq!(r.stages[0].parameter, st.eps_schedule[0]);
             if piecewise {
-                // The first stage identifies the branch x = 0; its piece NLP is the last solve.
+                // The first stage identifies a branch; a piece NLP (after any flips) is the last solve.
                 assert_eq!(r.stages.last().unwrap().parameter, 0.0);
                 assert!(r.sqp.message.contains("piece NLP"), "{}", r.sqp.message);
             } else {

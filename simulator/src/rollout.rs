@@ -52,6 +52,10 @@ pub struct Rollout {
     pub pivots: Vec<usize>,
     /// Total mechanical energy (kinetic + gravitational + elastic, J) at each knot.
     pub energy: Vec<f64>,
+    /// Steps whose [`crate::stepper::Evaluation::End`] fixed point did not converge within
+    /// `end_iterations` (their last iterate was kept).
+    #[serde(default)]
+    pub end_unconverged: usize,
 }
 
 /// The modes of one step.
@@ -129,6 +133,9 @@ pub fn simulate_with(
             contacts: rec.contact_modes,
             limits: rec.limit_modes,
         });
+        if rec.end_iterations > 0 && rec.end_change > stepper.settings.end_tolerance_for(&v) {
+            r.end_unconverged += 1;
+        }
         r.lcp_size.push(rec.lcp_size);
         r.pivots.push(rec.pivots);
     }

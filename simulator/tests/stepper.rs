@@ -499,8 +499,9 @@ fn end_of_step_evaluation_is_backward_euler() {
             assert!((q[0] - (q0 + h * v[0])).abs() < 1e-14);
             worst = worst.max(residual(q[0], v0, v[0]).abs());
             if backward {
+                let tol = st.settings.end_tolerance_for(&v);
                 assert!(
-                    rec.end_change <= 1e-11,
+                    rec.end_change <= tol,
                     "step {k}: fixed point {}",
                     rec.end_change
                 );

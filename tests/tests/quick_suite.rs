@@ -83,7 +83,7 @@ fn quick_suite_matches_baselines_and_physics() {
             foot >= 0.05 - 1e-6,
             "hopper: foot height {foot} at knot {k}"
         );
-        // Interval k-1 ends at knot k: no normal force in flight, mode separated.
+        // Interval k (index k-1) ends at knot k: no normal force in flight, mode separated.
         let lam = &p["lambda"][k - 1][0];
         assert!(
             f(&lam[0]).abs() < 1e-6,

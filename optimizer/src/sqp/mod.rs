@@ -744,7 +744,8 @@ impl<'a> SqpSolver<'a> {
                             exit!(
                                 SqpStatus::NumericalFailure,
                                 "the linearised constraints stopped reducing the violation; \
-                                 returning the feasible point seen earlier"
+                                 returning the feasible point seen earlier (multipliers and \
+                                 stationarity are the last iterate's)"
                                     .into(),
                                 &pb,
                                 r

@@ -57,9 +57,16 @@ pub struct StepperSettings {
     pub evaluation: Evaluation,
     /// Fixed-point iterations of [`Evaluation::End`] per step. Default 30.
     pub end_iterations: usize,
-    /// [`Evaluation::End`] stops when `max |v+ - v_e|` is below this (m/s, rad/s). Default
-    /// `1e-11`.
+    /// [`Evaluation::End`] stops when `max |v+ - v_e|` is below this times `max(1, max |v+|)`.
+    /// Default `1e-11`.
     pub end_tolerance: f64,
+}
+
+impl StepperSettings {
+    /// The absolute fixed-point tolerance of [`Evaluation::End`] at velocity `v`.
+    pub fn end_tolerance_for(&self, v: &[f64]) -> f64 {
+        self.end_tolerance * v.iter().fold(1.0f64, |a, x| a.max(x.abs()))
+    }
 }
 
 /// Where one step evaluates the model.
@@ -275,7 +282,7 @@ impl Stepper {
             rec.end_iterations = it + 1;
             rec.end_change = change;
             last = Some(rec);
-            if change <= self.settings.end_tolerance {
+            if change <= self.settings.end_tolerance_for(v) {
                 break;
             }
         }
