@@ -636,10 +636,12 @@ impl<'a> SqpSolver<'a> {
             // With the J'J convexification the QP gets rho/2 ||J_A d - r_A||^2 (r_A the
             // linearised target of each active row): zero on the linearised active set, so the
             // step is unchanged there, and it pulls towards feasibility instead of against it.
-            let mut r_row = vec![0.0; m];
-            let mut r_bnd = vec![0.0; n];
-            if rho_used > 0.0 {
+            // The QP gradient of the J'J term for constraint values `c`: g - rho (J_A' r_A +
+            // r_bounds), with r_A = target - c on the active rows (the side nearest at `p`).
+            let jtj_gradient = |c: &[f64]| -> (Vec<f64>, Vec<f64>, Vec<f64>) {
                 let mut gq = p.g.clone();
+                let mut r_row = vec![0.0; m];
+                let mut r_bnd = vec![0.0; n];
                 for i in 0..m {
                     if act_row[i] {
                         let target = if cls[i] == cus[i] {
@@ -649,7 +651,7 @@ impl<'a> SqpSolver<'a> {
                         } else {
                             cus[i]
                         };
-                        r_row[i] = target - p.c[i];
+                        r_row[i] = target - c[i];
                     }
                 }
                 for j in 0..n {
@@ -668,10 +670,16 @@ impl<'a> SqpSolver<'a> {
                 for j in 0..n {
                     gq[j] -= rho_used * jtr[j];
                 }
+                (gq, r_row, r_bnd)
+            };
+            let (mut r_row, r_bnd) = if rho_used > 0.0 {
+                let (gq, r_row, r_bnd) = jtj_gradient(&p.c);
                 qp.set_gradient(&gq, nu);
+                (r_row, r_bnd)
             } else {
                 qp.set_gradient(&p.g, nu);
-            }
+                (vec![0.0; m], vec![0.0; n])
+            };
             qp.set_rhs(&p.x, &xl, &xu, &p.c, &cls, &cus);
             let mut sol = qp.solve();
             qp_solves += 1;
@@ -841,6 +849,12 @@ impl<'a> SqpSolver<'a> {
                     crate::nlp::csc_matvec_add(&jpat, &jcsc, &sol.d, &mut jd);
                     let csoc: Vec<f64> = (0..m).map(|i| trial.c[i] - jd[i]).collect();
                     qp.set_rhs(&p.x, &xl, &xu, &csoc, &cls, &cus);
+                    // The J'J term must aim at the corrected targets too.
+                    let r_soc = (rho_used > 0.0).then(|| {
+                        let (gq, r, _) = jtj_gradient(&csoc);
+                        qp.set_gradient(&gq, nu);
+                        r
+                    });
                     let ssoc = qp.solve();
                     qp_solves += 1;
                     qp_iters_total += ssoc.iterations as u64;
@@ -866,6 +880,9 @@ impl<'a> SqpSolver<'a> {
                                 };
                                 accepted = true;
                                 used_soc = true;
+                                if let Some(r) = r_soc {
+                                    r_row = r;
+                                }
                                 break;
                             }
                         }
