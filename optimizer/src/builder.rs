@@ -613,18 +613,6 @@ impl Program {
     pub fn variable_bounds_vec(&self) -> (&[f64], &[f64]) {
         (&self.xl, &self.xu)
     }
-    /// `max_i |min(G_i(x), H_i(x))|` over all complementarity pairs (original functions).
-    pub fn complementarity_residual(&self, x: &[f64]) -> f64 {
-        let mut r: f64 = 0.0;
-        for c in &self.complementarities {
-            let g = c.g.eval(x);
-            let h = c.h.eval(x);
-            for i in 0..g.len() {
-                r = r.max(g[i].min(h[i]).abs());
-            }
-        }
-        r
-    }
     /// First row of constraint block `k`.
     pub fn row_offset(&self, k: usize) -> usize {
         self.row0[k]

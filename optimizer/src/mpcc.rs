@@ -59,8 +59,8 @@ pub struct MpccSettings {
     /// branches are flipped by the polish step using the bound multipliers.
     pub fix_branches: bool,
     /// When the schedule ends feasible (complementarity <= 1e-6) but not `Optimal` (the NLP
-    /// test stalls near biactive pairs), solve the tightened NLP of the identified branch
-    /// ([`crate::stationarity::tightened`]) from that point, and keep it when it is optimal
+    /// test stalls near biactive pairs), solve the piece NLP of the branch it ended on (with
+    /// flips, as [`Self::piecewise`] does after each stage), and keep it when it is optimal
     /// and not worse. Default true.
     pub tightened_polish: bool,
     /// After each stage of the schedule, solve the piece NLP of the branch that stage
@@ -174,15 +174,12 @@ pub fn solve_mpcc_observed(
     settings: &MpccSettings,
     observer: Option<IterationObserverBox<'_>>,
 ) -> MpccResult {
-    let mut res = solve_schedule(builder, settings, observer);
+    let mut observer = observer;
+    let mut res = solve_schedule(builder, settings, observer.as_mut());
     let feasible_not_optimal = res.status() != SqpStatus::Optimal && res.complementarity <= 1e-6;
     if settings.tightened_polish && !builder.complementarities.is_empty() && feasible_not_optimal {
-        let tn = crate::stationarity::tightened(builder, &res.x);
-        let plain = MpccSettings {
-            tightened_polish: false,
-            ..settings.clone()
-        };
-        let polished = solve_schedule(&tn, &plain, None);
+        // The piece NLP of the branch the schedule ended on (with flips), as after each stage.
+        let polished = solve_pieces(builder, settings, &res.x, observer.as_mut());
         let not_worse = polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0);
         if polished.status() == SqpStatus::Optimal && not_worse {
             let (iters, time) = (
@@ -195,20 +192,49 @@ pub fn solve_mpcc_observed(
             res.iterations = iters;
             res.time = time;
             res.stages = stages;
-            res.sqp.message = format!(
-                "optimal on the branch the eps schedule identified (tightened NLP): {}",
-                res.sqp.message
-            );
         }
     }
     res
 }
 
-/// The eps (or penalty) schedule with branch fixing, without the tightened-NLP polish.
+/// One SQP solve of `nlp` from `x` (multipliers `lam`), recorded as a stage with the
+/// objective and complementarity of `builder`'s original problem.
+#[allow(clippy::too_many_arguments)]
+fn run_stage(
+    builder: &ProgramBuilder,
+    nlp: &dyn Nlp,
+    st: SqpSettings,
+    parameter: f64,
+    label: f64,
+    x: &[f64],
+    lam: Option<&[f64]>,
+    observer: Option<&mut IterationObserverBox<'_>>,
+) -> (SqpResult, StageSummary) {
+    let ts = Instant::now();
+    let mut solver = SqpSolver::new(st);
+    solver.eps_label = label;
+    if let Some(obs) = observer {
+        solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
+    }
+    let res = solver.solve_from(nlp, x, lam);
+    let summary = StageSummary {
+        parameter,
+        status: res.status,
+        iterations: res.iterations,
+        objective: original_objective(builder, &res.x),
+        complementarity: pair_residual(builder, &res.x),
+        time: ts.elapsed().as_secs_f64(),
+        qp_time: res.qp_time,
+        eval_time: res.eval_time,
+    };
+    (res, summary)
+}
+
+/// The eps (or penalty) schedule with branch fixing (and, when piecewise, the piece solves).
 fn solve_schedule(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
-    mut observer: Option<IterationObserverBox<'_>>,
+    mut observer: Option<&mut IterationObserverBox<'_>>,
 ) -> MpccResult {
     let t0 = Instant::now();
     let mut prog: Program = builder.build(settings.reformulation);
@@ -266,26 +292,19 @@ fn solve_schedule(
                 }
             }
         }
-        let ts = Instant::now();
-        let mut solver = SqpSolver::new(st);
-        solver.eps_label = label;
-        if let Some(obs) = observer.as_mut() {
-            solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
-        }
-        let res = solver.solve_from(&prog, &x, lam.as_deref());
-        drop(solver);
+        let (res, summary) = run_stage(
+            builder,
+            &prog,
+            st,
+            par,
+            label,
+            &x,
+            lam.as_deref(),
+            observer.as_deref_mut(),
+        );
         total_iter += res.iterations;
-        let compl = prog.complementarity_residual(&res.x);
-        stages.push(StageSummary {
-            parameter: par,
-            status: res.status,
-            iterations: res.iterations,
-            objective: original_objective(builder, &res.x),
-            complementarity: compl,
-            time: ts.elapsed().as_secs_f64(),
-            qp_time: res.qp_time,
-            eval_time: res.eval_time,
-        });
+        let compl = summary.complementarity;
+        stages.push(summary);
         let usable = matches!(
             res.status,
             SqpStatus::Optimal | SqpStatus::Acceptable | SqpStatus::IterationLimit
@@ -295,7 +314,7 @@ fn solve_schedule(
             lam = Some(res.lambda.clone());
         }
         if usable && piecewise {
-            let pr = solve_pieces(builder, settings, &x[..n0], observer.as_mut());
+            let pr = solve_pieces(builder, settings, &x[..n0], observer.as_deref_mut());
             total_iter += pr.iterations;
             stages.extend(pr.stages.iter().cloned());
             if pr.status() == SqpStatus::Optimal {
@@ -365,25 +384,18 @@ fn solve_schedule(
                 trial_prog_x[j] = 0.0;
             }
             prog.set_eps(0.0);
-            let ts = Instant::now();
-            let mut solver = SqpSolver::new(settings.sqp.clone());
-            solver.eps_label = 0.0;
-            if let Some(obs) = observer.as_mut() {
-                solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
-            }
-            let res = solver.solve_from(&prog, &trial_prog_x, Some(&sqp.lambda));
+            let (res, summary) = run_stage(
+                builder,
+                &prog,
+                settings.sqp.clone(),
+                0.0,
+                0.0,
+                &trial_prog_x,
+                Some(&sqp.lambda),
+                observer.as_deref_mut(),
+            );
             total_iter += res.iterations;
-            let compl = prog.complementarity_residual(&res.x);
-            stages.push(StageSummary {
-                parameter: 0.0,
-                status: res.status,
-                iterations: res.iterations,
-                objective: original_objective(builder, &res.x),
-                complementarity: compl,
-                time: ts.elapsed().as_secs_f64(),
-                qp_time: res.qp_time,
-                eval_time: res.eval_time,
-            });
+            stages.push(summary);
             let better = res.status == SqpStatus::Optimal
                 && (!optimal
                     || res.objective <= sqp.objective + 1e-8 * (1.0 + sqp.objective.abs()));
@@ -403,7 +415,7 @@ fn solve_schedule(
     let xo = sqp.x[..n0].to_vec();
     MpccResult {
         objective: original_objective(builder, &sqp.x),
-        complementarity: prog.complementarity_residual(&sqp.x),
+        complementarity: pair_residual(builder, &sqp.x),
         x: xo,
         sqp,
         stages,
@@ -412,7 +424,8 @@ fn solve_schedule(
     }
 }
 
-/// `max_i |min(G_i(x), H_i(x))|` over the pairs of `builder`.
+/// `max_i |min(G_i(x), H_i(x))|` over the pairs of `builder` (`x` may carry slacks after
+/// the original variables).
 fn pair_residual(builder: &ProgramBuilder, x: &[f64]) -> f64 {
     let mut r: f64 = 0.0;
     for c in &builder.complementarities {
@@ -449,26 +462,19 @@ fn solve_pieces(
     for _round in 0..settings.piece_rounds.max(1) {
         let pb = piece(builder, &x, &branches);
         let prog = pb.build(Reformulation::Slack);
-        let ts = Instant::now();
-        let mut solver = SqpSolver::new(settings.sqp.clone());
-        solver.eps_label = 0.0;
-        if let Some(obs) = observer.as_mut() {
-            solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
-        }
-        let mut res = solver.solve_from(&prog, &x, lam.as_deref());
-        drop(solver);
+        let (mut res, summary) = run_stage(
+            builder,
+            &prog,
+            settings.sqp.clone(),
+            0.0,
+            0.0,
+            &x,
+            lam.as_deref(),
+            observer.as_deref_mut(),
+        );
         total_iter += res.iterations;
-        let compl = pair_residual(builder, &res.x);
-        stages.push(StageSummary {
-            parameter: 0.0,
-            status: res.status,
-            iterations: res.iterations,
-            objective: original_objective(builder, &res.x),
-            complementarity: compl,
-            time: ts.elapsed().as_secs_f64(),
-            qp_time: res.qp_time,
-            eval_time: res.eval_time,
-        });
+        let compl = summary.complementarity;
+        stages.push(summary);
         let optimal = res.status == SqpStatus::Optimal;
         let improved = prev_objective.is_none_or(|f0| res.objective < f0 - 1e-9 * (1.0 + f0.abs()));
         if out.is_some() && !(optimal && improved) {

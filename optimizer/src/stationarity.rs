@@ -259,9 +259,3 @@ pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> P
     t.set_initial(all, x);
     t
 }
-
-/// The tightened NLP at `x`: the [`piece`] of the branches at `x` ([`branches_at`]), a
-/// regular NLP whose solutions near `x` are MPCC solutions of that branch.
-pub fn tightened(builder: &ProgramBuilder, x: &[f64]) -> ProgramBuilder {
-    piece(builder, x, &branches_at(builder, x))
-}
