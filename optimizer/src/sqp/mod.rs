@@ -30,7 +30,7 @@ use crate::nlp::{csc_tmatvec_add, CscPattern, Nlp};
 use hessian::{variable_blocks, BlockBfgs, Convexifier};
 use log::{format_record, header, IterationObserver, IterationRecord};
 use merit::{dist, l1_violation, max_violation, predicted_reduction};
-use qp::{ElasticQp, QpPair, QpSolution, QpStatus};
+use qp::{ElasticQp, QpSolution, QpStatus};
 
 /// How the QP Hessian is formed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -90,10 +90,6 @@ pub struct SqpSettings {
     pub verbose: bool,
     /// Rebuild the QP solver every iteration instead of in-place updates. Default false.
     pub qp_rebuild: bool,
-    /// Try the QP without elastic slacks first (half the size); the elastic QP only when it
-    /// is infeasible or fails. Default false: measured slower on the benchmark tasks (the
-    /// plain QP needs more interior-point iterations and sometimes fails first).
-    pub plain_qp_first: bool,
 }
 
 impl Default for SqpSettings {
@@ -120,7 +116,6 @@ impl Default for SqpSettings {
             convexify_rho_max: 1e6,
             verbose: false,
             qp_rebuild: false,
-            plain_qp_first: false,
         }
     }
 }
@@ -377,23 +372,13 @@ impl<'a> SqpSolver<'a> {
                 }
             }
         }
-        let plain = st.plain_qp_first.then(|| {
-            ElasticQp::new(
-                n, m, &jstruct, hs_for_qp, &blocks, &jtj_pat, &xl, &xu, &cls, &cus, st.qp_tol,
-                false,
-            )
-        });
-        let mut qp = QpPair {
-            el: ElasticQp::new(
-                n, m, &jstruct, hs_for_qp, &blocks, &jtj_pat, &xl, &xu, &cls, &cus, st.qp_tol, true,
-            ),
-            plain,
-            plain_solves: 0,
-        };
+        let mut qp = ElasticQp::new(
+            n, m, &jstruct, hs_for_qp, &blocks, &jtj_pat, &xl, &xu, &cls, &cus, st.qp_tol,
+        );
         let mut rho_last = 0.0f64;
-        qp.el.rebuild_each_solve = st.qp_rebuild;
+        qp.rebuild_each_solve = st.qp_rebuild;
         let mut conv = if exact {
-            Some(Convexifier::new(&qp.el.p_pat, n))
+            Some(Convexifier::new(&qp.p_pat, n))
         } else {
             None
         };
@@ -543,7 +528,7 @@ impl<'a> SqpSolver<'a> {
             }
 
             // ---- Hessian ----
-            qp.el.p_vals.iter_mut().for_each(|v| *v = 0.0);
+            qp.p_vals.iter_mut().for_each(|v| *v = 0.0);
             let mut delta = 0.0;
             rho_used = 0.0;
             clipped = false;
@@ -555,14 +540,14 @@ impl<'a> SqpSolver<'a> {
                 if !finite(&hv) {
                     return fail("non-finite Hessian", &p, &sc, log_records);
                 }
-                for (k, &s) in qp.el.hess_slot.iter().enumerate() {
-                    qp.el.p_vals[s] += hv[k];
+                for (k, &s) in qp.hess_slot.iter().enumerate() {
+                    qp.p_vals[s] += hv[k];
                 }
-                let diag = qp.el.diag_slot.clone();
+                let diag = qp.diag_slot.clone();
                 let cv = conv.as_mut().unwrap();
-                let nv = qp.el.p_pat.colptr[n];
+                let nv = qp.p_pat.colptr[n];
                 rho_used = 0.0;
-                if !cv.is_pd(&qp.el.p_vals[..nv]) {
+                if !cv.is_pd(&qp.p_vals[..nv]) {
                     if !jtj.is_empty() || n > 0 {
                         // Augmented-Lagrangian convexification: H + rho (J_A'J_A + I_bounds)
                         // leaves the QP step on the active set unchanged and is positive
@@ -586,12 +571,12 @@ impl<'a> SqpSolver<'a> {
                         } else {
                             1.0
                         };
-                        let mut work = qp.el.p_vals.clone();
+                        let mut work = qp.p_vals.clone();
                         while rho <= st.convexify_rho_max {
-                            work.copy_from_slice(&qp.el.p_vals);
+                            work.copy_from_slice(&qp.p_vals);
                             for (t, &(ka, kb, i)) in jtj.iter().enumerate() {
                                 if act_row[i] {
-                                    work[qp.el.extra_slot[t]] += rho * p.jv[ka] * p.jv[kb];
+                                    work[qp.extra_slot[t]] += rho * p.jv[ka] * p.jv[kb];
                                 }
                             }
                             for j in 0..n {
@@ -606,7 +591,7 @@ impl<'a> SqpSolver<'a> {
                             rho *= 10.0;
                         }
                         if rho_used > 0.0 {
-                            qp.el.p_vals.copy_from_slice(&work);
+                            qp.p_vals.copy_from_slice(&work);
                             rho_last = rho_used;
                         } else {
                             rho_last = 0.0;
@@ -615,20 +600,20 @@ impl<'a> SqpSolver<'a> {
                     if rho_used == 0.0 && !hblocks.is_empty() {
                         let mut hc = hv.clone();
                         hessian::clip_blocks(&mut hc, &hblocks);
-                        qp.el.p_vals.iter_mut().for_each(|v| *v = 0.0);
-                        for (k, &s) in qp.el.hess_slot.iter().enumerate() {
-                            qp.el.p_vals[s] += hc[k];
+                        qp.p_vals.iter_mut().for_each(|v| *v = 0.0);
+                        for (k, &s) in qp.hess_slot.iter().enumerate() {
+                            qp.p_vals[s] += hc[k];
                         }
                         clipped = true;
                     }
                     if rho_used == 0.0 {
-                        delta = cv.convexify(&mut qp.el.p_vals, &diag, delta_floor);
+                        delta = cv.convexify(&mut qp.p_vals, &diag, delta_floor);
                     }
                 }
             } else {
                 let b = bfgs.as_ref().unwrap();
-                let slots = qp.el.block_slot.clone();
-                b.write(&mut qp.el.p_vals, &slots);
+                let slots = qp.block_slot.clone();
+                b.write(&mut qp.p_vals, &slots);
             }
 
             // ---- QP ----
@@ -688,8 +673,8 @@ impl<'a> SqpSolver<'a> {
             if sol.status == QpStatus::Failed {
                 // Heavier regularisation, then give up.
                 let extra = (10.0 * delta).max(1.0);
-                for &s in &qp.el.diag_slot {
-                    qp.el.p_vals[s] += extra;
+                for &s in &qp.diag_slot {
+                    qp.p_vals[s] += extra;
                 }
                 delta += extra;
                 if let Some(b) = bfgs.as_mut() {
@@ -727,7 +712,7 @@ impl<'a> SqpSolver<'a> {
             if lv > thr && viol > 0.0 && lv > (1.0 - st.steering_fraction) * viol {
                 let nu_inf = st.penalty_max.min((1e4 * nu).max(1e6));
                 qp.set_penalty(nu_inf);
-                let sol_inf = qp.solve_elastic();
+                let sol_inf = qp.solve();
                 qp_solves += 1;
                 qp_iters_total += sol_inf.iterations as u64;
                 qp_its += sol_inf.iterations;
@@ -768,7 +753,7 @@ impl<'a> SqpSolver<'a> {
                     }
                     nu = (nu * 10.0).min(st.penalty_max);
                     qp.set_penalty(nu);
-                    sol = qp.solve_elastic();
+                    sol = qp.solve();
                     qp_solves += 1;
                     qp_iters_total += sol.iterations as u64;
                     lv = lin_viol(&sol.d);
@@ -779,7 +764,7 @@ impl<'a> SqpSolver<'a> {
                     {
                         nu = (nu * 10.0).min(st.penalty_max);
                         qp.set_penalty(nu);
-                        let s2 = qp.solve_elastic();
+                        let s2 = qp.solve();
                         qp_solves += 1;
                         qp_iters_total += s2.iterations as u64;
                         qp_its += s2.iterations;
@@ -792,7 +777,7 @@ impl<'a> SqpSolver<'a> {
                     if st.verbose {
                         let qv = |d: &[f64]| {
                             p.g.iter().zip(d).map(|(a, b)| a * b).sum::<f64>()
-                                + 0.5 * sym_quad(&qp.el.p_pat, &qp.el.p_vals, d, n)
+                                + 0.5 * sym_quad(&qp.p_pat, &qp.p_vals, d, n)
                         };
                         eprintln!("      steering: viol {viol:.3e} lin_viol {lv:.3e} best {lv_inf:.3e} -> nu {nu:.1e}; model {:.3e} vs {:.3e}; |d| {:.2e} vs {:.2e} status {:?}",
                             qv(&sol.d), qv(&sol_inf.d), inf_norm(&sol.d), inf_norm(&sol_inf.d), sol.status);
@@ -803,7 +788,7 @@ impl<'a> SqpSolver<'a> {
             }
             // ---- Line search on the l1 merit ----
             let gd: f64 = p.g.iter().zip(&sol.d).map(|(a, b)| a * b).sum();
-            d_bd = sym_quad(&qp.el.p_pat, &qp.el.p_vals, &sol.d, n);
+            d_bd = sym_quad(&qp.p_pat, &qp.p_vals, &sol.d, n);
             // Merit penalty large enough for the step to be a descent direction of the model
             // (Nocedal & Wright 18.36, with the elastic linearised violation).
             if viol - lv > 1e-12 * (1.0 + viol) {
@@ -995,13 +980,13 @@ impl<'a> SqpSolver<'a> {
         qp_iterations: u64,
         qp_solves: usize,
         t0: Instant,
-        qp: &QpPair,
+        qp: &ElasticQp,
         log: Vec<IterationRecord>,
     ) -> SqpResult {
         if self.settings.verbose {
             eprintln!(
-                "ctopt-sqp: {:?} ({}) after {} iterations; {} QPs, {} answered without elastic slacks, {:.3} s in QPs",
-                status, message, iterations, qp_solves, qp.plain_solves, qp.time()
+                "ctopt-sqp: {:?} ({}) after {} iterations; {} QPs, {:.3} s in QPs",
+                status, message, iterations, qp_solves, qp.time
             );
         }
         SqpResult {
@@ -1017,7 +1002,7 @@ impl<'a> SqpSolver<'a> {
             qp_iterations,
             qp_solves,
             time: t0.elapsed().as_secs_f64(),
-            qp_time: qp.time(),
+            qp_time: qp.time,
             eval_time: sc.eval_time,
             log,
         }

@@ -59,8 +59,6 @@ enum Side {
 pub struct ElasticQp {
     n: usize,
     m: usize,
-    /// Elastic slacks present (`false`: the plain QP, which can be infeasible).
-    elastic: bool,
     nz: usize,
     rows: Vec<RowSrc>,
     n_eq: usize,
@@ -125,10 +123,8 @@ impl ElasticQp {
         cl: &[f64],
         cu: &[f64],
         tol: f64,
-        elastic: bool,
     ) -> Self {
-        let ns = if elastic { m } else { 0 };
-        let nz = n + 2 * ns;
+        let nz = n + 2 * m;
         // P pattern.
         let mut pt: Vec<(usize, usize)> = hess.iter().map(|&(i, j)| (i.min(j), i.max(j))).collect();
         let nh = pt.len();
@@ -184,7 +180,7 @@ impl ElasticQp {
                 rows.push(RowSrc::Bound(j, Side::Upper));
             }
         }
-        for i in 0..ns {
+        for i in 0..m {
             rows.push(RowSrc::Slack(i, 0));
             rows.push(RowSrc::Slack(i, 1));
         }
@@ -201,12 +197,10 @@ impl ElasticQp {
                         at.push((r, jac[k].1));
                         a_src.push((k, s));
                     }
-                    if elastic {
-                        at.push((r, n + i));
-                        a_src.push((usize::MAX, s));
-                        at.push((r, n + m + i));
-                        a_src.push((usize::MAX, -s));
-                    }
+                    at.push((r, n + i));
+                    a_src.push((usize::MAX, s));
+                    at.push((r, n + m + i));
+                    a_src.push((usize::MAX, -s));
                 }
                 RowSrc::Bound(j, side) => {
                     at.push((r, j));
@@ -232,7 +226,6 @@ impl ElasticQp {
         Self {
             n,
             m,
-            elastic,
             nz,
             b: vec![0.0; rows.len()],
             rows,
@@ -257,10 +250,6 @@ impl ElasticQp {
     /// Number of QP variables.
     pub fn n_vars(&self) -> usize {
         self.nz
-    }
-    /// Whether the QP has elastic slacks.
-    pub fn is_elastic(&self) -> bool {
-        self.elastic
     }
     /// Number of QP rows.
     pub fn n_rows(&self) -> usize {
@@ -409,81 +398,5 @@ impl ElasticQp {
             }
         }
         out
-    }
-}
-
-/// The elastic QP and, beside it, the same QP without elastic slacks (half the size), tried
-/// first: when the linearised constraints are consistent its solution is the elastic QP's
-/// with zero slacks (penalty large enough). `P` is filled in `el` (both share its pattern);
-/// the setters below update both.
-pub struct QpPair {
-    /// The elastic QP.
-    pub el: ElasticQp,
-    /// The plain QP (same rows without slacks), if enabled.
-    pub plain: Option<ElasticQp>,
-    /// Solves answered by the plain QP.
-    pub plain_solves: usize,
-}
-
-impl QpPair {
-    /// Sets `A` of both QPs.
-    pub fn set_jacobian(&mut self, jv: &[f64]) {
-        self.el.set_jacobian(jv);
-        if let Some(p) = self.plain.as_mut() {
-            p.set_jacobian(jv);
-        }
-    }
-    /// Sets `q` of both QPs.
-    pub fn set_gradient(&mut self, g: &[f64], rho: f64) {
-        self.el.set_gradient(g, rho);
-        if let Some(p) = self.plain.as_mut() {
-            p.set_gradient(g, rho);
-        }
-    }
-    /// Sets `b` of both QPs.
-    pub fn set_rhs(
-        &mut self,
-        x: &[f64],
-        xl: &[f64],
-        xu: &[f64],
-        c: &[f64],
-        cl: &[f64],
-        cu: &[f64],
-    ) {
-        self.el.set_rhs(x, xl, xu, c, cl, cu);
-        if let Some(p) = self.plain.as_mut() {
-            p.set_rhs(x, xl, xu, c, cl, cu);
-        }
-    }
-    /// Changes the elastic penalty.
-    pub fn set_penalty(&mut self, rho: f64) {
-        self.el.set_penalty(rho);
-    }
-    /// Drops both Clarabel solvers.
-    pub fn reset(&mut self) {
-        self.el.reset();
-        if let Some(p) = self.plain.as_mut() {
-            p.reset();
-        }
-    }
-    /// Total Clarabel time of both QPs (s).
-    pub fn time(&self) -> f64 {
-        self.el.time + self.plain.as_ref().map_or(0.0, |p| p.time)
-    }
-    /// Solves the plain QP if there is one and it solves; the elastic QP otherwise.
-    pub fn solve(&mut self) -> QpSolution {
-        if let Some(p) = self.plain.as_mut() {
-            p.p_vals.copy_from_slice(&self.el.p_vals);
-            let sol = p.solve();
-            if sol.status == QpStatus::Solved {
-                self.plain_solves += 1;
-                return sol;
-            }
-        }
-        self.el.solve()
-    }
-    /// Solves the elastic QP.
-    pub fn solve_elastic(&mut self) -> QpSolution {
-        self.el.solve()
     }
 }
