@@ -76,6 +76,29 @@ impl Binding {
     pub fn is_linear(&self) -> bool {
         self.res.linear()
     }
+    /// Gathers the local point of this binding from `x` into `xl` (reused scratch).
+    fn gather(&self, x: &[f64], xl: &mut Vec<f64>) {
+        xl.clear();
+        xl.extend(self.vars.iter().map(|&j| x[j]));
+    }
+    /// Evaluates the residual into `out` (length `n_out`), with `xl` as scratch.
+    fn eval_into(&self, x: &[f64], xl: &mut Vec<f64>, out: &mut [f64]) {
+        self.gather(x, xl);
+        self.res.value(xl, out);
+    }
+    /// The dense local Jacobian into `jac` (`n_out x vars.len()`), with scratch `xl`, `out`.
+    fn jacobian_into(&self, x: &[f64], xl: &mut Vec<f64>, out: &mut Vec<f64>, jac: &mut [f64]) {
+        self.gather(x, xl);
+        out.resize(self.n_out(), 0.0);
+        self.res.jacobian(xl, out, jac);
+    }
+    /// The dense local Hessian of `sum_i w_i r_i` into `h` (resized), with scratch `xl`.
+    fn hessian_into(&self, x: &[f64], w: &[f64], xl: &mut Vec<f64>, h: &mut Vec<f64>) {
+        self.gather(x, xl);
+        h.clear();
+        h.resize(xl.len() * xl.len(), 0.0);
+        self.res.weighted_hessian(xl, w, h);
+    }
     /// Evaluates the residual at a global point `x`.
     pub fn eval(&self, x: &[f64]) -> Vec<f64> {
         let xl: Vec<f64> = self.vars.iter().map(|&j| x[j]).collect();
@@ -638,17 +661,24 @@ impl Nlp for Program {
         x.copy_from_slice(&self.x0);
     }
     fn objective(&self, x: &[f64]) -> f64 {
+        let (mut xl, mut out) = (Vec::new(), Vec::new());
         self.costs
             .iter()
-            .map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>())
+            .map(|c| {
+                out.resize(c.binding.n_out(), 0.0);
+                c.binding.eval_into(x, &mut xl, &mut out);
+                c.weight * out.iter().sum::<f64>()
+            })
             .sum()
     }
     fn gradient(&self, x: &[f64], g: &mut [f64]) {
         g.iter_mut().for_each(|v| *v = 0.0);
+        let (mut xl, mut out, mut jac) = (Vec::new(), Vec::new(), Vec::new());
         for c in &self.costs {
             let b = &c.binding;
-            let jac = b.jacobian(x);
             let nl = b.vars.len();
+            jac.resize(b.n_out() * nl, 0.0);
+            b.jacobian_into(x, &mut xl, &mut out, &mut jac);
             for i in 0..b.n_out() {
                 for (a, &j) in b.vars.iter().enumerate() {
                     g[j] += c.weight * jac[i * nl + a];
@@ -657,26 +687,31 @@ impl Nlp for Program {
         }
     }
     fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        let mut xl = Vec::new();
         for (k, r) in self.rows.iter().enumerate() {
-            let v = r.binding.eval(x);
-            c[self.row0[k]..self.row0[k] + v.len()].copy_from_slice(&v);
+            let r0 = self.row0[k];
+            r.binding
+                .eval_into(x, &mut xl, &mut c[r0..r0 + r.binding.n_out()]);
         }
     }
     fn jacobian_structure(&self) -> &[(usize, usize)] {
         &self.jac_struct
     }
     fn jacobian_values(&self, x: &[f64], vals: &mut [f64]) {
+        let (mut xl, mut out) = (Vec::new(), Vec::new());
         let mut off = 0;
         for r in &self.rows {
-            let jac = r.binding.jacobian(x);
-            vals[off..off + jac.len()].copy_from_slice(&jac);
-            off += jac.len();
+            let len = r.binding.n_out() * r.binding.vars.len();
+            r.binding
+                .jacobian_into(x, &mut xl, &mut out, &mut vals[off..off + len]);
+            off += len;
         }
     }
     fn hessian_structure(&self) -> &[(usize, usize)] {
         &self.hess_struct
     }
     fn hessian_values(&self, x: &[f64], sigma: f64, lambda: &[f64], vals: &mut [f64]) {
+        let (mut xl, mut h, mut ones) = (Vec::new(), Vec::new(), Vec::new());
         for (k, c) in self.costs.iter().enumerate() {
             let off = self.hess_off_cost[k];
             if off == usize::MAX {
@@ -684,18 +719,14 @@ impl Nlp for Program {
             }
             let b = &c.binding;
             let nl = b.vars.len();
-            let w = vec![1.0; b.n_out()];
-            let h = if sigma * c.weight == 0.0 {
-                vec![0.0; nl * nl]
-            } else {
-                b.hessian(x, &w)
-            };
-            scatter_local_hessian(
-                &b.vars,
-                &h,
-                sigma * c.weight,
-                &mut vals[off..off + nl * (nl + 1) / 2],
-            );
+            let out = &mut vals[off..off + nl * (nl + 1) / 2];
+            if sigma * c.weight == 0.0 {
+                out.iter_mut().for_each(|v| *v = 0.0);
+                continue;
+            }
+            ones.resize(b.n_out(), 1.0);
+            b.hessian_into(x, &ones[..b.n_out()], &mut xl, &mut h);
+            scatter_local_hessian(&b.vars, &h, sigma * c.weight, out);
         }
         for (k, r) in self.rows.iter().enumerate() {
             let off = self.hess_off_row[k];
@@ -704,13 +735,14 @@ impl Nlp for Program {
             }
             let b = &r.binding;
             let nl = b.vars.len();
+            let out = &mut vals[off..off + nl * (nl + 1) / 2];
             let w = &lambda[self.row0[k]..self.row0[k] + b.n_out()];
-            let h = if w.iter().all(|&v| v == 0.0) {
-                vec![0.0; nl * nl]
-            } else {
-                b.hessian(x, w)
-            };
-            scatter_local_hessian(&b.vars, &h, 1.0, &mut vals[off..off + nl * (nl + 1) / 2]);
+            if w.iter().all(|&v| v == 0.0) {
+                out.iter_mut().for_each(|v| *v = 0.0);
+                continue;
+            }
+            b.hessian_into(x, w, &mut xl, &mut h);
+            scatter_local_hessian(&b.vars, &h, 1.0, out);
         }
     }
     fn is_linear_row(&self, i: usize) -> bool {
