@@ -5,7 +5,6 @@
 
 use harness::validate::{mcap_out, plan_from_rollout, validate, Engine, Options};
 use simulator::rollout::{simulate, InputSchedule};
-use simulator::stepper::StepperSettings;
 use std::time::Instant;
 
 fn main() {
@@ -33,9 +32,10 @@ fn main() {
         &InputSchedule::PerStep(inputs),
         h,
         n,
-        &StepperSettings::default(),
+        &Options::default().stepper,
     )
     .expect("rollout");
+    // The rollout uses the replay's own settings (end-of-step evaluation), as a plan would.
     let p = plan_from_rollout(&m, &r, "flamingo sway (bench)");
     let raw = serde_json::to_value(&p).unwrap();
     let opts = Options {

@@ -8,7 +8,6 @@ use harness::validate::{
 use optimizer::transcription::Plan;
 use robots::{builtin, ContactMode, Model};
 use simulator::rollout::{simulate, InputSchedule};
-use simulator::stepper::StepperSettings;
 use std::collections::BTreeMap;
 
 /// The brick resting on its corners, pushed with 8 N for 0.5 s, then left to slide to rest
@@ -28,7 +27,7 @@ pub fn brick_push() -> (Model, Plan) {
         &InputSchedule::PerStep(u),
         h,
         50,
-        &StepperSettings::default(),
+        &Options::default().stepper,
     )
     .unwrap();
     let p = plan_from_rollout(&m, &r, "brick_push (test)");
@@ -123,7 +122,7 @@ fn hopper_lcp_replay_with_limits_and_flight_reproduces_it() {
         &InputSchedule::PerStep(u),
         0.01,
         60,
-        &StepperSettings::default(),
+        &Options::default().stepper,
     )
     .unwrap();
     let p = plan_from_rollout(&m, &r, "hopper drop (test)");
@@ -305,7 +304,7 @@ fn lcp_engine_sampling_averages_substep_forces() {
         &p.u,
         p.h,
         2,
-        &StepperSettings::default(),
+        &Options::default().stepper,
     )
     .unwrap();
     assert_eq!(tr.q.len(), 51);

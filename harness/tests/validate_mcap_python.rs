@@ -4,7 +4,6 @@
 
 use harness::validate::{plan_from_rollout, validate, write_outputs, Engine, Options};
 use simulator::rollout::{simulate, InputSchedule};
-use simulator::stepper::StepperSettings;
 use std::process::Command;
 
 const CHECK: &str = r#"
@@ -83,7 +82,7 @@ fn python_mcap_package_reads_the_validation_file() {
         &InputSchedule::PerStep(u),
         0.025,
         40,
-        &StepperSettings::default(),
+        &Options::default().stepper,
     )
     .unwrap();
     let p = plan_from_rollout(&m, &r, "python check");

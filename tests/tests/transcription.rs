@@ -77,7 +77,11 @@ fn rollout_plan(f: f64) -> (robots::Model, Plan) {
         &InputSchedule::Constant(vec![f]),
         h,
         29,
-        &StepperSettings::default(),
+        // Backward Euler at k+1, the transcription's own discretisation (eq. 7).
+        &StepperSettings {
+            evaluation: simulator::stepper::Evaluation::End,
+            ..Default::default()
+        },
     )
     .unwrap();
     let mut jn = vec![0.0; 2];
