@@ -39,6 +39,11 @@ pub struct SimulateArgs {
     /// `ctopt lcp solve`. A failing step's LCP is always written.
     #[arg(long = "dump-lcp", value_name = "STEP")]
     pub dump_lcp: Vec<usize>,
+    /// Where each step evaluates the model: `start` (semi-implicit at q_k, one LCP per step)
+    /// or `end` (backward Euler at q_k+1 by fixed-point iteration, the planner's
+    /// discretisation, eq. 7; what `ctopt validate` replays with by default).
+    #[arg(long, default_value = "start")]
+    pub evaluation: String,
 }
 
 fn parse_list(s: &str, what: &str, n: usize) -> Result<Vec<f64>, String> {
@@ -150,9 +155,19 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
         .unwrap_or_else(|| PathBuf::from("."));
     std::fs::create_dir_all(&dump_dir)
         .map_err(|e| format!("{}: cannot create: {e}", dump_dir.display()))?;
+    let evaluation = match a.evaluation.as_str() {
+        "start" => simulator::stepper::Evaluation::Start,
+        "end" => simulator::stepper::Evaluation::End,
+        other => {
+            return Err(format!(
+                "--evaluation: '{other}' is neither 'start' nor 'end'"
+            ))
+        }
+    };
     let settings = StepperSettings {
         dump_dir: Some(dump_dir),
         dump_steps: a.dump_lcp.clone(),
+        evaluation,
         ..Default::default()
     };
     let mut stepper = simulator::stepper::Stepper::new(model.clone(), settings);

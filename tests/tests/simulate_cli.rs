@@ -77,6 +77,10 @@ fn bad_simulate_arguments_are_clear_errors() {
         ),
         (vec!["simulate", "brick", "--dt=-1"], "must be positive"),
         (vec!["simulate", "nosuchmodel"], "unknown built-in model"),
+        (
+            vec!["simulate", "brick", "--evaluation", "middle"],
+            "--evaluation: 'middle' is neither 'start' nor 'end'",
+        ),
     ] {
         let out = ctopt()
             .args(&args)
