@@ -145,6 +145,22 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
         ));
     }
     let steps = (a.duration / a.dt).round().max(1.0) as usize;
+    // A penetrating start is legal, but the stepper's phi/h term then pushes the robot out
+    // within one step (a large, non-physical velocity): say so.
+    let mut ws = robots::Workspace::<f64>::new(&model);
+    ws.update(&model, &q0);
+    for (c, ct) in model.contacts.iter().enumerate() {
+        let phi = model.contact_frame(&ws, c).phi;
+        if phi < -1e-6 {
+            eprintln!(
+                "ctopt simulate: warning: contact '{}' starts {:.3e} m inside its surface; the \
+                 first step pushes it out at about {:.2e} m/s",
+                ct.name,
+                -phi,
+                -phi / a.dt
+            );
+        }
+    }
     let sched = inputs(&a.input, model.n_inputs())?;
     let t0 = std::time::Instant::now();
     let dump_dir = a

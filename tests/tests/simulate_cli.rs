@@ -96,3 +96,29 @@ fn bad_simulate_arguments_are_clear_errors() {
         );
     }
 }
+
+/// A start inside the ground is simulated but named: the hopper's foot at z = 0, r = 0.3,
+/// theta = 0.3 is r cos(theta) = 0.2866 m deep; standing on the ground is not a warning.
+#[test]
+fn a_penetrating_start_is_warned_about() {
+    let dir = temp_dir("simulate-penetrating");
+    let run = |sets: &[&str]| {
+        let mut c = ctopt();
+        c.args(["simulate", "hopper", "--duration", "0.05"]);
+        for s in sets {
+            c.args(["--set", s]);
+        }
+        let out = c.arg("--out").arg(dir.join("x.json")).output().unwrap();
+        assert_eq!(out.status.code(), Some(0));
+        String::from_utf8_lossy(&out.stderr).to_string()
+    };
+    let err = run(&["theta=0.3"]);
+    let depth = 0.3 * 0.3f64.cos();
+    assert!(
+        err.contains(&format!("contact 'foot' starts {depth:.3e} m inside")),
+        "{err}"
+    );
+    let err = run(&["z=0.5", "r=0.5"]);
+    assert!(!err.contains("warning"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
