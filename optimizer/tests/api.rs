@@ -71,3 +71,50 @@ fn complementarity_stages_and_bfgs_option() {
         }
     }
 }
+
+residual!(Circle, 1, |x, o| {
+    o[0] = x[0] * x[0] + x[1] * x[1];
+});
+residual!(linear SumCost, 1, |x, o| { o[0] = x[0] + x[1]; });
+
+/// Iterations to solve min x + y s.t. x^2 + y^2 = 2 (optimum (-1, -1), lambda = 1/2) from
+/// (1.5, -0.5), starting with a penalty a million times the multiplier and no second-order correction.
+fn circle_with_large_penalty(decreases: usize) -> SqpResult {
+    let mut b = ProgramBuilder::new();
+    let x = b.add_variables("x", 2);
+    b.set_initial(x, &[std::f64::consts::SQRT_2, 0.0]);
+    b.add_cost(&[x], SumCost);
+    b.add_constraint(&[x], Circle, &[2.0], &[2.0]);
+    let prog = b.build(Reformulation::Slack);
+    let mut st = SqpSettings::default();
+    st.penalty_init = 1e6;
+    st.penalty_decreases = decreases;
+    st.max_iter = 300;
+    // Without the second-order correction, which hides the effect on a problem this small.
+    st.second_order_correction = false;
+    st.verbose = std::env::var_os("CIRCLE_LOG").is_some();
+    SqpSolver::new(st).solve(&prog)
+}
+
+#[test]
+fn an_oversized_penalty_is_lowered_near_feasibility() {
+    // Along the curved constraint the merit with nu = 1e6 sees mostly the O(|d|^2) violation,
+    // so steps are cut; lowered to 2 |lambda| the method converges in a few iterations.
+    let fast = circle_with_large_penalty(10);
+    assert_eq!(fast.status, SqpStatus::Optimal, "{}", fast.message);
+    assert!((fast.x[0] + 1.0).abs() < 1e-6 && (fast.x[1] + 1.0).abs() < 1e-6);
+    assert!(
+        (fast.lambda[0].abs() - 0.5).abs() < 1e-5,
+        "{:?}",
+        fast.lambda
+    );
+    assert!(fast.iterations < 40, "{} iterations", fast.iterations);
+    let slow = circle_with_large_penalty(0);
+    assert!(
+        5 * fast.iterations < slow.iterations,
+        "with the decrease {} iterations, without {} ({:?})",
+        fast.iterations,
+        slow.iterations,
+        slow.status
+    );
+}

@@ -90,6 +90,16 @@ pub struct SqpSettings {
     pub verbose: bool,
     /// Rebuild the QP solver every iteration instead of in-place updates. Default false.
     pub qp_rebuild: bool,
+    /// Proximal damping `sigma I` added to the QP Hessian, adapted like a trust radius: it
+    /// grows tenfold (from `proximal_init`) after a step cut below `alpha = 1/8` or a failed
+    /// line search and shrinks tenfold after a full step, to zero below `proximal_init`.
+    /// Zero (off) disables it. Default `1e-2`.
+    pub proximal_init: f64,
+    /// How often per solve the penalty may be lowered to twice the largest multiplier when it
+    /// exceeds a hundred times that. Default 10.
+    pub penalty_decreases: usize,
+    /// Largest (unscaled) infeasibility at which the penalty may be lowered. Default `1e-3`.
+    pub penalty_decrease_feas: f64,
 }
 
 impl Default for SqpSettings {
@@ -116,6 +126,9 @@ impl Default for SqpSettings {
             convexify_rho_max: 1e6,
             verbose: false,
             qp_rebuild: false,
+            proximal_init: 1e-2,
+            penalty_decreases: 10,
+            penalty_decrease_feas: 1e-3,
         }
     }
 }
@@ -401,12 +414,14 @@ impl<'a> SqpSolver<'a> {
         };
         let mut mu = vec![0.0; n];
         let mut nu = st.penalty_init;
+        let mut nu_decreases = 0usize;
         // Least l1 (scaled) violation seen: the point returned when locally infeasible.
         let mut best = (f64::INFINITY, p.x.clone());
         let mut best_feas = f64::INFINITY;
         let (mut acc_count, mut ls_fail, mut inf_count, mut stall) =
             (0usize, 0usize, 0usize, 0usize);
         let mut delta_floor = st.delta_min;
+        let mut sigma = 0.0f64;
         let (mut qp_iters_total, mut qp_solves) = (0u64, 0usize);
         let mut rec_prev = (0.0f64, 0.0f64, None::<QpStatus>, 0u32, 0.0f64, false, false);
         let status;
@@ -515,6 +530,18 @@ impl<'a> SqpSolver<'a> {
             {
                 nu = (nu * 100.0).min(st.penalty_max);
             }
+            // A penalty far above the multipliers (left from an infeasible phase) makes the
+            // merit see only the O(|d|^2) violation of curved constraints: steps get cut to
+            // |d| ~ g / (nu kappa). Near feasibility it is lowered to twice the largest
+            // multiplier, at most `penalty_decreases` times per solve.
+            if feas <= st.penalty_decrease_feas && nu_decreases < st.penalty_decreases {
+                let lam_inf = inf_norm(&lam).max(inf_norm(&mu));
+                let target = (2.0 * lam_inf).max(1.0);
+                if nu > 100.0 * target {
+                    nu = target;
+                    nu_decreases += 1;
+                }
+            }
             if iter >= st.max_iter {
                 exit!(
                     SqpStatus::IterationLimit,
@@ -614,6 +641,12 @@ impl<'a> SqpSolver<'a> {
                 let b = bfgs.as_ref().unwrap();
                 let slots = qp.block_slot.clone();
                 b.write(&mut qp.p_vals, &slots);
+            }
+
+            if sigma > 0.0 {
+                for &s in &qp.diag_slot {
+                    qp.p_vals[s] += sigma;
+                }
             }
 
             // ---- QP ----
@@ -878,6 +911,9 @@ impl<'a> SqpSolver<'a> {
             if !accepted {
                 ls_fail += 1;
                 delta_floor = (delta_floor * 100.0).max(1e-4);
+                if st.proximal_init > 0.0 {
+                    sigma = (10.0 * sigma).max(st.proximal_init).min(1e8);
+                }
                 if let Some(b) = bfgs.as_mut() {
                     b.reset();
                 }
@@ -897,6 +933,17 @@ impl<'a> SqpSolver<'a> {
             }
             ls_fail = 0;
             delta_floor = (delta_floor / 10.0).max(st.delta_min);
+            if st.proximal_init > 0.0 {
+                if alpha < 0.125 {
+                    sigma = (10.0 * sigma).max(st.proximal_init).min(1e8);
+                } else if alpha >= 1.0 {
+                    sigma = if sigma / 10.0 < st.proximal_init {
+                        0.0
+                    } else {
+                        sigma / 10.0
+                    };
+                }
+            }
             sc.derivs(&trial.x, &mut trial.g, &mut trial.jv, &jrow);
             if !trial.f.is_finite() || !finite(&trial.g) || !finite(&trial.jv) {
                 return fail("non-finite derivatives", &p, &sc, log_records);
