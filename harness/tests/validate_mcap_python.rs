@@ -1,4 +1,5 @@
-//! Independent read-back of validation.mcap with the Python `mcap` package (pip install mcap).
+//! Independent read-back of validation.mcap with the Python `mcap` package, every message
+//! validated against its channel's JSON schema by `jsonschema` (pip install mcap jsonschema).
 //! Without python3 or the package the test is skipped with a printed reason, unless CI is set
 //! (CI=true): then it fails.
 
@@ -8,7 +9,20 @@ use std::process::Command;
 
 const CHECK: &str = r#"
 import json, sys
+import jsonschema
 from mcap.reader import make_reader
+
+def objects_have_properties(node, where):
+    # Foxglove's JSON-schema parser walks `properties` of every object (and array item).
+    if isinstance(node, dict):
+        if node.get("type") == "object":
+            assert "properties" in node, where
+        for k, v in node.items():
+            objects_have_properties(v, f"{where}.{k}")
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            objects_have_properties(v, f"{where}[{i}]")
+
 path, n, h = sys.argv[1], int(sys.argv[2]), float(sys.argv[3])
 with open(path, "rb") as f:
     r = make_reader(f)
@@ -23,6 +37,8 @@ with open(path, "rb") as f:
         sc = s.schemas[c.schema_id]
         assert c.message_encoding == "json" and sc.encoding == "jsonschema", t
         assert json.loads(sc.data)["title"] == sc.name, t
+        objects_have_properties(json.loads(sc.data), sc.name)
+    validators = {sid: jsonschema.Draft202012Validator(json.loads(sc.data)) for sid, sc in s.schemas.items()}
     assert s.schemas[topics["/lcp/tf"].schema_id].name == "foxglove.FrameTransforms"
     assert s.schemas[topics["/lcp/scene"].schema_id].name == "foxglove.SceneUpdate"
     counts = {}
@@ -30,6 +46,8 @@ with open(path, "rb") as f:
     for schema, channel, msg in r.iter_messages(log_time_order=True):
         counts[channel.topic] = counts.get(channel.topic, 0) + 1
         d = json.loads(msg.data)
+        errors = list(validators[channel.schema_id].iter_errors(d))
+        assert not errors, (channel.topic, [e.message for e in errors[:3]])
         if channel.topic.endswith("/state"):
             assert msg.log_time == round(d["t"] * 1e9), (channel.topic, msg.log_time, d["t"])
             k = round(d["t"] / h)
@@ -51,21 +69,21 @@ fn in_ci() -> bool {
 
 fn skip_or_fail(reason: &str) {
     if in_ci() {
-        panic!("CI is set and the Python mcap check cannot run: {reason} (.ci/run installs it with `pip install mcap`)");
+        panic!("CI is set and the Python mcap check cannot run: {reason} (.ci/run installs them with `pip install mcap jsonschema`)");
     }
-    println!("SKIPPED validate_mcap_python: {reason} (install with `pip install mcap`; with CI=true this fails)");
+    println!("SKIPPED validate_mcap_python: {reason} (install with `pip install mcap jsonschema`; with CI=true this fails)");
 }
 
 #[test]
 fn python_mcap_package_reads_the_validation_file() {
     match Command::new("python3")
-        .args(["-c", "import mcap.reader"])
+        .args(["-c", "import mcap.reader, jsonschema"])
         .output()
     {
         Err(e) => return skip_or_fail(&format!("python3 cannot be run: {e}")),
         Ok(o) if !o.status.success() => {
             return skip_or_fail(&format!(
-                "the Python package mcap is missing: {}",
+                "the Python package mcap or jsonschema is missing: {}",
                 String::from_utf8_lossy(&o.stderr).trim()
             ))
         }

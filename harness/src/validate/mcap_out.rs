@@ -49,8 +49,14 @@ fn arr(items: Value) -> Value {
     json!({"type": "array", "items": items})
 }
 
+/// Foxglove's `{sec, nsec}`; a duration's `sec` is signed, a timestamp's is not.
 fn time_schema(title: &str) -> Value {
-    json!({"title": title, "type": "object", "properties": {"sec": {"type": "integer", "minimum": 0}, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}})
+    let sec = if title == "duration" {
+        json!({"type": "integer"})
+    } else {
+        json!({"type": "integer", "minimum": 0})
+    };
+    json!({"title": title, "type": "object", "properties": {"sec": sec, "nsec": {"type": "integer", "minimum": 0, "maximum": 999_999_999}}})
 }
 
 fn vec3() -> Value {
@@ -135,7 +141,8 @@ pub fn scene_update_schema() -> Value {
             ("color", color()),
         ],
     );
-    let any = json!({"type": "object"});
+    // Always written empty; `properties` must be present for Foxglove's JSON-schema parser.
+    let any = json!({"type": "object", "properties": {}});
     let entity = obj(
         "foxglove.SceneEntity",
         &[
@@ -187,7 +194,7 @@ fn state_schema() -> Value {
             ("t", num()),
             ("q", arr(num())),
             ("v", arr(num())),
-            ("energy", num()),
+            ("energy", json!({"type": ["number", "null"]})),
         ],
     )
 }
@@ -224,6 +231,7 @@ fn contacts_schema() -> Value {
                 "mode",
                 json!({"type": "string", "enum": ["free", "at_limit"]}),
             ),
+            ("force", num()),
         ],
     );
     obj(
@@ -448,7 +456,7 @@ fn write_source(
             ch.state,
             k as u32,
             t,
-            &json!({"t": t, "q": tr.q[k], "v": tr.v[k], "energy": energy.get(k).copied().unwrap_or(f64::NAN)}),
+            &json!({"t": t, "q": tr.q[k], "v": tr.v[k], "energy": energy.get(k).copied().filter(|e| e.is_finite())}),
         )?;
         ws.update(model, &tr.q[k]);
         let transforms: Vec<Value> = model
@@ -548,8 +556,12 @@ pub fn mcap_bytes(model: &Model, o: &Outcome, raw: &Value) -> mcap::McapResult<V
         "jsonschema",
         &js(&scene_update_schema()),
     )?;
-    let s_metrics = w.add_schema("ctopt.Metrics", "jsonschema", &js(&json!({"title": "ctopt.Metrics", "type": "object", "description": "The validation report (validation.json)"})))?;
-    let s_log = w.add_schema("ctopt.IterationRecord", "jsonschema", &js(&json!({"title": "ctopt.IterationRecord", "type": "object", "description": "One SQP iteration (optimizer::sqp::log::IterationRecord)"})))?;
+    let s_metrics = w.add_schema("ctopt.Metrics", "jsonschema", &js(&json!({"title": "ctopt.Metrics", "type": "object", "description": "The validation report (validation.json)", "properties": {}})))?;
+    let s_log = w.add_schema(
+        "ctopt.IterationRecord",
+        "jsonschema",
+        &js(&iteration_record_schema()),
+    )?;
     let none = BTreeMap::new();
     let mut sources: Vec<(&Trajectory, Channels)> = Vec::new();
     for tr in std::iter::once(&o.plan).chain(o.replays.iter()) {
@@ -670,4 +682,31 @@ pub fn mcap_bytes(model: &Model, o: &Outcome, raw: &Value) -> mcap::McapResult<V
     }
     w.finish()?;
     Ok(w.into_inner().into_inner())
+}
+
+/// One SQP iteration (`optimizer::sqp::log::IterationRecord`), its numeric columns declared so
+/// that a plot panel can offer them.
+fn iteration_record_schema() -> Value {
+    let mut props = serde_json::Map::new();
+    for k in [
+        "iter",
+        "objective",
+        "infeasibility",
+        "stationarity",
+        "complementarity",
+        "step",
+        "step_norm",
+        "merit",
+        "penalty",
+        "eps",
+        "qp_iterations",
+        "regularization",
+        "time",
+    ] {
+        props.insert(k.into(), json!({"type": ["number", "null"]}));
+    }
+    props.insert("soc".into(), json!({"type": "boolean"}));
+    props.insert("clipped".into(), json!({"type": "boolean"}));
+    props.insert("qp_status".into(), json!({"type": ["string", "null"]}));
+    json!({"title": "ctopt.IterationRecord", "type": "object", "description": "One SQP iteration (optimizer::sqp::log::IterationRecord)", "properties": props})
 }
