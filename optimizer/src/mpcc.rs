@@ -254,6 +254,7 @@ fn solve_schedule(
     let mut last: Option<SqpResult> = None;
     let mut total_iter = 0;
     let piecewise = settings.piecewise && has_c && settings.reformulation != Reformulation::Penalty;
+    let mut best_piece: Option<MpccResult> = None;
     for (k, &par) in params.iter().enumerate() {
         let final_stage = k + 1 == params.len();
         let mut st = settings.sqp.clone();
@@ -325,6 +326,12 @@ fn solve_schedule(
                     ..pr
                 };
             }
+            // An acceptable piece (KKT on its branch, flips undecided) is MPCC-feasible: the
+            // lowest one is returned if no later stage ends optimal.
+            let better = |b: &MpccResult| pr.objective < b.objective;
+            if pr.status() == SqpStatus::Acceptable && best_piece.as_ref().is_none_or(better) {
+                best_piece = Some(pr);
+            }
         }
         let done = settings.reformulation == Reformulation::Penalty
             && matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable)
@@ -336,6 +343,14 @@ fn solve_schedule(
         if !usable && res_is_fatal(last.as_ref().unwrap()) {
             break;
         }
+    }
+    if let Some(pr) = best_piece {
+        return MpccResult {
+            stages,
+            iterations: total_iter,
+            time: t0.elapsed().as_secs_f64(),
+            ..pr
+        };
     }
     let mut sqp = last.unwrap();
     if settings.branch_polish && settings.reformulation != Reformulation::Product && has_c {
@@ -459,6 +474,9 @@ fn solve_pieces(
     let mut prev_objective: Option<f64> = None;
     // Strong-stationarity residual of the piece in `out` (certify).
     let mut strong = f64::INFINITY;
+    // The flips of the last round and the branches before them (for a single-flip retry).
+    let mut last_flips: Vec<(usize, usize, usize)> = Vec::new();
+    let mut last_branches = branches.clone();
     for _round in 0..settings.piece_rounds.max(1) {
         let pb = piece(builder, &x, &branches);
         let prog = pb.build(Reformulation::Slack);
@@ -477,13 +495,34 @@ fn solve_pieces(
         stages.push(summary);
         let optimal = res.status == SqpStatus::Optimal;
         let improved = prev_objective.is_none_or(|f0| res.objective < f0 - 1e-9 * (1.0 + f0.abs()));
+        if out.is_some() && !optimal && last_flips.len() > 1 {
+            // The joint flip failed: flip only the pair whose multiplier asks most.
+            let r = &out.as_ref().unwrap().sqp;
+            let &(k, i, row) = last_flips
+                .iter()
+                .max_by(|a, b| r.lambda[a.2].total_cmp(&r.lambda[b.2]))
+                .unwrap();
+            branches.clone_from(&last_branches);
+            branches[k][i] = match branches[k][i] {
+                Branch::G => Branch::H,
+                Branch::H => Branch::G,
+            };
+            let mut l = r.lambda.clone();
+            l[row] = 0.0;
+            lam = Some(l);
+            last_flips = vec![(k, i, row)];
+            continue;
+        }
         if out.is_some() && !(optimal && improved) {
             // Keep the previous piece. If the flipped piece solved without gain, the flip
             // multipliers were degenerate and the previous piece stands as optimal (not
             // certified); if its solve failed, the flips are undecided: the previous piece
             // stays `Acceptable` and the caller goes on with the schedule.
             if let Some(o) = out.as_mut() {
-                if optimal {
+                // A flipped piece that reaches the acceptable level without gain is evidence
+                // enough that the flip does not pay (its multipliers were degenerate).
+                let settled = optimal || (res.status == SqpStatus::Acceptable && !improved);
+                if settled {
                     o.sqp.status = SqpStatus::Optimal;
                     o.sqp.message = "scaled KKT conditions satisfied; the piece with the \
                                      biactive pairs that asked for it flipped is no better"
@@ -510,12 +549,13 @@ fn solve_pieces(
             for (k, p) in builder.complementarities.iter().enumerate() {
                 let (rg, rh) = (prog.row_offset(nc + 2 * k), prog.row_offset(nc + 2 * k + 1));
                 let (gv, hv) = (p.g.eval(&res.x), p.h.eval(&res.x));
+                let (jg, jh) = (p.g.jacobian(&res.x), p.h.jacobian(&res.x));
                 for i in 0..gv.len() {
-                    let (row, other) = match branches[k][i] {
-                        Branch::G => (rg + i, hv[i]),
-                        Branch::H => (rh + i, gv[i]),
+                    let (row, other, side, jac) = match branches[k][i] {
+                        Branch::G => (rg + i, hv[i], &p.g, &jg),
+                        Branch::H => (rh + i, gv[i], &p.h, &jh),
                     };
-                    if other <= zero && res.lambda[row] > flip_tol {
+                    if other <= zero && fixed_side_multiplier(&res, row, side, jac, i) > flip_tol {
                         flips.push((k, i, row));
                     }
                 }
@@ -546,6 +586,7 @@ fn solve_pieces(
         let r = &out.as_ref().unwrap().sqp;
         x.copy_from_slice(&r.x[..n0]);
         let mut l = r.lambda.clone();
+        last_branches.clone_from(&branches);
         for &(k, i, row) in &flips {
             branches[k][i] = match branches[k][i] {
                 Branch::G => Branch::H,
@@ -554,6 +595,7 @@ fn solve_pieces(
             l[row] = 0.0;
         }
         lam = Some(l);
+        last_flips = flips;
     }
     let mut r = out.expect("the first round always records its solve");
     if r.sqp.status == SqpStatus::Optimal {
@@ -575,6 +617,28 @@ fn solve_pieces(
     r.iterations = total_iter;
     r.time = t0.elapsed().as_secs_f64();
     r
+}
+
+/// The multiplier of a fixed side `side_i(x) = 0` of a pair, including the bound multiplier
+/// when that side is a single variable (e.g. `lambda_z >= 0`): the row and the bound then
+/// share one multiplier between them, and only their sum says whether the objective wants
+/// the side to grow (IPOPT sign: `grad f + J' lambda + mu = 0`).
+fn fixed_side_multiplier(
+    res: &SqpResult,
+    row: usize,
+    side: &crate::builder::Binding,
+    jac: &[f64],
+    i: usize,
+) -> f64 {
+    let nv = side.vars.len();
+    let entries: Vec<(usize, f64)> = (0..nv)
+        .filter(|&c| jac[i * nv + c] != 0.0)
+        .map(|c| (side.vars[c], jac[i * nv + c]))
+        .collect();
+    match entries.as_slice() {
+        [(j, a)] => res.lambda[row] + res.mu[*j] / a,
+        _ => res.lambda[row],
+    }
 }
 
 fn res_is_fatal(r: &SqpResult) -> bool {

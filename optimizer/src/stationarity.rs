@@ -231,31 +231,70 @@ pub fn branches_at(builder: &ProgramBuilder, x: &[f64]) -> Vec<Vec<Branch>> {
 /// (`G_i = 0 <= H_i` or `H_i = 0 <= G_i`), a regular NLP whose solutions are MPCC-feasible.
 /// The pair constraints follow the original ones, `G` then `H` for each pair, in order.
 /// Starts from `x`.
+///
+/// A side that is a single variable (`a x_j`, e.g. an impulse `lambda_z`) becomes a bound on
+/// `x_j` and its row is left free: a row `x_j >= 0` next to the bound `x_j >= 0` would make
+/// the constraint gradients dependent wherever the side is zero.
 pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> ProgramBuilder {
     let mut t = builder.clone();
     t.complementarities.clear();
     let inf = f64::INFINITY;
+    let (mut xl, mut xu) = (builder.bounds().0.to_vec(), builder.bounds().1.to_vec());
     for (p, br) in builder.complementarities.iter().zip(branches) {
-        let ub = |side: Branch| -> Vec<f64> {
-            br.iter()
+        for (binding, side) in [(&p.g, Branch::G), (&p.h, Branch::H)] {
+            let mut lb = vec![0.0; br.len()];
+            let mut ub: Vec<f64> = br
+                .iter()
                 .map(|&b| if b == side { 0.0 } else { inf })
-                .collect()
-        };
-        t.constraints.push(crate::builder::Constraint {
-            binding: p.g.clone(),
-            lb: vec![0.0; br.len()],
-            ub: ub(Branch::G),
-        });
-        t.constraints.push(crate::builder::Constraint {
-            binding: p.h.clone(),
-            lb: vec![0.0; br.len()],
-            ub: ub(Branch::H),
-        });
+                .collect();
+            for i in 0..br.len() {
+                let Some((j, a)) = single_variable(binding, x, i) else {
+                    continue;
+                };
+                // a x_j in [lb_i, ub_i] as a bound on x_j.
+                let (lo, hi) = if a > 0.0 {
+                    (lb[i] / a, ub[i] / a)
+                } else {
+                    (ub[i] / a, lb[i] / a)
+                };
+                xl[j] = xl[j].max(lo);
+                xu[j] = xu[j].min(hi);
+                lb[i] = -inf;
+                ub[i] = inf;
+            }
+            t.constraints.push(crate::builder::Constraint {
+                binding: binding.clone(),
+                lb,
+                ub,
+            });
+        }
     }
+    let all = crate::builder::VarBlock {
+        start: 0,
+        len: builder.num_vars(),
+    };
+    t.set_bounds_vec(all, &xl, &xu);
     let all = crate::builder::VarBlock {
         start: 0,
         len: builder.num_vars(),
     };
     t.set_initial(all, x);
     t
+}
+
+/// `Some((j, a))` if output `i` of a linear binding is `a x_j` (one variable, no offset).
+fn single_variable(b: &crate::builder::Binding, x: &[f64], i: usize) -> Option<(usize, f64)> {
+    if !b.is_linear() {
+        return None;
+    }
+    let nv = b.vars.len();
+    let jac = b.jacobian(x);
+    let mut nz = (0..nv).filter(|&c| jac[i * nv + c] != 0.0);
+    let c = nz.next()?;
+    if nz.next().is_some() {
+        return None;
+    }
+    let (j, a) = (b.vars[c], jac[i * nv + c]);
+    let v = b.eval(x)[i];
+    ((v - a * x[j]).abs() <= 1e-14 * (1.0 + v.abs())).then_some((j, a))
 }

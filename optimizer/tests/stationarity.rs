@@ -46,3 +46,32 @@ fn a_non_stationary_feasible_point_is_not_certified() {
     let s = certify(&problem(), &[0.5, 0.0], 1e-9);
     assert!(s.strong > 0.4 && s.weak > 0.4, "{s:?}");
 }
+
+residual!(linear Shifted, 1, |x, out| { out[0] = x[0] - 0.5; });
+
+#[test]
+fn a_piece_turns_single_variable_sides_into_bounds() {
+    use optimizer::stationarity::{piece, Branch};
+    // 0 <= x _|_ y >= 0 (both sides single variables) and 0 <= x - 0.5 _|_ y >= 0 (G shifted).
+    let mut b = problem();
+    let v = b.blocks[0].1;
+    b.add_complementarity(&[v.at(0)], Shifted, &[v.at(1)], Id);
+    let p = piece(&b, &[1.0, 0.0], &[vec![Branch::H], vec![Branch::H]]);
+    let (xl, xu) = p.bounds();
+    // y = 0 fixed by its bounds, x >= 0 from the G side of the first pair.
+    assert_eq!((xl[1], xu[1]), (0.0, 0.0));
+    assert_eq!((xl[0], xu[0]), (0.0, f64::INFINITY));
+    // Rows G, H, G, H: the single-variable sides are free rows, the shifted one stays a row.
+    let bounds: Vec<(f64, f64)> = p.constraints.iter().map(|c| (c.lb[0], c.ub[0])).collect();
+    let free = (f64::NEG_INFINITY, f64::INFINITY);
+    assert_eq!(bounds, vec![free, free, (0.0, f64::INFINITY), free]);
+    // Solving the piece gives the branch's optimum x = 1, y = 0.
+    let prog = p.build(Reformulation::Slack);
+    let r = SqpSolver::new(SqpSettings::default()).solve(&prog);
+    assert_eq!(r.status, SqpStatus::Optimal, "{}", r.message);
+    assert!(
+        (r.x[0] - 1.0).abs() < 1e-8 && r.x[1].abs() < 1e-12,
+        "{:?}",
+        r.x
+    );
+}

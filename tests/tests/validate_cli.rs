@@ -216,8 +216,8 @@ fn validate_bad_input_exits_2_naming_the_file() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// A suite whose task gets 1 SQP iteration per solve: planning is real but quick, ends in
-/// `iteration_limit`, and must be reported as a lost-feasibility regression (exit 1).
+/// A suite whose task gets 1 SQP iteration per solve: planning is real but quick, ends short
+/// of optimal, and must be reported as a lost-feasibility regression (exit 1).
 #[test]
 fn regress_reports_infeasible_tasks_and_writes_baselines() {
     let dir = e2e::temp_dir("regress");
@@ -246,7 +246,12 @@ fn regress_reports_infeasible_tasks_and_writes_baselines() {
     let b: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("baselines/pt.json")).unwrap())
             .unwrap();
-    assert_eq!(b["status"], "iteration_limit");
+    // One iteration per solve: either a solve stops at the limit, or a piece is optimal but
+    // its flipped re-solve stops there (acceptable); never optimal.
+    assert!(
+        b["status"] == "iteration_limit" || b["status"] == "acceptable",
+        "{b}"
+    );
     assert!(b["iterations"].as_u64().unwrap() <= 20, "{b}");
     let o = run(&["regress", "suite.toml", "--out", "r"], &dir);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));

@@ -134,7 +134,24 @@ impl Transcription {
                 j += 1;
             }
         }
-        // Dynamics, eq. 7.
+        // Dynamics, eq. 7; with `solver.dynamics_scaling = "inertia"` each light row is
+        // divided by H_ii at the initial configuration (the given coordinates of `initial.q`,
+        // zero for the rest).
+        let inertia_scaling = t
+            .solver
+            .as_ref()
+            .and_then(|s| s.dynamics_scaling.as_deref())
+            == Some("inertia");
+        let row_scale = if inertia_scaling {
+            let q_ref: Vec<f64> = lt
+                .resolve_state("initial.q", &t.initial.q)?
+                .iter()
+                .map(|x| x.unwrap_or(0.0))
+                .collect();
+            dynamics_row_scale(m, &q_ref)
+        } else {
+            vec![1.0; n]
+        };
         for k in 0..big_n - 1 {
             let (a, c) = (&knots[k], &knots[k + 1]);
             let mut blocks = vec![a.q, c.q, c.v];
@@ -159,6 +176,7 @@ impl Transcription {
                     h: h_fixed,
                     fscale,
                     limits: limits_c,
+                    row_scale: row_scale.clone(),
                 },
                 &vec![0.0; n],
                 &vec![0.0; n],
@@ -645,4 +663,23 @@ impl Transcription {
         }
         Ok(())
     }
+}
+
+/// `max(1, 1 / H_ii(q))` per coordinate: rows of light coordinates are scaled up to velocity
+/// units; no row is scaled down, so a scaled residual below a tolerance bounds the force one.
+fn dynamics_row_scale(m: &robots::Model, q: &[f64]) -> Vec<f64> {
+    let n = m.dof();
+    let mut ws = robots::kinematics::Workspace::<f64>::new(m);
+    ws.update(m, q);
+    let mut h = nalgebra::DMatrix::<f64>::zeros(n, n);
+    robots::dynamics::mass_matrix(m, &mut ws, &mut h);
+    (0..n)
+        .map(|i| {
+            if h[(i, i)] > 1e-12 {
+                (1.0 / h[(i, i)]).max(1.0)
+            } else {
+                1.0
+            }
+        })
+        .collect()
 }

@@ -46,6 +46,9 @@ pub struct Dynamics {
     pub fscale: f64,
     /// Whether joint-limit impulses are variables.
     pub limits: bool,
+    /// Row `i` is divided by `H_ii` at a reference configuration, so that every row is a
+    /// velocity change (rad/s or m/s) and the elastic penalty weighs all rows alike.
+    pub row_scale: Vec<f64>,
 }
 
 impl Residual for Dynamics {
@@ -95,6 +98,9 @@ impl Residual for Dynamics {
             h,
         };
         residual(m, &mut rw, &inputs, out);
+        for (o, &w) in out.iter_mut().zip(&self.row_scale) {
+            *o = *o * T::from(w);
+        }
     }
 }
 

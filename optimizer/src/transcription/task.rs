@@ -264,6 +264,11 @@ pub struct SolverSpec {
     pub strategy: Option<String>,
     /// Iteration cap of the identifying eps stages of the piecewise strategy (default 10).
     pub identify_iterations: Option<usize>,
+    /// Row scaling of the dynamics (eq. 7): "none" (default) or "inertia" (each row of a
+    /// coordinate with `H_ii < 1` divided by `H_ii` at the initial configuration, so that it
+    /// reads as a velocity change; measured to help light mechanisms such as the finger's
+    /// spinner, and to slow the hopper).
+    pub dynamics_scaling: Option<String>,
 }
 
 /// The whole task file.
@@ -616,6 +621,14 @@ impl LoadedTask {
                     return Err(self.invalid(
                         "solver.strategy",
                         format!("'{g}' is neither 'piecewise' nor 'schedule'"),
+                    ));
+                }
+            }
+            if let Some(d) = &s.dynamics_scaling {
+                if !matches!(d.as_str(), "none" | "inertia") {
+                    return Err(self.invalid(
+                        "solver.dynamics_scaling",
+                        format!("'{d}' is neither 'none' nor 'inertia'"),
                     ));
                 }
             }
