@@ -490,11 +490,15 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let suite = Suite::load(&root.join("robots/suites/quick.toml")).unwrap();
     let names: Vec<&str> = suite.tasks.iter().map(|t| t.0.as_str()).collect();
-    assert_eq!(names, ["brick_pt", "brick_blk", "hopper"]);
+    assert_eq!(
+        names,
+        ["brick_pt", "brick_blk", "hopper", "finger_nogravity"]
+    );
     for (name, file, lim) in &suite.tasks {
         assert!(file.exists(), "{}", file.display());
-        // Per-task overrides: the hopper is checked in the LCP replay only (quick.toml says why).
-        let want: &[&str] = if name == "hopper" {
+        // Per-task overrides: the hopper and the finger are checked in the LCP replay only
+        // (quick.toml says why).
+        let want: &[&str] = if name == "hopper" || name == "finger_nogravity" {
             &["lcp"]
         } else {
             &["lcp", "rapier"]
@@ -534,4 +538,22 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
         std::path::Path::new("x.toml")
     )
     .is_err());
+}
+
+#[test]
+fn a_plan_is_replayed_with_the_gravity_it_was_made_with() {
+    let mut p = optimizer::transcription::Plan {
+        model: "finger".into(),
+        ..Default::default()
+    };
+    let g0 = harness::validate::plan_model("finger", &p).unwrap().gravity;
+    assert!((g0 - 9.81).abs() < 1e-12, "the model's own gravity: {g0}");
+    p.gravity = Some(0.0);
+    assert_eq!(
+        harness::validate::plan_model("finger", &p).unwrap().gravity,
+        0.0
+    );
+    p.gravity = Some(f64::NAN);
+    let e = harness::validate::plan_model("finger", &p).unwrap_err();
+    assert!(e.contains("gravity"), "{e}");
 }

@@ -1,8 +1,9 @@
 //! The CI feasibility check: `ctopt regress` on the quick suite (robots/suites/quick.toml)
-//! plans brick_pt, brick_blk and hopper, replays them, and compares with the committed
+//! plans brick_pt, brick_blk, hopper and finger_nogravity, replays them, and compares with the committed
 //! baselines (robots/baselines). Then the physical outcome of each plan, read from its
 //! plan.json: the bricks end at the goal at rest with the friction a sliding brick needs,
-//! and the hopper leaves the ground where the task asks for flight.
+//! the hopper leaves the ground where the task asks for flight, and the finger spins the
+//! ellipse up to the target by contact alone.
 
 use serde_json::Value;
 use std::path::Path;
@@ -37,7 +38,7 @@ fn quick_suite_matches_baselines_and_physics() {
         "stderr:\n{}\nreport:\n{md}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(md.contains("3 of 3 tasks passed"), "{md}");
+    assert!(md.contains("4 of 4 tasks passed"), "{md}");
     // Every task was compared with a committed baseline (none missing).
     assert!(!md.contains("| baseline | **FAIL** |"), "{md}");
 
@@ -94,5 +95,42 @@ fn quick_suite_matches_baselines_and_physics() {
     // And it pushes off and lands: the foot carries weight somewhere before and after.
     let lam_n: Vec<f64> = (0..q.len() - 1).map(|i| f(&p["lambda"][i][0][0])).collect();
     assert!(lam_n[..17].iter().any(|&l| l > 1.0) && lam_n[22..].iter().any(|&l| l > 1.0));
+
+    // finger_nogravity: q = (proximal, distal, spinner). The guess had no contact force; the
+    // plan must push the spinner (undamped, pinned at its centre, no gravity) to 6 rad/s, and
+    // its angular velocity may change only over intervals with a contact impulse.
+    let p = plan(&dir, "finger_nogravity");
+    assert_eq!(p["status"], "optimal", "{}", p["message"]);
+    for r in p["residuals"].as_object().unwrap().values() {
+        assert!(f(r) < 1e-6, "finger: residuals {}", p["residuals"]);
+    }
+    let w: Vec<f64> = p["v"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| row(v)[2])
+        .collect();
+    assert!(
+        w[3..].iter().all(|x| (x - 6.0).abs() < 1e-2),
+        "finger: spinner {w:?}"
+    );
+    let mut pushed = 0;
+    for k in 0..w.len() - 1 {
+        let lam = row(&p["lambda"][k][0]);
+        if lam.iter().all(|l| l.abs() < 1e-9) {
+            assert!(
+                (w[k + 1] - w[k]).abs() < 1e-6,
+                "finger: spin-up without contact at {k}"
+            );
+        } else {
+            pushed += 1;
+            assert_eq!(
+                p["modes"][k]["contacts"][0] != "separated",
+                true,
+                "interval {k}"
+            );
+        }
+    }
+    assert!(pushed >= 1, "finger: no contact impulse");
     let _ = std::fs::remove_dir_all(&dir);
 }

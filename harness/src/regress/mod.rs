@@ -416,8 +416,8 @@ pub fn run_task(
     }
     let res = (|| -> Result<Summary, String> {
         let plan = planner(file, out)?;
-        let model =
-            robots::resolve(&plan.model).map_err(|e| format!("model '{}': {e}", plan.model))?;
+        let model = validate::plan_model(&plan.model, &plan)
+            .map_err(|e| format!("model '{}': {e}", plan.model))?;
         let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
         let v = validate::validate(
             &model,

@@ -152,7 +152,7 @@ fn validate_inner(
 ) -> Result<bool, String> {
     let opts = flags.options()?;
     let model_name = flags.model.clone().unwrap_or_else(|| plan.model.clone());
-    let model = robots::resolve(&model_name)
+    let model = super::plan_model(&model_name, plan)
         .map_err(|e| format!("{plan_file}: model '{model_name}': {e}"))?;
     let o = validate(&model, plan, plan_file, &opts).map_err(|e| e.0)?;
     write_outputs(out, &model, &o, raw)?;

@@ -243,6 +243,19 @@ pub fn load_plan(path: &Path) -> Result<(Plan, serde_json::Value), BadInput> {
     Ok((plan, raw))
 }
 
+/// The model a plan was made with: `name` resolved (built-in or file), with the plan's
+/// gravity when it records one (a task may override the model's).
+pub fn plan_model(name: &str, p: &Plan) -> Result<Model, String> {
+    let mut m = robots::resolve(name).map_err(|e| e.to_string())?;
+    if let Some(g) = p.gravity {
+        if !g.is_finite() {
+            return Err(format!("the plan's gravity {g} is not a finite number"));
+        }
+        m.gravity = g;
+    }
+    Ok(m)
+}
+
 /// Check that a plan's arrays fit the model and each other.
 pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
     let (n, nu, nc, nl) = (
@@ -624,6 +637,7 @@ pub fn plan_from_rollout(model: &Model, r: &simulator::rollout::Rollout, task: &
     let mut p = Plan {
         task: task.into(),
         model: model.name.clone(),
+        gravity: Some(model.gravity),
         status: "optimal".into(),
         message: "packaged from a simulator rollout".into(),
         solver: "simulator".into(),

@@ -44,6 +44,10 @@ pub struct IntervalModes {
 pub struct Plan {
     pub task: String,
     pub model: String,
+    /// The gravity the plan was made with, when the task overrides the model's
+    /// (e.g. `finger_nogravity`); a replay must use the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gravity: Option<f64>,
     /// "optimal", "acceptable", "locally_infeasible", "iteration_limit", "time_limit",
     /// "numerical_failure".
     pub status: String,
@@ -234,6 +238,7 @@ impl Transcription {
         let get = |b: crate::builder::VarBlock| x[b.range()].to_vec();
         let mut p = Plan {
             model: m.name.clone(),
+            gravity: Some(m.gravity),
             h,
             coordinates: m.coordinates().iter().map(|s| s.to_string()).collect(),
             contacts: m.contacts.iter().map(|c| c.name.clone()).collect(),
