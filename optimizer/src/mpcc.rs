@@ -120,6 +120,10 @@ pub struct StageSummary {
     pub qp_time: f64,
     /// Seconds in function and derivative evaluation.
     pub eval_time: f64,
+    /// QP solves.
+    pub qp_solves: usize,
+    /// Interior-point iterations over all QP solves.
+    pub qp_iterations: u64,
 }
 
 /// Result of [`solve_mpcc`].
@@ -153,6 +157,14 @@ impl MpccResult {
     /// Seconds in function and derivative evaluation, over all stages.
     pub fn eval_time(&self) -> f64 {
         self.stages.iter().map(|s| s.eval_time).sum()
+    }
+    /// QP interior-point iterations, over all stages.
+    pub fn qp_iterations(&self) -> u64 {
+        self.stages.iter().map(|s| s.qp_iterations).sum()
+    }
+    /// QP solves, over all stages.
+    pub fn qp_solves(&self) -> usize {
+        self.stages.iter().map(|s| s.qp_solves).sum()
     }
 }
 
@@ -226,6 +238,8 @@ fn run_stage(
         time: ts.elapsed().as_secs_f64(),
         qp_time: res.qp_time,
         eval_time: res.eval_time,
+        qp_solves: res.qp_solves,
+        qp_iterations: res.qp_iterations as u64,
     };
     (res, summary)
 }

@@ -173,35 +173,40 @@ fn residual(grad: &[f64], terms: &[(Vec<(usize, f64)>, Sign, bool)], strong: boo
         nsign += 1;
     }
     let a = CscMatrix::new_from_triplets(n + nsign, p + n, ai, aj, av);
-    let pm = CscMatrix::new_from_triplets(
-        p + n,
-        p + n,
-        (p..p + n).collect(),
-        (p..p + n).collect(),
-        vec![1.0; n],
-    );
     let q = vec![0.0; p + n];
     let mut cones = vec![SupportedConeT::ZeroConeT(n)];
     if nsign > 0 {
         cones.push(SupportedConeT::NonnegativeConeT(nsign));
     }
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-12)
-        .tol_gap_rel(1e-12)
-        .tol_feas(1e-12)
-        .build()
-        .expect("valid settings");
-    let Ok(mut solver) = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) else {
-        return f64::INFINITY;
-    };
-    solver.solve();
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => solver.solution.x[p..]
-            .iter()
-            .fold(0.0f64, |m, r| m.max(r.abs())),
-        _ => f64::INFINITY,
+    // Duplicated active terms (a row and a bound on the same variable) leave their split
+    // undetermined and Clarabel may stall; a second try with a ridge of 1e-10 on the
+    // multipliers makes the QP strictly convex.
+    for ridge in [0.0, 1e-10] {
+        let mut pv = vec![ridge; p];
+        pv.extend(vec![1.0; n]);
+        let idx: Vec<usize> = (0..p + n).collect();
+        let pm = CscMatrix::new_from_triplets(p + n, p + n, idx.clone(), idx, pv);
+        let settings = DefaultSettingsBuilder::default()
+            .verbose(false)
+            .tol_gap_abs(1e-10)
+            .tol_gap_rel(1e-10)
+            .tol_feas(1e-10)
+            .build()
+            .expect("valid settings");
+        let Ok(mut solver) = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) else {
+            continue;
+        };
+        solver.solve();
+        if matches!(
+            solver.solution.status,
+            SolverStatus::Solved | SolverStatus::AlmostSolved
+        ) {
+            return solver.solution.x[p..]
+                .iter()
+                .fold(0.0f64, |m, r| m.max(r.abs()));
+        }
     }
+    f64::INFINITY
 }
 
 /// Which side of a complementarity pair a piece NLP fixes to zero.

@@ -33,28 +33,22 @@ fn single(n: usize, hessian: HessianMode) {
     let t0 = Instant::now();
     let r = solve_mpcc(&t.builder, &st);
     let wall = t0.elapsed().as_secs_f64();
-    let qp_time: f64 = r.sqp.qp_time;
-    // Time per iteration measured on the final (eps = 0) stage, where the log has per-iteration
-    // timestamps; all stages together give the same picture.
+    // Over all stages: the QP's cost per interior-point iteration (the linear algebra) and
+    // how many interior-point iterations one SQP iteration needs.
+    let (qp_time, ipm) = (r.qp_time(), r.qp_iterations().max(1));
     let iters = r.iterations.max(1);
-    eprintln!(
-        "final stage: qp_solves={} ipm_iters={} qp_time={:.3} ms_per_ipm_iter={:.3} iters={}",
-        r.sqp.qp_solves,
-        r.sqp.qp_iterations,
-        r.sqp.qp_time,
-        1e3 * r.sqp.qp_time / r.sqp.qp_iterations.max(1) as f64,
-        r.sqp.iterations
-    );
     println!(
-        "RESULT n={} vars={} status={:?} iters={} time={:.4} per_iter_ms={:.4} qp_share={:.3} eval_share={:.3} hwm_kb={} base_kb={} f={:.6} compl={:.2e}",
+        "RESULT n={} vars={} status={:?} iters={} time={:.4} per_iter_ms={:.4} per_ipm_ms={:.4} ipm_per_iter={:.2} qp_share={:.3} eval_share={:.3} hwm_kb={} base_kb={} f={:.6} compl={:.2e}",
         n,
-        r.sqp.x.len(),
+        t.builder.num_vars(),
         r.status(),
         r.iterations,
         wall,
         1e3 * wall / iters as f64,
-        qp_time / r.sqp.time.max(1e-12),
-        r.sqp.eval_time / r.sqp.time.max(1e-12),
+        1e3 * qp_time / ipm as f64,
+        ipm as f64 / iters as f64,
+        qp_time / r.time.max(1e-12),
+        r.eval_time() / r.time.max(1e-12),
         vm_hwm_kb(),
         base,
         r.objective,
@@ -72,8 +66,18 @@ fn parse(line: &str, key: &str) -> f64 {
 fn scaling(hessian: &str) {
     println!("Trajectory swing-up (pendulum + contact mass), per-knot blocks, Hessian = {hessian}");
     println!(
-        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>8} {:>8} {:>10}",
-        "N", "vars", "status", "iters", "time[s]", "ms/iter", "qp%", "eval%", "VmHWM[MB]"
+        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>12} {:>10} {:>8} {:>8} {:>10}",
+        "N",
+        "vars",
+        "status",
+        "iters",
+        "time[s]",
+        "ms/iter",
+        "ms/IPM-it",
+        "IPM/iter",
+        "qp%",
+        "eval%",
+        "VmHWM[MB]"
     );
     let exe = std::env::current_exe().unwrap();
     let mut pts = Vec::new();
@@ -95,18 +99,20 @@ fn scaling(hessian: &str) {
         let per = parse(line, "per_iter_ms");
         let hwm = parse(line, "hwm_kb") / 1024.0;
         println!(
-            "{:>5} {:>7} {:>18} {:>6} {:>9.3} {:>12.3} {:>7.1}% {:>7.1}% {:>10.1}",
+            "{:>5} {:>7} {:>18} {:>6} {:>9.3} {:>12.3} {:>12.4} {:>10.1} {:>7.1}% {:>7.1}% {:>10.1}",
             n,
             parse(line, "vars"),
             status,
             parse(line, "iters"),
             parse(line, "time"),
             per,
+            parse(line, "per_ipm_ms"),
+            parse(line, "ipm_per_iter"),
             100.0 * parse(line, "qp_share"),
             100.0 * parse(line, "eval_share"),
             hwm
         );
-        pts.push((n as f64, per, hwm));
+        pts.push((n as f64, per, hwm, parse(line, "per_ipm_ms")));
     }
     let fit = |ys: Vec<(f64, f64)>| {
         let k = ys.len() as f64;
@@ -122,6 +128,10 @@ fn scaling(hessian: &str) {
         println!(
             "fitted exponent of time per SQP iteration vs N: {:.3}",
             fit(pts.iter().map(|p| (p.0, p.1)).collect())
+        );
+        println!(
+            "fitted exponent of time per QP interior-point iteration vs N: {:.3}",
+            fit(pts.iter().map(|p| (p.0, p.3)).collect())
         );
         println!(
             "fitted exponent of peak memory (VmHWM) vs N:   {:.3}",
