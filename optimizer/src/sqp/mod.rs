@@ -70,6 +70,8 @@ pub struct SqpSettings {
     pub scale_max_gradient: f64,
     /// Second-order correction when the full step is rejected. Default true.
     pub second_order_correction: bool,
+    /// Most corrections tried in a row (each from the last corrected point). Default 4.
+    pub max_soc: usize,
     /// Fraction of the best achievable decrease of the linearised infeasibility that a step
     /// must achieve before the penalty stops growing (steering rule). Default 0.1.
     pub steering_fraction: f64,
@@ -117,6 +119,7 @@ impl Default for SqpSettings {
             scaling: true,
             scale_max_gradient: 100.0,
             second_order_correction: true,
+            max_soc: 4,
             steering_fraction: 0.1,
             armijo: 1e-4,
             max_backtracks: 40,
@@ -862,48 +865,66 @@ impl<'a> SqpSolver<'a> {
                     break;
                 }
                 if bt == 0 && st.second_order_correction && ok_vals && m > 0 {
-                    // Second-order correction: c_soc = c(x+d) - J d.
-                    let mut jd = vec![0.0; m];
-                    crate::nlp::csc_matvec_add(&jpat, &jcsc, &sol.d, &mut jd);
-                    let csoc: Vec<f64> = (0..m).map(|i| trial.c[i] - jd[i]).collect();
-                    qp.set_rhs(&p.x, &xl, &xu, &csoc, &cls, &cus);
-                    // The J'J term must aim at the corrected targets too.
-                    let r_soc = (rho_used > 0.0).then(|| {
-                        let (gq, r, _) = jtj_gradient(&csoc);
-                        qp.set_gradient(&gq, nu);
-                        r
-                    });
-                    let ssoc = qp.solve();
-                    qp_solves += 1;
-                    qp_iters_total += ssoc.iterations as u64;
-                    qp_its += ssoc.iterations;
-                    if ssoc.status != QpStatus::Failed {
+                    // Second-order corrections (up to `max_soc`, as in IPOPT): each aims the
+                    // linearisation at c_soc = c(x + d_prev) - J d_prev.
+                    let mut d_prev = sol.d.clone();
+                    let mut c_prev = trial.c.clone();
+                    let mut phi_prev = phi;
+                    for _ in 0..st.max_soc {
+                        let mut jd = vec![0.0; m];
+                        crate::nlp::csc_matvec_add(&jpat, &jcsc, &d_prev, &mut jd);
+                        let csoc: Vec<f64> = (0..m).map(|i| c_prev[i] - jd[i]).collect();
+                        qp.set_rhs(&p.x, &xl, &xu, &csoc, &cls, &cus);
+                        // The J'J term must aim at the corrected targets too.
+                        let r_soc = (rho_used > 0.0).then(|| {
+                            let (gq, r, _) = jtj_gradient(&csoc);
+                            qp.set_gradient(&gq, nu);
+                            r
+                        });
+                        let ssoc = qp.solve();
+                        qp_solves += 1;
+                        qp_iters_total += ssoc.iterations as u64;
+                        qp_its += ssoc.iterations;
+                        if ssoc.status == QpStatus::Failed {
+                            break;
+                        }
                         let mut xs = vec![0.0; n];
                         for j in 0..n {
                             xs[j] = (p.x[j] + ssoc.d[j]).max(xl[j]).min(xu[j]);
                         }
                         let mut cs = vec![0.0; m];
                         let fs = sc.values(&xs, &mut cs);
-                        if fs.is_finite() && finite(&cs) {
-                            let phis = fs + nu * l1_violation(&cs, &cls, &cus);
-                            if phis <= phi0 - st.armijo * pred + noise {
-                                trial.x = xs;
-                                trial.f = fs;
-                                trial.c = cs;
-                                step_dir = ssoc.d.clone();
-                                take_sol = QpSolution {
-                                    lambda: ssoc.lambda,
-                                    mu: ssoc.mu,
-                                    ..take_sol
-                                };
-                                accepted = true;
-                                used_soc = true;
-                                if let Some(r) = r_soc {
-                                    r_row = r;
-                                }
-                                break;
-                            }
+                        if !(fs.is_finite() && finite(&cs)) {
+                            break;
                         }
+                        let phis = fs + nu * l1_violation(&cs, &cls, &cus);
+                        if phis <= phi0 - st.armijo * pred + noise {
+                            trial.x = xs;
+                            trial.f = fs;
+                            trial.c = cs;
+                            step_dir = ssoc.d.clone();
+                            take_sol = QpSolution {
+                                lambda: ssoc.lambda,
+                                mu: ssoc.mu,
+                                ..take_sol
+                            };
+                            accepted = true;
+                            used_soc = true;
+                            if let Some(r) = r_soc {
+                                r_row = r;
+                            }
+                            break;
+                        }
+                        // IPOPT stops correcting when the merit does not improve enough.
+                        if phis > 0.99 * phi_prev {
+                            break;
+                        }
+                        phi_prev = phis;
+                        d_prev = ssoc.d;
+                        c_prev = cs;
+                    }
+                    if accepted {
+                        break;
                     }
                 }
                 alpha *= if ok_vals { 0.5 } else { 0.25 };
