@@ -358,7 +358,10 @@ fn solve_schedule(
             break;
         }
     }
-    if let Some(pr) = best_piece {
+    let last_optimal = last
+        .as_ref()
+        .is_some_and(|r| r.status == SqpStatus::Optimal);
+    if let Some(pr) = best_piece.filter(|_| !last_optimal) {
         return MpccResult {
             stages,
             iterations: total_iter,
@@ -489,7 +492,7 @@ fn solve_pieces(
     // Strong-stationarity residual of the piece in `out` (certify).
     let mut strong = f64::INFINITY;
     // The flips of the last round and the branches before them (for a single-flip retry).
-    let mut last_flips: Vec<(usize, usize, usize)> = Vec::new();
+    let mut last_flips: Vec<(usize, usize, usize, f64)> = Vec::new();
     let mut last_branches = branches.clone();
     for _round in 0..settings.piece_rounds.max(1) {
         let pb = piece(builder, &x, &branches);
@@ -512,9 +515,9 @@ fn solve_pieces(
         if out.is_some() && !optimal && last_flips.len() > 1 {
             // The joint flip failed: flip only the pair whose multiplier asks most.
             let r = &out.as_ref().unwrap().sqp;
-            let &(k, i, row) = last_flips
+            let &(k, i, row, m) = last_flips
                 .iter()
-                .max_by(|a, b| r.lambda[a.2].total_cmp(&r.lambda[b.2]))
+                .max_by(|a, b| a.3.total_cmp(&b.3))
                 .unwrap();
             branches.clone_from(&last_branches);
             branches[k][i] = match branches[k][i] {
@@ -524,7 +527,7 @@ fn solve_pieces(
             let mut l = r.lambda.clone();
             l[row] = 0.0;
             lam = Some(l);
-            last_flips = vec![(k, i, row)];
+            last_flips = vec![(k, i, row, m)];
             continue;
         }
         if out.is_some() && !(optimal && improved) {
@@ -563,14 +566,14 @@ fn solve_pieces(
             for (k, p) in builder.complementarities.iter().enumerate() {
                 let (rg, rh) = (prog.row_offset(nc + 2 * k), prog.row_offset(nc + 2 * k + 1));
                 let (gv, hv) = (p.g.eval(&res.x), p.h.eval(&res.x));
-                let (jg, jh) = (p.g.jacobian(&res.x), p.h.jacobian(&res.x));
                 for i in 0..gv.len() {
-                    let (row, other, side, jac) = match branches[k][i] {
-                        Branch::G => (rg + i, hv[i], &p.g, &jg),
-                        Branch::H => (rh + i, gv[i], &p.h, &jh),
+                    let (row, other, side) = match branches[k][i] {
+                        Branch::G => (rg + i, hv[i], &p.g),
+                        Branch::H => (rh + i, gv[i], &p.h),
                     };
-                    if other <= zero && fixed_side_multiplier(&res, row, side, jac, i) > flip_tol {
-                        flips.push((k, i, row));
+                    let m = fixed_side_multiplier(&res, row, side, i);
+                    if other <= zero && m > flip_tol {
+                        flips.push((k, i, row, m));
                     }
                 }
             }
@@ -601,7 +604,7 @@ fn solve_pieces(
         x.copy_from_slice(&r.x[..n0]);
         let mut l = r.lambda.clone();
         last_branches.clone_from(&branches);
-        for &(k, i, row) in &flips {
+        for &(k, i, row, _) in &flips {
             branches[k][i] = match branches[k][i] {
                 Branch::G => Branch::H,
                 Branch::H => Branch::G,
@@ -641,17 +644,12 @@ fn fixed_side_multiplier(
     res: &SqpResult,
     row: usize,
     side: &crate::builder::Binding,
-    jac: &[f64],
     i: usize,
 ) -> f64 {
-    let nv = side.vars.len();
-    let entries: Vec<(usize, f64)> = (0..nv)
-        .filter(|&c| jac[i * nv + c] != 0.0)
-        .map(|c| (side.vars[c], jac[i * nv + c]))
-        .collect();
-    match entries.as_slice() {
-        [(j, a)] => res.lambda[row] + res.mu[*j] / a,
-        _ => res.lambda[row],
+    // Exactly the sides that `piece` turned into bounds carry their multiplier in `mu`.
+    match crate::stationarity::single_variable(side, &res.x, i) {
+        Some((j, a)) => res.lambda[row] + res.mu[j] / a,
+        None => res.lambda[row],
     }
 }
 

@@ -288,7 +288,11 @@ pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> P
 }
 
 /// `Some((j, a))` if output `i` of a linear binding is `a x_j` (one variable, no offset).
-fn single_variable(b: &crate::builder::Binding, x: &[f64], i: usize) -> Option<(usize, f64)> {
+pub(crate) fn single_variable(
+    b: &crate::builder::Binding,
+    x: &[f64],
+    i: usize,
+) -> Option<(usize, f64)> {
     if !b.is_linear() {
         return None;
     }

@@ -525,6 +525,7 @@ impl<'a> SqpSolver<'a> {
             // Stationary for the merit but still infeasible (e.g. a degenerate constraint whose
             // gradient vanishes, where the l1 penalty is not exact): raise the penalty.
             feas_hist.push(feas);
+            let mut raised = false;
             if feas > st.tol
                 && iter >= 3
                 && feas > 0.5 * feas_hist[iter - 3]
@@ -532,12 +533,13 @@ impl<'a> SqpSolver<'a> {
                 && nu < st.penalty_max
             {
                 nu = (nu * 100.0).min(st.penalty_max);
+                raised = true;
             }
             // A penalty far above the multipliers (left from an infeasible phase) makes the
             // merit see only the O(|d|^2) violation of curved constraints: steps get cut to
             // |d| ~ g / (nu kappa). Near feasibility it is lowered to twice the largest
             // multiplier, at most `penalty_decreases` times per solve.
-            if feas <= st.penalty_decrease_feas && nu_decreases < st.penalty_decreases {
+            if !raised && feas <= st.penalty_decrease_feas && nu_decreases < st.penalty_decreases {
                 let lam_inf = inf_norm(&lam).max(inf_norm(&mu));
                 let target = (2.0 * lam_inf).max(1.0);
                 if nu > 100.0 * target {
