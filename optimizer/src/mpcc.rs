@@ -26,7 +26,7 @@ use std::time::Instant;
 use crate::builder::{Program, ProgramBuilder};
 use crate::nlp::Nlp;
 use crate::sqp::{IterationObserverBox, SqpResult, SqpSettings, SqpSolver, SqpStatus};
-use crate::stationarity::{branches_at, piece, Branch};
+use crate::stationarity::{branches_at, piece, single_variables, Branch};
 
 /// How complementarity constraints are turned into NLP constraints.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -520,10 +520,7 @@ fn solve_pieces(
                 .max_by(|a, b| a.3.total_cmp(&b.3))
                 .unwrap();
             branches.clone_from(&last_branches);
-            branches[k][i] = match branches[k][i] {
-                Branch::G => Branch::H,
-                Branch::H => Branch::G,
-            };
+            branches[k][i] = branches[k][i].flipped();
             let mut l = r.lambda.clone();
             l[row] = 0.0;
             lam = Some(l);
@@ -566,12 +563,16 @@ fn solve_pieces(
             for (k, p) in builder.complementarities.iter().enumerate() {
                 let (rg, rh) = (prog.row_offset(nc + 2 * k), prog.row_offset(nc + 2 * k + 1));
                 let (gv, hv) = (p.g.eval(&res.x), p.h.eval(&res.x));
+                let (sg, sh) = (
+                    single_variables(&p.g, &res.x),
+                    single_variables(&p.h, &res.x),
+                );
                 for i in 0..gv.len() {
                     let (row, other, side) = match branches[k][i] {
-                        Branch::G => (rg + i, hv[i], &p.g),
-                        Branch::H => (rh + i, gv[i], &p.h),
+                        Branch::G => (rg + i, hv[i], sg[i]),
+                        Branch::H => (rh + i, gv[i], sh[i]),
                     };
-                    let m = fixed_side_multiplier(&res, row, side, i);
+                    let m = fixed_side_multiplier(&res, row, side);
                     if other <= zero && m > flip_tol {
                         flips.push((k, i, row, m));
                     }
@@ -605,10 +606,7 @@ fn solve_pieces(
         let mut l = r.lambda.clone();
         last_branches.clone_from(&branches);
         for &(k, i, row, _) in &flips {
-            branches[k][i] = match branches[k][i] {
-                Branch::G => Branch::H,
-                Branch::H => Branch::G,
-            };
+            branches[k][i] = branches[k][i].flipped();
             l[row] = 0.0;
         }
         lam = Some(l);
@@ -640,14 +638,9 @@ fn solve_pieces(
 /// when that side is a single variable (e.g. `lambda_z >= 0`): the row and the bound then
 /// share one multiplier between them, and only their sum says whether the objective wants
 /// the side to grow (IPOPT sign: `grad f + J' lambda + mu = 0`).
-fn fixed_side_multiplier(
-    res: &SqpResult,
-    row: usize,
-    side: &crate::builder::Binding,
-    i: usize,
-) -> f64 {
+fn fixed_side_multiplier(res: &SqpResult, row: usize, side: Option<(usize, f64)>) -> f64 {
     // Exactly the sides that `piece` turned into bounds carry their multiplier in `mu`.
-    match crate::stationarity::single_variable(side, &res.x, i) {
+    match side {
         Some((j, a)) => res.lambda[row] + res.mu[j] / a,
         None => res.lambda[row],
     }

@@ -218,6 +218,16 @@ pub enum Branch {
     H,
 }
 
+impl Branch {
+    /// The other side.
+    pub fn flipped(self) -> Branch {
+        match self {
+            Branch::G => Branch::H,
+            Branch::H => Branch::G,
+        }
+    }
+}
+
 /// The branch of every pair at `x`: the smaller side is fixed (`G` on ties).
 pub fn branches_at(builder: &ProgramBuilder, x: &[f64]) -> Vec<Vec<Branch>> {
     builder
@@ -252,8 +262,8 @@ pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> P
                 .iter()
                 .map(|&b| if b == side { 0.0 } else { inf })
                 .collect();
-            for i in 0..br.len() {
-                let Some((j, a)) = single_variable(binding, x, i) else {
+            for (i, sv) in single_variables(binding, x).into_iter().enumerate() {
+                let Some((j, a)) = sv else {
                     continue;
                 };
                 // a x_j in [lb_i, ub_i] as a bound on x_j.
@@ -287,23 +297,28 @@ pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> P
     t
 }
 
-/// `Some((j, a))` if output `i` of a linear binding is `a x_j` (one variable, no offset).
-pub(crate) fn single_variable(
+/// Per output `i` of a linear binding, `Some((j, a))` if it is `a x_j` (one variable, no
+/// offset); all `None` for a nonlinear binding.
+pub(crate) fn single_variables(
     b: &crate::builder::Binding,
     x: &[f64],
-    i: usize,
-) -> Option<(usize, f64)> {
+) -> Vec<Option<(usize, f64)>> {
+    let m = b.n_out();
     if !b.is_linear() {
-        return None;
+        return vec![None; m];
     }
     let nv = b.vars.len();
-    let jac = b.jacobian(x);
-    let mut nz = (0..nv).filter(|&c| jac[i * nv + c] != 0.0);
-    let c = nz.next()?;
-    if nz.next().is_some() {
-        return None;
-    }
-    let (j, a) = (b.vars[c], jac[i * nv + c]);
-    let v = b.eval(x)[i];
-    ((v - a * x[j]).abs() <= 1e-14 * (1.0 + v.abs())).then_some((j, a))
+    let (jac, val) = (b.jacobian(x), b.eval(x));
+    (0..m)
+        .map(|i| {
+            let row = &jac[i * nv..(i + 1) * nv];
+            let mut nz = (0..nv).filter(|&c| row[c] != 0.0);
+            let c = nz.next()?;
+            if nz.next().is_some() {
+                return None;
+            }
+            let (j, a) = (b.vars[c], row[c]);
+            ((val[i] - a * x[j]).abs() <= 1e-14 * (1.0 + val[i].abs())).then_some((j, a))
+        })
+        .collect()
 }

@@ -704,10 +704,18 @@ impl<'a> SqpSolver<'a> {
                 (vec![0.0; m], vec![0.0; n])
             };
             qp.set_rhs(&p.x, &xl, &xu, &p.c, &cls, &cus);
-            let mut sol = qp.solve();
-            qp_solves += 1;
-            qp_iters_total += sol.iterations as u64;
-            let mut qp_its = sol.iterations;
+            // Every QP solve of this iteration, counted in the totals and the log's qpit.
+            let mut qp_its = 0;
+            macro_rules! solve_qp {
+                () => {{
+                    let s = qp.solve();
+                    qp_solves += 1;
+                    qp_iters_total += s.iterations as u64;
+                    qp_its += s.iterations;
+                    s
+                }};
+            }
+            let mut sol = solve_qp!();
             if sol.status == QpStatus::Failed {
                 // Heavier regularisation, then give up.
                 let extra = (10.0 * delta).max(1.0);
@@ -719,10 +727,7 @@ impl<'a> SqpSolver<'a> {
                     b.reset();
                 }
                 qp.reset();
-                sol = qp.solve();
-                qp_solves += 1;
-                qp_iters_total += sol.iterations as u64;
-                qp_its += sol.iterations;
+                sol = solve_qp!();
                 if sol.status == QpStatus::Failed {
                     let r = Residuals {
                         stationarity: stat,
@@ -750,10 +755,7 @@ impl<'a> SqpSolver<'a> {
             if lv > thr && viol > 0.0 && lv > (1.0 - st.steering_fraction) * viol {
                 let nu_inf = st.penalty_max.min((1e4 * nu).max(1e6));
                 qp.set_penalty(nu_inf);
-                let sol_inf = qp.solve();
-                qp_solves += 1;
-                qp_iters_total += sol_inf.iterations as u64;
-                qp_its += sol_inf.iterations;
+                let sol_inf = solve_qp!();
                 let lv_inf = if sol_inf.status == QpStatus::Failed {
                     lv
                 } else {
@@ -791,9 +793,7 @@ impl<'a> SqpSolver<'a> {
                     }
                     nu = (nu * 10.0).min(st.penalty_max);
                     qp.set_penalty(nu);
-                    sol = qp.solve();
-                    qp_solves += 1;
-                    qp_iters_total += sol.iterations as u64;
+                    sol = solve_qp!();
                     lv = lin_viol(&sol.d);
                 } else {
                     inf_count = 0;
@@ -802,10 +802,7 @@ impl<'a> SqpSolver<'a> {
                     {
                         nu = (nu * 10.0).min(st.penalty_max);
                         qp.set_penalty(nu);
-                        let s2 = qp.solve();
-                        qp_solves += 1;
-                        qp_iters_total += s2.iterations as u64;
-                        qp_its += s2.iterations;
+                        let s2 = solve_qp!();
                         if s2.status == QpStatus::Failed {
                             break;
                         }
@@ -883,10 +880,7 @@ impl<'a> SqpSolver<'a> {
                             qp.set_gradient(&gq, nu);
                             r
                         });
-                        let ssoc = qp.solve();
-                        qp_solves += 1;
-                        qp_iters_total += ssoc.iterations as u64;
-                        qp_its += ssoc.iterations;
+                        let ssoc = solve_qp!();
                         if ssoc.status == QpStatus::Failed {
                             break;
                         }
