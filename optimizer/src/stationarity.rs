@@ -228,15 +228,27 @@ impl Branch {
     }
 }
 
-/// The branch of every pair at `x`: the smaller side is fixed (`G` on ties).
+/// The branch of every pair at `x`: the smaller side is fixed (`G` on ties), unless the
+/// variable bounds keep that side away from zero.
 pub fn branches_at(builder: &ProgramBuilder, x: &[f64]) -> Vec<Vec<Branch>> {
+    let (xl, xu) = builder.bounds();
+    // A single-variable side `a x_j` whose bounds exclude zero (a minimum contact force)
+    // cannot be the branch held at zero: that piece would be infeasible by its bounds.
+    let can_vanish =
+        |sv: Option<(usize, f64)>| sv.is_none_or(|(j, _)| xl[j] <= 0.0 && 0.0 <= xu[j]);
     builder
         .complementarities
         .iter()
         .map(|p| {
             let (gv, hv) = (p.g.eval(x), p.h.eval(x));
+            let (sg, sh) = (single_variables(&p.g, x), single_variables(&p.h, x));
             (0..gv.len())
-                .map(|i| if gv[i] <= hv[i] { Branch::G } else { Branch::H })
+                .map(|i| match (can_vanish(sg[i]), can_vanish(sh[i])) {
+                    (false, true) => Branch::H,
+                    (true, false) => Branch::G,
+                    _ if gv[i] <= hv[i] => Branch::G,
+                    _ => Branch::H,
+                })
                 .collect()
         })
         .collect()

@@ -19,6 +19,7 @@
 //! reported residuals and multipliers are unscaled, except stationarity and complementarity
 //! which are measured on the scaled problem (divided by IPOPT's multiplier-size factor).
 
+mod active_set;
 pub mod hessian;
 pub mod log;
 pub mod merit;
@@ -92,6 +93,9 @@ pub struct SqpSettings {
     pub verbose: bool,
     /// Rebuild the QP solver every iteration instead of in-place updates. Default false.
     pub qp_rebuild: bool,
+    /// Before each interior-point QP solve, try one KKT solve on the last QP's active set,
+    /// kept only when it satisfies the full QP's KKT conditions. Default true.
+    pub active_set_qp: bool,
     /// Proximal damping `sigma I` added to the QP Hessian, adapted like a trust radius: it
     /// grows tenfold (from `proximal_init`) after a step cut below `alpha = 1/8` or a failed
     /// line search and shrinks tenfold after a full step, to zero below `proximal_init`.
@@ -129,6 +133,7 @@ impl Default for SqpSettings {
             convexify_rho_max: 1e6,
             verbose: false,
             qp_rebuild: false,
+            active_set_qp: true,
             proximal_init: 1e-2,
             penalty_decreases: 10,
             penalty_decrease_feas: 1e-3,
@@ -190,6 +195,8 @@ pub struct SqpResult {
     pub qp_iterations: u64,
     /// Number of QPs solved.
     pub qp_solves: usize,
+    /// QPs of `qp_solves` solved by the active-set shortcut (no interior-point iterations).
+    pub active_set_solves: usize,
     /// Wall time (s).
     pub time: f64,
     /// Time inside Clarabel (s).
@@ -325,6 +332,7 @@ impl<'a> SqpSolver<'a> {
             iterations: 0,
             qp_iterations: 0,
             qp_solves: 0,
+            active_set_solves: 0,
             time: t0.elapsed().as_secs_f64(),
             qp_time: 0.0,
             eval_time: sc.eval_time,
@@ -393,6 +401,7 @@ impl<'a> SqpSolver<'a> {
         );
         let mut rho_last = 0.0f64;
         qp.rebuild_each_solve = st.qp_rebuild;
+        qp.use_active_set = st.active_set_qp;
         let mut conv = if exact {
             Some(Convexifier::new(&qp.p_pat, n))
         } else {
@@ -1049,8 +1058,8 @@ impl<'a> SqpSolver<'a> {
     ) -> SqpResult {
         if self.settings.verbose {
             eprintln!(
-                "ctopt-sqp: {:?} ({}) after {} iterations; {} QPs, {:.3} s in QPs",
-                status, message, iterations, qp_solves, qp.time
+                "ctopt-sqp: {:?} ({}) after {} iterations; {} QPs ({} by active set), {:.3} s in QPs",
+                status, message, iterations, qp_solves, qp.active_set_solves, qp.time
             );
         }
         SqpResult {
@@ -1065,6 +1074,7 @@ impl<'a> SqpSolver<'a> {
             iterations,
             qp_iterations,
             qp_solves,
+            active_set_solves: qp.active_set_solves,
             time: t0.elapsed().as_secs_f64(),
             qp_time: qp.time,
             eval_time: sc.eval_time,

@@ -14,7 +14,11 @@ use std::time::Instant;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
+use super::active_set::{ActiveSet, ActiveSetData, ActiveSetKkt};
 use crate::nlp::CscPattern;
+
+/// Working-set changes the active-set shortcut may make before handing over to Clarabel.
+const ACTIVE_SET_ROUNDS: usize = 3;
 
 /// Outcome of one QP solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -23,6 +27,9 @@ pub enum QpStatus {
     Solved,
     /// Solved to reduced accuracy (accepted).
     AlmostSolved,
+    /// Solved by one KKT solve on the previous active set, verified against the full QP's
+    /// KKT conditions (the `active_set` module).
+    ActiveSet,
     /// Clarabel failed (infeasible/unbounded/numerical/iteration limit).
     Failed,
 }
@@ -33,6 +40,7 @@ impl QpStatus {
         match self {
             QpStatus::Solved => "ok",
             QpStatus::AlmostSolved => "almost",
+            QpStatus::ActiveSet => "as",
             QpStatus::Failed => "FAIL",
         }
     }
@@ -84,8 +92,19 @@ pub struct ElasticQp {
     settings: DefaultSettings<f64>,
     /// Rebuild the Clarabel solver (fresh equilibration) instead of updating in place.
     pub rebuild_each_solve: bool,
-    /// Total Clarabel time (s).
+    /// Try the active-set shortcut before Clarabel. Default true.
+    pub use_active_set: bool,
+    /// QPs solved by the active-set shortcut.
+    pub active_set_solves: usize,
+    /// Total QP time, Clarabel and shortcut (s).
     pub time: f64,
+    jac: Vec<(usize, usize)>,
+    jv: Vec<f64>,
+    bounded: Vec<bool>,
+    fixed: Vec<bool>,
+    tol: f64,
+    kkt: Option<ActiveSetKkt>,
+    active: Option<ActiveSet>,
 }
 
 /// Solution of one QP.
@@ -243,7 +262,18 @@ impl ElasticQp {
             solver: None,
             settings,
             rebuild_each_solve: false,
+            use_active_set: true,
+            active_set_solves: 0,
             time: 0.0,
+            jac: jac.to_vec(),
+            jv: vec![0.0; jac.len()],
+            bounded: (0..n)
+                .map(|j| xl[j].is_finite() || xu[j].is_finite())
+                .collect(),
+            fixed: (0..n).map(|j| xl[j] == xu[j]).collect(),
+            tol,
+            kkt: None,
+            active: None,
         }
     }
 
@@ -262,6 +292,7 @@ impl ElasticQp {
 
     /// Sets `A` from the (scaled) Jacobian values.
     pub fn set_jacobian(&mut self, jv: &[f64]) {
+        self.jv.copy_from_slice(jv);
         self.a_vals.iter_mut().for_each(|v| *v = 0.0);
         for (t, &(k, s)) in self.a_src.iter().enumerate() {
             let v = if k == usize::MAX { s } else { s * jv[k] };
@@ -314,11 +345,103 @@ impl ElasticQp {
     /// Drops the Clarabel solver so the next solve sets it up afresh.
     pub fn reset(&mut self) {
         self.solver = None;
+        self.active = None;
+    }
+
+    /// Per constraint the `(lower, upper)` targets of `J_i d`, per variable the limits of `d`,
+    /// read back from `b`.
+    fn targets(&self) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+        let inf = f64::INFINITY;
+        let mut rt = vec![(-inf, inf); self.m];
+        let mut bt = vec![(-inf, inf); self.n];
+        for (r, src) in self.rows.iter().enumerate() {
+            let b = self.b[r];
+            match *src {
+                RowSrc::Con(i, _, Side::Eq) => rt[i] = (b, b),
+                RowSrc::Con(i, _, Side::Lower) => rt[i].0 = -b,
+                RowSrc::Con(i, _, Side::Upper) => rt[i].1 = b,
+                RowSrc::Bound(j, Side::Lower) => bt[j].0 = -b,
+                RowSrc::Bound(j, _) => bt[j].1 = b,
+                RowSrc::Slack(..) => {}
+            }
+        }
+        (rt, bt)
+    }
+
+    /// The active-set shortcut on the last active set, if it verifies.
+    fn try_active_set(&mut self) -> Option<QpSolution> {
+        let mut act = self.active.clone()?;
+        let (rt, bt) = self.targets();
+        let kkt = self.kkt.get_or_insert_with(|| {
+            ActiveSetKkt::new(self.n, self.m, &self.p_pat, &self.jac, &self.bounded)
+        });
+        let data = ActiveSetData {
+            p_vals: &self.p_vals,
+            jv: &self.jv,
+            g: &self.q[..self.n],
+            rho: if self.m > 0 {
+                self.q[self.n]
+            } else {
+                f64::INFINITY
+            },
+            row_targets: &rt,
+            bound_targets: &bt,
+            dual_tol: self.tol,
+            primal_tol: 1e-13,
+        };
+        let s = kkt.solve(&mut act, &data, ACTIVE_SET_ROUNDS)?;
+        self.active = Some(act);
+        self.active_set_solves += 1;
+        Some(QpSolution {
+            status: QpStatus::ActiveSet,
+            d: s.d,
+            lambda: s.lambda,
+            mu: s.mu,
+            elastic: 0.0,
+            iterations: 0,
+        })
+    }
+
+    /// Records which rows the interior-point solution holds at equality (`s < z`), or none
+    /// when an elastic slack is positive.
+    fn record_active_set(&mut self) {
+        self.active = None;
+        let Some(s) = self.solver.as_ref() else {
+            return;
+        };
+        let sol = &s.solution;
+        let mut act = ActiveSet {
+            rows: vec![None; self.m],
+            bounds: vec![None; self.n],
+        };
+        for (r, src) in self.rows.iter().enumerate() {
+            let on = r < self.n_eq || sol.s[r] < sol.z[r];
+            match *src {
+                RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Some(0),
+                RowSrc::Con(i, _, side) if on => {
+                    act.rows[i] = Some(if side == Side::Lower { -1 } else { 1 })
+                }
+                // A fixed variable's multiplier has either sign.
+                RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
+                RowSrc::Bound(j, side) if on => {
+                    act.bounds[j] = Some(if side == Side::Lower { -1 } else { 1 })
+                }
+                RowSrc::Slack(..) if !on => return,
+                _ => {}
+            }
+        }
+        self.active = Some(act);
     }
 
     /// Solves the QP with the current data.
     pub fn solve(&mut self) -> QpSolution {
         let t0 = Instant::now();
+        if self.use_active_set && !self.rebuild_each_solve {
+            if let Some(sol) = self.try_active_set() {
+                self.time += t0.elapsed().as_secs_f64();
+                return sol;
+            }
+        }
         let mut fresh = false;
         if self.rebuild_each_solve {
             self.solver = None;
@@ -341,6 +464,11 @@ impl ElasticQp {
             // Equilibration from an earlier iterate can be poor: retry from scratch.
             self.solver = self.build();
             sol = self.run();
+        }
+        if sol.status == QpStatus::Failed {
+            self.active = None;
+        } else {
+            self.record_active_set();
         }
         self.time += t0.elapsed().as_secs_f64();
         sol

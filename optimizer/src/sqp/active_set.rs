@@ -1,0 +1,425 @@
+//! Active-set shortcut for the elastic QP: one sparse KKT solve instead of an interior-point
+//! solve, accepted only when it provably is the QP's solution.
+//!
+//! Given a guess of the active set (the rows and bounds the last interior-point solution held
+//! at equality, with every elastic slack at zero), the equality-constrained QP
+//! ```text
+//! [ B   J_A' ] [ d      ]   [ -g  ]
+//! [ J_A  0   ] [ lambda ] = [ r_A ]
+//! ```
+//! is solved by a sparse `LDL'` factorisation (Clarabel's QDLDL) with iterative refinement.
+//! Its solution is then checked against every KKT condition of the full elastic QP: primal
+//! feasibility of the inactive rows and bounds, the signs of the active multipliers, and
+//! `|lambda_i| <= rho` (the elastic slacks' dual feasibility). `B` is positive definite (the
+//! convexified Hessian), so the QP is strictly convex and a point meeting these conditions
+//! is its unique minimiser. Any failed check hands the QP to Clarabel.
+//!
+//! The KKT matrix keeps every row and bound of the QP in a fixed sparsity pattern (an
+//! inactive row's entries are zeros and its diagonal is `-1`, which pins its multiplier at
+//! zero), so the symbolic factorisation is done once per QP structure.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
+
+use crate::nlp::CscPattern;
+
+/// The `-delta` of the active rows that makes the factorised matrix quasi-definite (stable
+/// `LDL'` in any order); iterative refinement removes it.
+const DELTA: f64 = 1e-9;
+
+/// A guessed active set: per QP constraint and per variable, the side held at equality.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct ActiveSet {
+    /// Per constraint: `None` inactive, `Some(t)` held at `J_i d = t_sel` where the selector
+    /// says which bound (`-1` lower, `0` equality, `+1` upper).
+    pub rows: Vec<Option<i8>>,
+    /// Per variable: `None` free, `Some(-1)` at its lower bound, `Some(1)` at its upper one.
+    pub bounds: Vec<Option<i8>>,
+}
+
+/// Inputs of one shortcut attempt, all in the scaled QP's units.
+pub(crate) struct ActiveSetData<'a> {
+    /// Values of `P` on its pattern (only the `d` block is read).
+    pub p_vals: &'a [f64],
+    /// Jacobian values, per triplet.
+    pub jv: &'a [f64],
+    /// Gradient `g`.
+    pub g: &'a [f64],
+    /// Elastic penalty.
+    pub rho: f64,
+    /// Per constraint `(lower, upper)` targets of `J_i d` (`cl - c`, `cu - c`).
+    pub row_targets: &'a [(f64, f64)],
+    /// Per variable `(lower, upper)` limits of `d` (`xl - x`, `xu - x`).
+    pub bound_targets: &'a [(f64, f64)],
+    /// Tolerance of the multipliers' signs (relative to `1 + max |multiplier|`).
+    pub dual_tol: f64,
+    /// Tolerance of the inactive rows' and bounds' feasibility (relative to `1 + |target|`).
+    pub primal_tol: f64,
+}
+
+/// Solution of a verified shortcut: the step and the multipliers, IPOPT's convention
+/// (`B d + g + J' lambda + mu = 0`).
+pub(crate) struct ActiveSetSolution {
+    pub d: Vec<f64>,
+    pub lambda: Vec<f64>,
+    pub mu: Vec<f64>,
+}
+
+/// The KKT system of the shortcut with its fixed pattern and its factorisation.
+pub(crate) struct ActiveSetKkt {
+    n: usize,
+    m: usize,
+    pat: CscPattern,
+    vals: Vec<f64>,
+    /// `(slot in P, slot in K)` for the `d` block of `P`.
+    p_map: Vec<(usize, usize)>,
+    /// Per Jacobian triplet: `(row, column, slot in K)`.
+    j_map: Vec<(usize, usize, usize)>,
+    /// Per variable with a finite bound: its column offset (or `usize::MAX`).
+    bound_col: Vec<usize>,
+    /// Slot in `K` of each diagonal entry.
+    diag: Vec<usize>,
+    /// Slot in `K` of each bound's unit entry, per bounded variable.
+    unit: Vec<usize>,
+    all: Vec<usize>,
+    factor: Option<QDLDLFactorisation<f64>>,
+    /// Values the current factorisation was computed from.
+    factored: Vec<f64>,
+}
+
+impl ActiveSetKkt {
+    /// Sets up the pattern from the `P` pattern (upper triangle, `d` block first), the
+    /// Jacobian structure and which variables have finite bounds.
+    pub fn new(
+        n: usize,
+        m: usize,
+        p_pat: &CscPattern,
+        jac: &[(usize, usize)],
+        bounded: &[bool],
+    ) -> Self {
+        let mut bound_col = vec![usize::MAX; n];
+        let mut nb = 0;
+        for (j, &b) in bounded.iter().enumerate() {
+            if b {
+                bound_col[j] = n + m + nb;
+                nb += 1;
+            }
+        }
+        let dim = n + m + nb;
+        let mut trip: Vec<(usize, usize)> = Vec::new();
+        let mut p_src = Vec::new();
+        for c in 0..n {
+            for k in p_pat.colptr[c]..p_pat.colptr[c + 1] {
+                if p_pat.rowval[k] < n {
+                    trip.push((p_pat.rowval[k], c));
+                    p_src.push(k);
+                }
+            }
+        }
+        let np = trip.len();
+        for &(i, j) in jac {
+            trip.push((j, n + i));
+        }
+        let nd = trip.len();
+        for c in 0..dim {
+            trip.push((c, c));
+        }
+        let nu = trip.len();
+        for (j, &col) in bound_col.iter().enumerate() {
+            if col != usize::MAX {
+                trip.push((j, col));
+            }
+        }
+        let pat = CscPattern::from_triplets(dim, dim, &trip);
+        let p_map = p_src
+            .iter()
+            .zip(&pat.slot[..np])
+            .map(|(&a, &b)| (a, b))
+            .collect();
+        let j_map = jac
+            .iter()
+            .zip(&pat.slot[np..nd])
+            .map(|(&(i, j), &s)| (i, j, s))
+            .collect();
+        let diag = pat.slot[nd..nu].to_vec();
+        let unit = pat.slot[nu..].to_vec();
+        let nnz = pat.nnz();
+        Self {
+            n,
+            m,
+            vals: vec![0.0; nnz],
+            pat,
+            p_map,
+            j_map,
+            bound_col,
+            diag,
+            unit,
+            all: (0..nnz).collect(),
+            factor: None,
+            factored: Vec::new(),
+        }
+    }
+
+    fn dim(&self) -> usize {
+        self.pat.ncols
+    }
+
+    /// `y = K x` for the symmetric `K` stored as its upper triangle.
+    fn matvec(&self, x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..self.dim() {
+            for k in self.pat.colptr[c]..self.pat.colptr[c + 1] {
+                let (r, v) = (self.pat.rowval[k], self.vals[k]);
+                y[r] += v * x[c];
+                if r != c {
+                    y[c] += v * x[r];
+                }
+            }
+        }
+    }
+
+    fn factorise(&mut self) -> bool {
+        if self.factor.is_some() && self.factored == self.vals {
+            return true;
+        }
+        let ok = match self.factor.as_mut() {
+            Some(f) => {
+                f.update_values(&self.all, &self.vals);
+                f.refactor().is_ok()
+            }
+            None => {
+                let mut signs = vec![-1i8; self.dim()];
+                signs[..self.n].iter_mut().for_each(|s| *s = 1);
+                let Ok(settings) = QDLDLSettingsBuilder::default().Dsigns(signs).build() else {
+                    return false;
+                };
+                let k = CscMatrix::new(
+                    self.dim(),
+                    self.dim(),
+                    self.pat.colptr.clone(),
+                    self.pat.rowval.clone(),
+                    self.vals.clone(),
+                );
+                match QDLDLFactorisation::new(&k, Some(settings)) {
+                    Ok(f) => {
+                        self.factor = Some(f);
+                        true
+                    }
+                    Err(_) => false,
+                }
+            }
+        };
+        if ok {
+            self.factored.clone_from(&self.vals);
+        } else {
+            self.factor = None;
+        }
+        ok
+    }
+
+    /// Solves the equality-constrained QP on `act`; returns the refined KKT solution
+    /// `[d, lambda, mu]`, or `None` when the system is singular or not finite.
+    fn solve_eqp(&mut self, act: &ActiveSet, data: &ActiveSetData) -> Option<Vec<f64>> {
+        let n = self.n;
+        let dim = self.dim();
+        self.vals.iter_mut().for_each(|v| *v = 0.0);
+        for &(ps, ks) in &self.p_map {
+            self.vals[ks] += data.p_vals[ps];
+        }
+        for (t, &(i, _, s)) in self.j_map.iter().enumerate() {
+            if act.rows[i].is_some() {
+                self.vals[s] += data.jv[t];
+            }
+        }
+        let mut rhs = vec![0.0; dim];
+        for j in 0..n {
+            rhs[j] = -data.g[j];
+        }
+        for (i, a) in act.rows.iter().enumerate() {
+            self.vals[self.diag[n + i]] = match *a {
+                Some(side) => {
+                    let (lo, hi) = data.row_targets[i];
+                    rhs[n + i] = if side < 0 { lo } else { hi };
+                    -DELTA
+                }
+                None => -1.0,
+            };
+        }
+        let mut u = 0;
+        for (j, &c) in self.bound_col.iter().enumerate() {
+            if c == usize::MAX {
+                continue;
+            }
+            self.vals[self.diag[c]] = match act.bounds[j] {
+                Some(side) => {
+                    let (lo, hi) = data.bound_targets[j];
+                    rhs[c] = if side < 0 { lo } else { hi };
+                    self.vals[self.unit[u]] = 1.0;
+                    -DELTA
+                }
+                None => -1.0,
+            };
+            u += 1;
+        }
+        if rhs.iter().any(|v| !v.is_finite()) || !self.factorise() {
+            return None;
+        }
+        // Iterative refinement against the unregularised matrix (no -delta on active rows).
+        let regularised: Vec<usize> = (n..dim)
+            .filter(|&c| self.vals[self.diag[c]] == -DELTA)
+            .collect();
+        let scale = 1.0 + rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let mut x = rhs.clone();
+        self.factor.as_mut()?.solve(&mut x);
+        let mut kx = vec![0.0; dim];
+        // Refine to the rounding level (the linearised violation of the step must be tiny, or
+        // the SQP's steering sees an inconsistent linearisation), stopping on stagnation.
+        let mut prev = f64::INFINITY;
+        for _ in 0..10 {
+            self.matvec(&x, &mut kx);
+            for &c in &regularised {
+                kx[c] += DELTA * x[c];
+            }
+            let mut res: Vec<f64> = rhs.iter().zip(&kx).map(|(b, k)| b - k).collect();
+            let rn = res.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if !rn.is_finite() {
+                return None;
+            }
+            if rn <= 1e-15 * scale || rn > 0.5 * prev {
+                return (rn.min(prev) <= 1e-13 * scale).then_some(x);
+            }
+            prev = rn;
+            self.factor.as_mut()?.solve(&mut res);
+            x.iter_mut().zip(&res).for_each(|(a, b)| *a += b);
+        }
+        (prev <= 1e-13 * scale).then_some(x)
+    }
+
+    /// Solves the QP from the guessed active set `act`, updating it like a primal-dual
+    /// active-set method for at most `rounds` further KKT solves: each round releases every
+    /// wrong-signed multiplier (needed where active rows are dependent, so that the
+    /// multipliers are not unique) and adds every violated row and bound. Returns the
+    /// solution once it satisfies every KKT condition of the full elastic QP.
+    pub fn solve(
+        &mut self,
+        act: &mut ActiveSet,
+        data: &ActiveSetData,
+        rounds: usize,
+    ) -> Option<ActiveSetSolution> {
+        for _ in 0..=rounds {
+            let x = self.solve_eqp(act, data)?;
+            match self.check(act, data, x) {
+                Check::Optimal(s) => return Some(s),
+                Check::Reject => return None,
+                Check::Change { release, add } => {
+                    for r in release {
+                        r.apply(act, None);
+                    }
+                    for (r, side) in add {
+                        r.apply(act, Some(side));
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    fn check(&self, act: &ActiveSet, data: &ActiveSetData, x: Vec<f64>) -> Check {
+        let (n, m) = (self.n, self.m);
+        let tol = data.dual_tol;
+        let d = x[..n].to_vec();
+        let lambda: Vec<f64> = (0..m)
+            .map(|i| if act.rows[i].is_some() { x[n + i] } else { 0.0 })
+            .collect();
+        let mut mu = vec![0.0; n];
+        for (j, &c) in self.bound_col.iter().enumerate() {
+            if c != usize::MAX && act.bounds[j].is_some() {
+                mu[j] = x[c];
+            }
+        }
+        // Elastic slacks stay at zero only while |lambda_i| <= rho.
+        if lambda.iter().any(|l| l.abs() > data.rho * (1.0 + tol)) {
+            return Check::Reject;
+        }
+        let lam_scale = 1.0 + lambda.iter().chain(&mu).fold(0.0f64, |a, v| a.max(v.abs()));
+        // Active rows and bounds whose multiplier has the wrong sign.
+        let mut release = Vec::new();
+        let mut consider = |mbr: Member, side: i8, y: f64| {
+            if side != 0 && (side as f64) * y < -tol * lam_scale {
+                release.push(mbr);
+            }
+        };
+        for (i, a) in act.rows.iter().enumerate() {
+            if let Some(side) = *a {
+                consider(Member::Row(i), side, lambda[i]);
+            }
+        }
+        for (j, a) in act.bounds.iter().enumerate() {
+            if let Some(side) = *a {
+                consider(Member::Bound(j), side, mu[j]);
+            }
+        }
+        let mut jd = vec![0.0; m];
+        for (t, &(i, j, _)) in self.j_map.iter().enumerate() {
+            jd[i] += data.jv[t] * d[j];
+        }
+        let tol = data.primal_tol;
+        let violated = |v: f64, (lo, hi): (f64, f64)| -> Option<i8> {
+            if v < lo - tol * (1.0 + lo.abs()) {
+                Some(-1)
+            } else if v > hi + tol * (1.0 + hi.abs()) {
+                Some(1)
+            } else {
+                None
+            }
+        };
+        let mut add = Vec::new();
+        for (i, a) in act.rows.iter().enumerate() {
+            if a.is_none() {
+                if let Some(side) = violated(jd[i], data.row_targets[i]) {
+                    add.push((Member::Row(i), side));
+                }
+            }
+        }
+        for (j, a) in act.bounds.iter().enumerate() {
+            if a.is_none() {
+                if let Some(side) = violated(d[j], data.bound_targets[j]) {
+                    add.push((Member::Bound(j), side));
+                }
+            }
+        }
+        if release.is_empty() && add.is_empty() {
+            Check::Optimal(ActiveSetSolution { d, lambda, mu })
+        } else {
+            Check::Change { release, add }
+        }
+    }
+}
+
+/// A row or a variable bound of the QP.
+#[derive(Clone, Copy, Debug)]
+enum Member {
+    Row(usize),
+    Bound(usize),
+}
+
+impl Member {
+    fn apply(self, act: &mut ActiveSet, side: Option<i8>) {
+        match self {
+            Member::Row(i) => act.rows[i] = side,
+            Member::Bound(j) => act.bounds[j] = side,
+        }
+    }
+}
+
+enum Check {
+    /// Every KKT condition of the full QP holds.
+    Optimal(ActiveSetSolution),
+    /// The working set must change.
+    Change {
+        release: Vec<Member>,
+        add: Vec<(Member, i8)>,
+    },
+    /// The elastic slacks would be active: leave the QP to the interior-point method.
+    Reject,
+}

@@ -1,0 +1,270 @@
+//! The QP's active-set shortcut: a solve on the previous active set must give the same step
+//! as Clarabel and satisfy the full QP's KKT conditions, recomputed here densely; where the
+//! active rows are dependent (multipliers not unique) it must still return valid signs.
+use optimizer::sqp::qp::{ElasticQp, QpSolution, QpStatus};
+
+const INF: f64 = f64::INFINITY;
+
+/// A small convex QP: `n` variables, a tridiagonal positive definite `B`, equality rows, one-
+/// and two-sided inequality rows, a friction-cone-like row `0.5 z - p - m >= 0` over three
+/// variables held at their lower bound zero (dependent with those bounds), and a fixed variable.
+struct Data {
+    n: usize,
+    m: usize,
+    hess: Vec<(usize, usize, f64)>,
+    jac: Vec<(usize, usize, f64)>,
+    xl: Vec<f64>,
+    xu: Vec<f64>,
+    cl: Vec<f64>,
+    cu: Vec<f64>,
+    x: Vec<f64>,
+    c: Vec<f64>,
+    g: Vec<f64>,
+    rho: f64,
+}
+
+fn lcg(state: &mut u64) -> f64 {
+    *state = state
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    ((*state >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
+}
+
+fn data(seed: u64) -> Data {
+    let mut s = seed;
+    let n = 14;
+    let mut hess = Vec::new();
+    for j in 0..n {
+        hess.push((j, j, 3.0 + lcg(&mut s)));
+        if j + 1 < n {
+            hess.push((j + 1, j, 0.5 * lcg(&mut s)));
+        }
+    }
+    let mut jac = Vec::new();
+    let mut cl = Vec::new();
+    let mut cu = Vec::new();
+    // Rows 0-1: equalities over variables 0..6.
+    for i in 0..2 {
+        for j in 0..6 {
+            jac.push((i, j, lcg(&mut s)));
+        }
+        cl.push(0.0);
+        cu.push(0.0);
+    }
+    // Rows 2-4: x_j + x_{j+1} <= 0.3, one two-sided row.
+    for (i, j) in [(2, 5), (3, 7), (4, 8)] {
+        jac.push((i, j, 1.0));
+        jac.push((i, j + 1, 1.0));
+        cl.push(if i == 4 { -0.2 } else { -INF });
+        cu.push(0.3);
+    }
+    // Row 5: 0.5 z - p - m >= 0 with (z, p, m) = variables 10, 11, 12.
+    jac.push((5, 10, 0.5));
+    jac.push((5, 11, -1.0));
+    jac.push((5, 12, -1.0));
+    cl.push(0.0);
+    cu.push(INF);
+    let m = cl.len();
+    let mut xl = vec![-INF; n];
+    let mut xu = vec![INF; n];
+    for j in 10..13 {
+        xl[j] = 0.0;
+    }
+    xl[13] = 0.25;
+    xu[13] = 0.25;
+    xu[9] = 0.1;
+    let mut x = vec![0.0; n];
+    x[13] = 0.25;
+    let c = vec![0.0; m];
+    let mut g: Vec<f64> = (0..n).map(|_| 3.0 * lcg(&mut s)).collect();
+    // Push the cone variables down onto their bounds, the others against rows 2-4.
+    for j in 10..13 {
+        g[j] = 1.0;
+    }
+    for j in 5..10 {
+        g[j] = -4.0 - lcg(&mut s).abs();
+    }
+    Data {
+        n,
+        m,
+        hess,
+        jac,
+        xl,
+        xu,
+        cl,
+        cu,
+        x,
+        c,
+        g,
+        rho: 1e3,
+    }
+}
+
+fn qp(d: &Data, active_set: bool) -> ElasticQp {
+    let js: Vec<(usize, usize)> = d.jac.iter().map(|&(i, j, _)| (i, j)).collect();
+    let hs: Vec<(usize, usize)> = d.hess.iter().map(|&(i, j, _)| (i, j)).collect();
+    let mut q = ElasticQp::new(
+        d.n,
+        d.m,
+        &js,
+        &hs,
+        &[],
+        &[],
+        &d.xl,
+        &d.xu,
+        &d.cl,
+        &d.cu,
+        1e-10,
+    );
+    q.use_active_set = active_set;
+    load(&mut q, d);
+    q
+}
+
+fn load(q: &mut ElasticQp, d: &Data) {
+    q.p_vals.iter_mut().for_each(|v| *v = 0.0);
+    for (k, &(_, _, v)) in d.hess.iter().enumerate() {
+        let slot = q.hess_slot[k];
+        q.p_vals[slot] += v;
+    }
+    let jv: Vec<f64> = d.jac.iter().map(|t| t.2).collect();
+    q.set_jacobian(&jv);
+    q.set_gradient(&d.g, d.rho);
+    q.set_rhs(&d.x, &d.xl, &d.xu, &d.c, &d.cl, &d.cu);
+}
+
+/// Largest violation of the KKT conditions of the QP (without elastic slacks active).
+fn kkt_error(d: &Data, s: &QpSolution) -> f64 {
+    let mut r = d.g.clone();
+    for &(i, j, v) in &d.hess {
+        r[i] += v * s.d[j];
+        if i != j {
+            r[j] += v * s.d[i];
+        }
+    }
+    let mut jd = d.c.clone();
+    for &(i, j, v) in &d.jac {
+        r[j] += v * s.lambda[i];
+        jd[i] += v * s.d[j];
+    }
+    let mut err = 0.0f64;
+    for j in 0..d.n {
+        err = err.max((r[j] + s.mu[j]).abs());
+        let xj = d.x[j] + s.d[j];
+        err = err.max(d.xl[j] - xj).max(xj - d.xu[j]);
+        // Complementarity and sign of the bound multiplier (IPOPT convention).
+        if d.xl[j] != d.xu[j] {
+            err = err.max((s.mu[j].min(0.0) * (xj - d.xl[j])).abs());
+            err = err.max((s.mu[j].max(0.0) * (d.xu[j] - xj)).abs());
+            if d.xl[j] == -INF {
+                err = err.max(-s.mu[j]);
+            }
+            if d.xu[j] == INF {
+                err = err.max(s.mu[j]);
+            }
+        }
+    }
+    for i in 0..d.m {
+        let l = s.lambda[i];
+        err = err.max(d.cl[i] - jd[i]).max(jd[i] - d.cu[i]);
+        err = err.max(l.abs() - d.rho);
+        if d.cl[i] != d.cu[i] {
+            err = err.max((l.min(0.0) * (jd[i] - d.cl[i])).abs());
+            err = err.max((l.max(0.0) * (d.cu[i] - jd[i])).abs());
+            if d.cl[i] == -INF {
+                err = err.max(-l);
+            }
+            if d.cu[i] == INF {
+                err = err.max(l);
+            }
+        }
+    }
+    err
+}
+
+#[test]
+fn the_shortcut_matches_clarabel_and_satisfies_the_kkt_conditions() {
+    for seed in 1..6u64 {
+        let mut d = data(seed);
+        let mut fast = qp(&d, true);
+        let first = fast.solve();
+        assert_eq!(
+            first.status,
+            QpStatus::Solved,
+            "seed {seed}: first solve is Clarabel's"
+        );
+        assert!(
+            kkt_error(&d, &first) < 1e-7,
+            "seed {seed}: {}",
+            kkt_error(&d, &first)
+        );
+        // A nearby QP (as in the next SQP iteration): same active set, new data.
+        for v in d.g.iter_mut() {
+            *v *= 1.01;
+        }
+        d.hess[0].2 += 0.05;
+        load(&mut fast, &d);
+        let second = fast.solve();
+        assert_eq!(second.status, QpStatus::ActiveSet, "seed {seed}");
+        assert_eq!(second.iterations, 0);
+        let reference = qp(&d, false).solve();
+        assert_eq!(reference.status, QpStatus::Solved);
+        let dd = second
+            .d
+            .iter()
+            .zip(&reference.d)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        assert!(dd < 1e-7, "seed {seed}: steps differ by {dd}");
+        let e = kkt_error(&d, &second);
+        assert!(e < 1e-9, "seed {seed}: KKT error {e}");
+        // The cone row is active and dependent with the three bounds: its multiplier must
+        // not take the wrong sign (lower side: lambda <= 0).
+        assert!(
+            second.lambda[5] <= 1e-12,
+            "seed {seed}: {}",
+            second.lambda[5]
+        );
+        assert_eq!(fast.active_set_solves, 1);
+    }
+}
+
+#[test]
+fn a_changed_active_set_is_repaired_or_handed_to_clarabel() {
+    let mut d = data(7);
+    let mut fast = qp(&d, true);
+    assert_eq!(fast.solve().status, QpStatus::Solved);
+    // Reverse the gradient: the previous active rows are now wrong.
+    for v in d.g.iter_mut() {
+        *v = -*v;
+    }
+    load(&mut fast, &d);
+    let s = fast.solve();
+    assert_ne!(s.status, QpStatus::Failed);
+    let reference = qp(&d, false).solve();
+    let dd =
+        s.d.iter()
+            .zip(&reference.d)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(dd < 1e-7, "steps differ by {dd} ({:?})", s.status);
+    assert!(kkt_error(&d, &s) < 1e-7);
+}
+
+#[test]
+fn active_elastic_slacks_are_left_to_clarabel() {
+    // x_8 + x_9 = 5 against x_8, x_9 <= 0.1: only the elastic slacks make the QP feasible.
+    let mut d = data(3);
+    d.cl[4] = 5.0;
+    d.cu[4] = 5.0;
+    d.xu[8] = 0.1;
+    d.rho = 1.0;
+    let mut q = qp(&d, true);
+    let s1 = q.solve();
+    assert!(s1.elastic > 1.0, "elastic {}", s1.elastic);
+    load(&mut q, &d);
+    let s2 = q.solve();
+    assert!(matches!(
+        s2.status,
+        QpStatus::Solved | QpStatus::AlmostSolved
+    ));
+    assert_eq!(q.active_set_solves, 0);
+}
