@@ -124,6 +124,8 @@ pub struct StageSummary {
     pub qp_solves: usize,
     /// Interior-point iterations over all QP solves.
     pub qp_iterations: u64,
+    /// QP solves done by the active-set shortcut (no interior-point iterations).
+    pub active_set_solves: usize,
 }
 
 /// Result of [`solve_mpcc`].
@@ -165,6 +167,10 @@ impl MpccResult {
     /// QP solves, over all stages.
     pub fn qp_solves(&self) -> usize {
         self.stages.iter().map(|s| s.qp_solves).sum()
+    }
+    /// QP solves done by the active-set shortcut, over all stages.
+    pub fn active_set_solves(&self) -> usize {
+        self.stages.iter().map(|s| s.active_set_solves).sum()
     }
 }
 
@@ -240,6 +246,7 @@ fn run_stage(
         eval_time: res.eval_time,
         qp_solves: res.qp_solves,
         qp_iterations: res.qp_iterations as u64,
+        active_set_solves: res.active_set_solves,
     };
     (res, summary)
 }

@@ -38,7 +38,7 @@ fn single(n: usize, hessian: HessianMode) {
     let (qp_time, ipm) = (r.qp_time(), r.qp_iterations().max(1));
     let iters = r.iterations.max(1);
     println!(
-        "RESULT n={} vars={} status={:?} iters={} time={:.4} per_iter_ms={:.4} per_ipm_ms={:.4} ipm_per_iter={:.2} qp_share={:.3} eval_share={:.3} hwm_kb={} base_kb={} f={:.6} compl={:.2e}",
+        "RESULT n={} vars={} status={:?} iters={} time={:.4} per_iter_ms={:.4} per_ipm_ms={:.4} ipm_per_iter={:.2} qp_share={:.3} eval_share={:.3} hwm_kb={} base_kb={} f={:.6} compl={:.2e} as_share={:.3}",
         n,
         t.builder.num_vars(),
         r.status(),
@@ -52,7 +52,8 @@ fn single(n: usize, hessian: HessianMode) {
         vm_hwm_kb(),
         base,
         r.objective,
-        r.complementarity
+        r.complementarity,
+        r.active_set_solves() as f64 / r.qp_solves().max(1) as f64
     );
 }
 
@@ -66,7 +67,7 @@ fn parse(line: &str, key: &str) -> f64 {
 fn scaling(hessian: &str) {
     println!("Trajectory swing-up (pendulum + contact mass), per-knot blocks, Hessian = {hessian}");
     println!(
-        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>12} {:>10} {:>8} {:>8} {:>10}",
+        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>12} {:>10} {:>8} {:>8} {:>10} {:>8}",
         "N",
         "vars",
         "status",
@@ -77,7 +78,8 @@ fn scaling(hessian: &str) {
         "IPM/iter",
         "qp%",
         "eval%",
-        "VmHWM[MB]"
+        "VmHWM[MB]",
+        "AS-QPs"
     );
     let exe = std::env::current_exe().unwrap();
     let mut pts = Vec::new();
@@ -99,7 +101,7 @@ fn scaling(hessian: &str) {
         let per = parse(line, "per_iter_ms");
         let hwm = parse(line, "hwm_kb") / 1024.0;
         println!(
-            "{:>5} {:>7} {:>18} {:>6} {:>9.3} {:>12.3} {:>12.4} {:>10.1} {:>7.1}% {:>7.1}% {:>10.1}",
+            "{:>5} {:>7} {:>18} {:>6} {:>9.3} {:>12.3} {:>12.4} {:>10.1} {:>7.1}% {:>7.1}% {:>10.1} {:>7.1}%",
             n,
             parse(line, "vars"),
             status,
@@ -110,7 +112,8 @@ fn scaling(hessian: &str) {
             parse(line, "ipm_per_iter"),
             100.0 * parse(line, "qp_share"),
             100.0 * parse(line, "eval_share"),
-            hwm
+            hwm,
+            100.0 * parse(line, "as_share")
         );
         pts.push((n as f64, per, hwm, parse(line, "per_ipm_ms")));
     }

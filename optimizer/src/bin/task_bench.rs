@@ -22,9 +22,9 @@ fn main() {
         }
     }
     println!(
-        "| task | status | objective | SQP iterations | time (s) | QP share | eval share | strong stationarity |"
+        "| task | status | objective | SQP iterations | time (s) | QP share | eval share | QPs (active set) | strong stationarity |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|");
     for path in &tasks {
         let name = path.file_stem().unwrap_or_default().to_string_lossy();
         let lt = match Task::load(path) {
@@ -39,19 +39,21 @@ fn main() {
             Ok(p) => {
                 let t = p.solve_time_s.max(1e-12);
                 println!(
-                    "| {name} | {} | {:.4} | {} | {:.2} | {:.0}% | {:.0}% | {} |",
+                    "| {name} | {} | {:.4} | {} | {:.2} | {:.0}% | {:.0}% | {} ({}) | {} |",
                     p.status,
                     p.objective,
                     p.iterations,
                     p.solve_time_s,
                     100.0 * p.qp_time_s / t,
                     100.0 * p.eval_time_s / t,
+                    p.stages.iter().map(|s| s.qp_solves).sum::<usize>(),
+                    p.stages.iter().map(|s| s.active_set_solves).sum::<usize>(),
                     p.stationarity
                         .as_ref()
                         .map_or("-".into(), |s| format!("{:.1e}", s.strong)),
                 );
             }
-            Err(e) => println!("| {name} | error: {e} | | | | | | |"),
+            Err(e) => println!("| {name} | error: {e} | | | | | | | |"),
         }
     }
 }

@@ -30,10 +30,11 @@ const DELTA: f64 = 1e-9;
 /// A guessed active set: per QP constraint and per variable, the side held at equality.
 #[derive(Clone, Debug, PartialEq)]
 pub(crate) struct ActiveSet {
-    /// Per constraint: `None` inactive, `Some(t)` held at `J_i d = t_sel` where the selector
-    /// says which bound (`-1` lower, `0` equality, `+1` upper).
+    /// Per constraint: `None` inactive, `Some(side)` held at its lower bound (`-1`), its
+    /// equality (`0`) or its upper bound (`+1`).
     pub rows: Vec<Option<i8>>,
-    /// Per variable: `None` free, `Some(-1)` at its lower bound, `Some(1)` at its upper one.
+    /// Per variable: `None` free, `Some(-1)` at its lower bound, `Some(1)` at its upper one,
+    /// `Some(0)` fixed (`xl = xu`, a multiplier of either sign).
     pub bounds: Vec<Option<i8>>,
 }
 
@@ -232,8 +233,8 @@ impl ActiveSetKkt {
             }
         }
         let mut rhs = vec![0.0; dim];
-        for j in 0..n {
-            rhs[j] = -data.g[j];
+        for (r, g) in rhs.iter_mut().zip(data.g) {
+            *r = -g;
         }
         for (i, a) in act.rows.iter().enumerate() {
             self.vals[self.diag[n + i]] = match *a {

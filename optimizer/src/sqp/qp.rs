@@ -350,6 +350,7 @@ impl ElasticQp {
 
     /// Per constraint the `(lower, upper)` targets of `J_i d`, per variable the limits of `d`,
     /// read back from `b`.
+    #[allow(clippy::type_complexity)]
     fn targets(&self) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
         let inf = f64::INFINITY;
         let mut rt = vec![(-inf, inf); self.m];
