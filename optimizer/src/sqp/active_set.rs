@@ -275,7 +275,8 @@ impl ActiveSetKkt {
         let mut kx = vec![0.0; dim];
         // Refine to the rounding level (the linearised violation of the step must be tiny, or
         // the SQP's steering sees an inconsistent linearisation), stopping on stagnation.
-        let mut prev = f64::INFINITY;
+        // The best iterate and its own residual.
+        let mut best: Option<(Vec<f64>, f64)> = None;
         for _ in 0..10 {
             self.matvec(&x, &mut kx);
             for &c in &regularised {
@@ -286,14 +287,17 @@ impl ActiveSetKkt {
             if !rn.is_finite() {
                 return None;
             }
-            if rn <= 1e-15 * scale || rn > 0.5 * prev {
-                return (rn.min(prev) <= 1e-13 * scale).then_some(x);
+            let prev = best.as_ref().map_or(f64::INFINITY, |b| b.1);
+            if rn < prev {
+                best = Some((x.clone(), rn));
             }
-            prev = rn;
+            if rn <= 1e-15 * scale || rn > 0.5 * prev {
+                break;
+            }
             self.factor.as_mut()?.solve(&mut res);
             x.iter_mut().zip(&res).for_each(|(a, b)| *a += b);
         }
-        (prev <= 1e-13 * scale).then_some(x)
+        best.and_then(|(x, rn)| (rn <= 1e-13 * scale).then_some(x))
     }
 
     /// Solves the QP from the guessed active set `act`, updating it like a primal-dual
@@ -337,10 +341,6 @@ impl ActiveSetKkt {
             if c != usize::MAX && act.bounds[j].is_some() {
                 mu[j] = x[c];
             }
-        }
-        // Elastic slacks stay at zero only while |lambda_i| <= rho.
-        if lambda.iter().any(|l| l.abs() > data.rho * (1.0 + tol)) {
-            return Check::Reject;
         }
         let lam_scale = 1.0 + lambda.iter().chain(&mu).fold(0.0f64, |a, v| a.max(v.abs()));
         // Active rows and bounds whose multiplier has the wrong sign.
@@ -390,6 +390,14 @@ impl ActiveSetKkt {
             }
         }
         if release.is_empty() && add.is_empty() {
+            // Elastic slacks stay at zero only while |lambda_i| <= rho (checked last: a
+            // release can redistribute the multipliers of dependent rows).
+            if lambda
+                .iter()
+                .any(|l| l.abs() > data.rho * (1.0 + data.dual_tol))
+            {
+                return Check::Reject;
+            }
             Check::Optimal(ActiveSetSolution { d, lambda, mu })
         } else {
             Check::Change { release, add }
