@@ -144,6 +144,19 @@ pub fn csc_tmatvec_add(p: &CscPattern, vals: &[f64], x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// `y += K x` for a symmetric CSC matrix stored by one triangle.
+pub fn sym_csc_matvec_add(p: &CscPattern, vals: &[f64], x: &[f64], y: &mut [f64]) {
+    for c in 0..p.ncols {
+        for k in p.colptr[c]..p.colptr[c + 1] {
+            let (r, v) = (p.rowval[k], vals[k]);
+            y[r] += v * x[c];
+            if r != c {
+                y[c] += v * x[r];
+            }
+        }
+    }
+}
+
 /// `y += H x` for a symmetric matrix stored by one triangle as triplets.
 pub fn sym_triplet_matvec_add(trip: &[(usize, usize)], vals: &[f64], x: &[f64], y: &mut [f64]) {
     for (k, &(i, j)) in trip.iter().enumerate() {

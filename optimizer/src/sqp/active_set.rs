@@ -21,14 +21,14 @@
 use clarabel::algebra::CscMatrix;
 use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 
-use crate::nlp::CscPattern;
+use crate::nlp::{sym_csc_matvec_add, CscPattern};
 
 /// The `-delta` of the active rows that makes the factorised matrix quasi-definite (stable
 /// `LDL'` in any order); iterative refinement removes it.
 const DELTA: f64 = 1e-9;
 
 /// A guessed active set: per QP constraint and per variable, the side held at equality.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub(crate) struct ActiveSet {
     /// Per constraint: `None` inactive, `Some(side)` held at its lower bound (`-1`), its
     /// equality (`0`) or its upper bound (`+1`).
@@ -76,12 +76,10 @@ pub(crate) struct ActiveSetKkt {
     p_map: Vec<(usize, usize)>,
     /// Per Jacobian triplet: `(row, column, slot in K)`.
     j_map: Vec<(usize, usize, usize)>,
-    /// Per variable with a finite bound: its column offset (or `usize::MAX`).
-    bound_col: Vec<usize>,
+    /// Per variable with a finite bound: `(variable, column in K, slot of its unit entry)`.
+    bound_cols: Vec<(usize, usize, usize)>,
     /// Slot in `K` of each diagonal entry.
     diag: Vec<usize>,
-    /// Slot in `K` of each bound's unit entry, per bounded variable.
-    unit: Vec<usize>,
     all: Vec<usize>,
     factor: Option<QDLDLFactorisation<f64>>,
     /// Values the current factorisation was computed from.
@@ -98,14 +96,8 @@ impl ActiveSetKkt {
         jac: &[(usize, usize)],
         bounded: &[bool],
     ) -> Self {
-        let mut bound_col = vec![usize::MAX; n];
-        let mut nb = 0;
-        for (j, &b) in bounded.iter().enumerate() {
-            if b {
-                bound_col[j] = n + m + nb;
-                nb += 1;
-            }
-        }
+        let bounded: Vec<usize> = (0..n).filter(|&j| bounded[j]).collect();
+        let nb = bounded.len();
         let dim = n + m + nb;
         let mut trip: Vec<(usize, usize)> = Vec::new();
         let mut p_src = Vec::new();
@@ -126,10 +118,8 @@ impl ActiveSetKkt {
             trip.push((c, c));
         }
         let nu = trip.len();
-        for (j, &col) in bound_col.iter().enumerate() {
-            if col != usize::MAX {
-                trip.push((j, col));
-            }
+        for (b, &j) in bounded.iter().enumerate() {
+            trip.push((j, n + m + b));
         }
         let pat = CscPattern::from_triplets(dim, dim, &trip);
         let p_map = p_src
@@ -143,7 +133,11 @@ impl ActiveSetKkt {
             .map(|(&(i, j), &s)| (i, j, s))
             .collect();
         let diag = pat.slot[nd..nu].to_vec();
-        let unit = pat.slot[nu..].to_vec();
+        let bound_cols = bounded
+            .iter()
+            .enumerate()
+            .map(|(b, &j)| (j, n + m + b, pat.slot[nu + b]))
+            .collect();
         let nnz = pat.nnz();
         Self {
             n,
@@ -152,9 +146,8 @@ impl ActiveSetKkt {
             pat,
             p_map,
             j_map,
-            bound_col,
+            bound_cols,
             diag,
-            unit,
             all: (0..nnz).collect(),
             factor: None,
             factored: Vec::new(),
@@ -163,20 +156,6 @@ impl ActiveSetKkt {
 
     fn dim(&self) -> usize {
         self.pat.ncols
-    }
-
-    /// `y = K x` for the symmetric `K` stored as its upper triangle.
-    fn matvec(&self, x: &[f64], y: &mut [f64]) {
-        y.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..self.dim() {
-            for k in self.pat.colptr[c]..self.pat.colptr[c + 1] {
-                let (r, v) = (self.pat.rowval[k], self.vals[k]);
-                y[r] += v * x[c];
-                if r != c {
-                    y[c] += v * x[r];
-                }
-            }
-        }
     }
 
     fn factorise(&mut self) -> bool {
@@ -246,39 +225,42 @@ impl ActiveSetKkt {
                 None => -1.0,
             };
         }
-        let mut u = 0;
-        for (j, &c) in self.bound_col.iter().enumerate() {
-            if c == usize::MAX {
-                continue;
-            }
+        for &(j, c, unit) in &self.bound_cols {
             self.vals[self.diag[c]] = match act.bounds[j] {
                 Some(side) => {
                     let (lo, hi) = data.bound_targets[j];
                     rhs[c] = if side < 0 { lo } else { hi };
-                    self.vals[self.unit[u]] = 1.0;
+                    self.vals[unit] = 1.0;
                     -DELTA
                 }
                 None => -1.0,
             };
-            u += 1;
         }
         if rhs.iter().any(|v| !v.is_finite()) || !self.factorise() {
             return None;
         }
         // Iterative refinement against the unregularised matrix (no -delta on active rows).
-        let regularised: Vec<usize> = (n..dim)
-            .filter(|&c| self.vals[self.diag[c]] == -DELTA)
+        let regularised: Vec<usize> = (0..self.m)
+            .filter(|&i| act.rows[i].is_some())
+            .map(|i| n + i)
+            .chain(
+                self.bound_cols
+                    .iter()
+                    .filter(|b| act.bounds[b.0].is_some())
+                    .map(|b| b.1),
+            )
             .collect();
         let scale = 1.0 + rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let mut x = rhs.clone();
         self.factor.as_mut()?.solve(&mut x);
         let mut kx = vec![0.0; dim];
         // Refine to the rounding level (the linearised violation of the step must be tiny, or
-        // the SQP's steering sees an inconsistent linearisation), stopping on stagnation.
-        // The best iterate and its own residual.
+        // the SQP's steering sees an inconsistent linearisation), stopping on stagnation;
+        // keep the best iterate with its own residual.
         let mut best: Option<(Vec<f64>, f64)> = None;
         for _ in 0..10 {
-            self.matvec(&x, &mut kx);
+            kx.iter_mut().for_each(|v| *v = 0.0);
+            sym_csc_matvec_add(&self.pat, &self.vals, &x, &mut kx);
             for &c in &regularised {
                 kx[c] += DELTA * x[c];
             }
@@ -337,8 +319,8 @@ impl ActiveSetKkt {
             .map(|i| if act.rows[i].is_some() { x[n + i] } else { 0.0 })
             .collect();
         let mut mu = vec![0.0; n];
-        for (j, &c) in self.bound_col.iter().enumerate() {
-            if c != usize::MAX && act.bounds[j].is_some() {
+        for &(j, c, _) in &self.bound_cols {
+            if act.bounds[j].is_some() {
                 mu[j] = x[c];
             }
         }

@@ -100,7 +100,6 @@ pub struct ElasticQp {
     pub time: f64,
     jac: Vec<(usize, usize)>,
     jv: Vec<f64>,
-    bounded: Vec<bool>,
     fixed: Vec<bool>,
     tol: f64,
     kkt: Option<ActiveSetKkt>,
@@ -267,9 +266,6 @@ impl ElasticQp {
             time: 0.0,
             jac: jac.to_vec(),
             jv: vec![0.0; jac.len()],
-            bounded: (0..n)
-                .map(|j| xl[j].is_finite() || xu[j].is_finite())
-                .collect(),
             fixed: (0..n).map(|j| xl[j] == xu[j]).collect(),
             tol,
             kkt: None,
@@ -373,8 +369,15 @@ impl ElasticQp {
     fn try_active_set(&mut self) -> Option<QpSolution> {
         let mut act = self.active.clone()?;
         let (rt, bt) = self.targets();
+        let (n, m, rows) = (self.n, self.m, &self.rows);
         let kkt = self.kkt.get_or_insert_with(|| {
-            ActiveSetKkt::new(self.n, self.m, &self.p_pat, &self.jac, &self.bounded)
+            let mut bounded = vec![false; n];
+            for src in rows {
+                if let RowSrc::Bound(j, _) = *src {
+                    bounded[j] = true;
+                }
+            }
+            ActiveSetKkt::new(n, m, &self.p_pat, &self.jac, &bounded)
         });
         let data = ActiveSetData {
             p_vals: &self.p_vals,
