@@ -21,7 +21,7 @@
 //! and the piece re-solved while the objective decreases. The first piece solved to optimal
 //! ends the solve; otherwise the schedule continues from the stage's point.
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use crate::builder::{Program, ProgramBuilder};
 use crate::nlp::Nlp;
@@ -193,11 +193,19 @@ pub fn solve_mpcc_observed(
     observer: Option<IterationObserverBox<'_>>,
 ) -> MpccResult {
     let mut observer = observer;
-    let mut res = solve_schedule(builder, settings, observer.as_mut());
+    // `sqp.time_limit` bounds the whole solve: every stage and piece gets what is left.
+    let deadline = Duration::try_from_secs_f64(settings.sqp.time_limit)
+        .ok()
+        .and_then(|d| Instant::now().checked_add(d));
+    let mut res = solve_schedule(builder, settings, deadline, observer.as_mut());
     let feasible_not_optimal = res.status() != SqpStatus::Optimal && res.complementarity <= 1e-6;
-    if settings.tightened_polish && !builder.complementarities.is_empty() && feasible_not_optimal {
+    if settings.tightened_polish
+        && !builder.complementarities.is_empty()
+        && feasible_not_optimal
+        && !past(deadline)
+    {
         // The piece NLP of the branch the schedule ended on (with flips), as after each stage.
-        let polished = solve_pieces(builder, settings, &res.x, observer.as_mut());
+        let polished = solve_pieces(builder, settings, &res.x, deadline, observer.as_mut());
         let not_worse = polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0);
         if polished.status() == SqpStatus::Optimal && not_worse {
             let (iters, time) = (
@@ -212,7 +220,19 @@ pub fn solve_mpcc_observed(
             res.stages = stages;
         }
     }
+    if past(deadline) && !matches!(res.status(), SqpStatus::Optimal | SqpStatus::Acceptable) {
+        res.sqp.status = SqpStatus::TimeLimit;
+        res.sqp.message = format!(
+            "time limit of {} s reached (the best point is returned); {}",
+            settings.sqp.time_limit, res.sqp.message
+        );
+    }
     res
+}
+
+/// Whether `deadline` has passed.
+fn past(deadline: Option<Instant>) -> bool {
+    deadline.is_some_and(|d| Instant::now() >= d)
 }
 
 /// One SQP solve of `nlp` from `x` (multipliers `lam`), recorded as a stage with the
@@ -221,7 +241,8 @@ pub fn solve_mpcc_observed(
 fn run_stage(
     builder: &ProgramBuilder,
     nlp: &dyn Nlp,
-    st: SqpSettings,
+    mut st: SqpSettings,
+    deadline: Option<Instant>,
     parameter: f64,
     label: f64,
     x: &[f64],
@@ -229,6 +250,9 @@ fn run_stage(
     observer: Option<&mut IterationObserverBox<'_>>,
 ) -> (SqpResult, StageSummary) {
     let ts = Instant::now();
+    if let Some(d) = deadline {
+        st.time_limit = d.saturating_duration_since(ts).as_secs_f64();
+    }
     let mut solver = SqpSolver::new(st);
     solver.eps_label = label;
     if let Some(obs) = observer {
@@ -255,6 +279,7 @@ fn run_stage(
 fn solve_schedule(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
+    deadline: Option<Instant>,
     mut observer: Option<&mut IterationObserverBox<'_>>,
 ) -> MpccResult {
     let t0 = Instant::now();
@@ -318,6 +343,7 @@ fn solve_schedule(
             builder,
             &prog,
             st,
+            deadline,
             par,
             label,
             &x,
@@ -336,7 +362,7 @@ fn solve_schedule(
             lam = Some(res.lambda.clone());
         }
         if usable && piecewise {
-            let pr = solve_pieces(builder, settings, &x[..n0], observer.as_deref_mut());
+            let pr = solve_pieces(builder, settings, &x[..n0], deadline, observer.as_deref_mut());
             total_iter += pr.iterations;
             stages.extend(pr.stages.iter().cloned());
             if pr.status() == SqpStatus::Optimal {
@@ -358,7 +384,7 @@ fn solve_schedule(
             && matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable)
             && compl <= settings.sqp.tol;
         last = Some(res);
-        if done || (final_stage && !usable) {
+        if done || (final_stage && !usable) || past(deadline) {
             break;
         }
         if !usable && res_is_fatal(last.as_ref().unwrap()) {
@@ -383,6 +409,9 @@ fn solve_schedule(
         // objective does not want (the other slack to 0) and re-solve the restricted, regular
         // problem from the current point. Accepted only if it is optimal and not worse.
         for _round in 0..3 {
+            if past(deadline) {
+                break;
+            }
             let tiny = 1e-4;
             let mut fixes = Vec::new();
             let optimal = sqp.status == SqpStatus::Optimal;
@@ -427,6 +456,7 @@ fn solve_schedule(
                 builder,
                 &prog,
                 settings.sqp.clone(),
+                deadline,
                 0.0,
                 0.0,
                 &trial_prog_x,
@@ -485,6 +515,7 @@ fn solve_pieces(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
     x0: &[f64],
+    deadline: Option<Instant>,
     mut observer: Option<&mut IterationObserverBox<'_>>,
 ) -> MpccResult {
     let t0 = Instant::now();
@@ -501,13 +532,17 @@ fn solve_pieces(
     // The flips of the last round and the branches before them (for a single-flip retry).
     let mut last_flips: Vec<(usize, usize, usize, f64)> = Vec::new();
     let mut last_branches = branches.clone();
-    for _round in 0..settings.piece_rounds.max(1) {
+    for round in 0..settings.piece_rounds.max(1) {
+        if round > 0 && past(deadline) {
+            break;
+        }
         let pb = piece(builder, &x, &branches);
         let prog = pb.build(Reformulation::Slack);
         let (mut res, summary) = run_stage(
             builder,
             &prog,
             settings.sqp.clone(),
+            deadline,
             0.0,
             0.0,
             &x,
@@ -677,7 +712,7 @@ mod tests {
         b.add_cost(&[x], Obj);
         b.add_complementarity(&[x.at(0)], Id, &[x.at(1)], Id);
         let st = MpccSettings::default();
-        let r = solve_pieces(&b, &st, &[0.0, 0.5], None);
+        let r = solve_pieces(&b, &st, &[0.0, 0.5], None, None);
         assert_eq!(r.status(), SqpStatus::Optimal, "{}", r.sqp.message);
         assert!(
             (r.x[0] - 1.0).abs() < 1e-6 && r.x[1].abs() < 1e-6,
@@ -696,7 +731,7 @@ mod tests {
             piece_rounds: 1,
             ..MpccSettings::default()
         };
-        let r1 = solve_pieces(&b, &one, &[0.0, 0.5], None);
+        let r1 = solve_pieces(&b, &one, &[0.0, 0.5], None, None);
         assert!((r1.objective - 2.0).abs() < 1e-6, "{}", r1.objective);
         assert_ne!(
             r1.status(),

@@ -242,8 +242,17 @@ pub fn branches_at(builder: &ProgramBuilder, x: &[f64]) -> Vec<Vec<Branch>> {
         .map(|p| {
             let (gv, hv) = (p.g.eval(x), p.h.eval(x));
             let (sg, sh) = (single_variables(&p.g, x), single_variables(&p.h, x));
+            // A side that depends only on fixed variables (e.g. phi at a waypoint knot)
+            // keeps its value: if that is not zero, the other side is the branch.
+            let (pg, ph) = (pinned(&p.g, x, xl, xu), pinned(&p.h, x, xl, xu));
             (0..gv.len())
-                .map(|i| match (can_vanish(sg[i]), can_vanish(sh[i])) {
+                .map(|i| {
+                    let vg = can_vanish(sg[i]) && !(pg[i] && gv[i].abs() > PINNED_ZERO);
+                    let vh = can_vanish(sh[i]) && !(ph[i] && hv[i].abs() > PINNED_ZERO);
+                    (vg, vh)
+                })
+                .enumerate()
+                .map(|(i, v)| match v {
                     (false, true) => Branch::H,
                     (true, false) => Branch::G,
                     _ if gv[i] <= hv[i] => Branch::G,
@@ -307,6 +316,21 @@ pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> P
     };
     t.set_initial(all, x);
     t
+}
+
+/// A pinned side whose value exceeds this is not zero on any piece.
+const PINNED_ZERO: f64 = 1e-9;
+
+/// Per output `i` of `b`: whether every variable it depends on at `x` (nonzero partial) is
+/// fixed by its bounds (`xl == xu`), so that its value cannot change.
+fn pinned(b: &crate::builder::Binding, x: &[f64], xl: &[f64], xu: &[f64]) -> Vec<bool> {
+    let nv = b.vars.len();
+    let jac = b.jacobian(x);
+    (0..b.n_out())
+        .map(|i| {
+            (0..nv).all(|c| jac[i * nv + c] == 0.0 || xl[b.vars[c]] == xu[b.vars[c]])
+        })
+        .collect()
 }
 
 /// Per output `i` of a linear binding, `Some((j, a))` if it is `a x_j` (one variable, no

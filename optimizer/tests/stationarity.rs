@@ -75,3 +75,24 @@ fn a_piece_turns_single_variable_sides_into_bounds() {
         r.x
     );
 }
+
+residual!(Square, 1, |x, out| { out[0] = x[0] * x[0]; });
+
+/// Like phi(q) at a waypoint knot: `0 <= q^2 _|_ lambda >= 0` with `q` fixed at 0.2 by its
+/// bounds. At the relaxed point lambda = 0.05 > 0.04 = q^2 the smaller side is G = q^2, but
+/// it cannot move, so the only feasible branch is lambda = 0.
+#[test]
+fn a_side_of_fixed_variables_away_from_zero_is_never_the_branch() {
+    use optimizer::stationarity::{branches_at, Branch};
+    let mut b = ProgramBuilder::new();
+    let q = b.add_variables("q", 1);
+    let l = b.add_variables("lambda", 1);
+    b.add_complementarity(&[q], Square, &[l], Id);
+    // Free q: the smaller side (q^2 = 0.04 < 0.05) is the branch.
+    assert_eq!(branches_at(&b, &[0.2, 0.05]), vec![vec![Branch::G]]);
+    b.set_bounds(q, 0.2, 0.2);
+    assert_eq!(branches_at(&b, &[0.2, 0.05]), vec![vec![Branch::H]]);
+    // Fixed at zero, q^2 = 0 is a feasible branch again.
+    b.set_bounds(q, 0.0, 0.0);
+    assert_eq!(branches_at(&b, &[0.0, 0.05]), vec![vec![Branch::G]]);
+}

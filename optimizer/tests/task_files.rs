@@ -54,25 +54,32 @@ fn the_benchmark_tasks_are_the_benchmark_problems() {
     assert_eq!(h.task.joint_limits.as_deref(), Some("bounds"));
 }
 
+/// The grasp and the final state both hold the ball between the three finger points. The
+/// waypoint is a hard constraint, so a touch off by more than the solver's 1e-6 tolerance makes
+/// the task infeasible (a grasp rounded to 5 decimals left a fingertip 3.3e-6 m in the ball).
 #[test]
-fn the_gripper_grasp_waypoint_touches_the_ball_with_three_fingers() {
+fn the_gripper_grasp_and_final_state_touch_the_ball_with_three_fingers() {
     let lt = Task::load(&task_path("gripper_lift.toml")).unwrap();
     let m = &lt.model;
     let wp = &lt.task.waypoints[0];
-    let q: Vec<f64> = lt
-        .resolve_state("waypoint[0].q", &wp.q)
-        .unwrap()
-        .iter()
-        .zip(m.home())
-        .map(|(a, h)| a.unwrap_or(h))
-        .collect();
+    let full = |s: Vec<Option<f64>>| -> Vec<f64> {
+        s.iter().zip(m.home()).map(|(a, h)| a.unwrap_or(h)).collect()
+    };
+    let grasp = full(lt.resolve_state("waypoint[0].q", &wp.q).unwrap());
+    let lifted = full(lt.resolve_state("final.q", &lt.task.goal.q).unwrap());
     let mut ws = robots::Workspace::<f64>::new(m);
-    ws.update(m, &q);
-    for c in ["right_mid_ball", "right_tip_ball", "left_tip_ball"] {
-        let i = m.contacts.iter().position(|x| x.name == c).unwrap();
-        let phi = m.contact_frame(&ws, i).phi;
-        assert!(phi.abs() < 1e-4, "{c}: phi = {phi} at the grasp");
+    for (what, q) in [("grasp", &grasp), ("final state", &lifted)] {
+        ws.update(m, q);
+        for c in ["right_mid_ball", "right_tip_ball", "left_tip_ball"] {
+            let i = m.contacts.iter().position(|x| x.name == c).unwrap();
+            let phi = m.contact_frame(&ws, i).phi;
+            assert!(phi.abs() < 1e-9, "{c}: phi = {phi:e} at the {what}");
+        }
     }
+    // Lifted by 0.5 m with the same finger joints: the same grasp, carried.
+    assert_eq!(lifted[6] - grasp[6], 0.5);
+    assert_eq!(&lifted[2..5], &grasp[2..5]);
+    let mut ws = robots::Workspace::<f64>::new(m);
     // At the start the fingers are clear of the ball and the ground; the ball rests.
     let q0: Vec<f64> = lt
         .resolve_state("initial.q", &lt.task.initial.q)

@@ -84,3 +84,39 @@ fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
         assert!(out.join(f).exists(), "{f} written");
     }
 }
+
+/// `[solver] time_limit` bounds the whole solve, every eps stage and piece together: no stage
+/// starts after the limit, the status says so, and the best point is still written.
+#[test]
+fn a_time_limit_bounds_the_whole_solve_and_the_best_point_is_written() {
+    let dir = temp_dir("plan-time-limit");
+    let task = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../robots/gripper_lift.toml"
+    ))
+    .unwrap();
+    let limit = 2.0;
+    let task = task.replace("[solver]\n", &format!("[solver]\ntime_limit = {limit}\n"));
+    std::fs::write(dir.join("gripper.toml"), task).unwrap();
+    let out = dir.join("out");
+    let run = ctopt()
+        .args(["plan", "--no-plots", "--out"])
+        .arg(&out)
+        .arg(dir.join("gripper.toml"))
+        .output()
+        .unwrap();
+    assert_ne!(run.status.code(), Some(0), "a time limit is a failed solve");
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+    assert_eq!(p["status"], "time_limit", "{}", p["message"]);
+    let stages = p["stages"].as_array().unwrap();
+    let started: f64 = stages[..stages.len() - 1]
+        .iter()
+        .map(|s| s["time"].as_f64().unwrap())
+        .sum();
+    assert!(
+        started < limit,
+        "a stage started {started} s into a {limit} s solve: {stages:?}"
+    );
+    assert_eq!(p["q"].as_array().unwrap().len(), 30, "the best point has every knot");
+}

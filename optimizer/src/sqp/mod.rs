@@ -56,7 +56,8 @@ pub struct SqpSettings {
     pub acceptable_iter: usize,
     /// Iteration limit. Default 500.
     pub max_iter: usize,
-    /// Wall-clock limit in seconds. Default infinite.
+    /// Wall-clock limit in seconds. Default infinite. In [`crate::solve_mpcc`] it bounds the
+    /// whole solve: every eps stage and piece gets what is left of it.
     pub time_limit: f64,
     /// Hessian approximation. Default [`HessianMode::Exact`] (measured better, see crate docs).
     pub hessian: HessianMode,
