@@ -143,6 +143,21 @@ pub struct Constraint {
     pub ub: Vec<f64>,
 }
 
+/// One violated element, from [`ProgramBuilder::worst_violations`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Violation {
+    /// The bound, constraint or pair and the element index, e.g. `dynamics[13][2]`.
+    pub what: String,
+    /// By how much it is violated (in the units of its residual).
+    pub amount: f64,
+}
+
+impl std::fmt::Display for Violation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} by {:.2e}", self.what, self.amount)
+    }
+}
+
 /// A complementarity constraint `0 <= G(x) _|_ H(x) >= 0` (elementwise).
 #[derive(Clone)]
 pub struct Complementarity {
@@ -311,6 +326,19 @@ impl ProgramBuilder {
         h_blocks: &[VarBlock],
         h: H,
     ) -> ComplementarityId {
+        let name = format!("compl{}", self.complementarities.len());
+        self.add_named_complementarity(&name, g_blocks, g, h_blocks, h)
+    }
+    /// [`ProgramBuilder::add_complementarity`] with a name (used in logs and in the report
+    /// of violated constraints).
+    pub fn add_named_complementarity<G: Residual + Clone, H: Residual + Clone>(
+        &mut self,
+        name: &str,
+        g_blocks: &[VarBlock],
+        g: G,
+        h_blocks: &[VarBlock],
+        h: H,
+    ) -> ComplementarityId {
         assert_eq!(
             g.n_out(),
             h.n_out(),
@@ -320,7 +348,7 @@ impl ProgramBuilder {
         let ng = gv.len();
         let nh = vars_of(h_blocks).len();
         let c = Complementarity {
-            name: format!("compl{}", self.complementarities.len()),
+            name: name.to_string(),
             g_minus: erase(MinusSlack { r: g.clone(), ng }),
             h_minus: erase(MinusSlack {
                 r: h.clone(),
@@ -331,11 +359,52 @@ impl ProgramBuilder {
                 h: h.clone(),
                 ng,
             }),
-            g: self.bind("G", g_blocks, g),
-            h: self.bind("H", h_blocks, h),
+            g: self.bind(&format!("{name} G"), g_blocks, g),
+            h: self.bind(&format!("{name} H"), h_blocks, h),
         };
         self.complementarities.push(c);
         ComplementarityId(self.complementarities.len() - 1)
+    }
+
+    /// The `count` largest violations at `x` of the bounds, the constraints and the
+    /// complementarity pairs (a side below zero, or `min(G_i, H_i) > 0`), largest first, each
+    /// named by its block, constraint or pair and the element index.
+    pub fn worst_violations(&self, x: &[f64], count: usize) -> Vec<Violation> {
+        let mut out = Vec::new();
+        let mut push = |what: String, amount: f64| {
+            if amount > 0.0 {
+                out.push(Violation { what, amount });
+            }
+        };
+        for (name, blk) in &self.blocks {
+            for i in 0..blk.len {
+                let j = blk.start + i;
+                push(
+                    format!("bound {name}[{i}]"),
+                    (self.xl[j] - x[j]).max(x[j] - self.xu[j]),
+                );
+            }
+        }
+        for c in &self.constraints {
+            for (i, v) in c.binding.eval(x).into_iter().enumerate() {
+                push(
+                    format!("{}[{i}]", c.binding.name),
+                    (c.lb[i] - v).max(v - c.ub[i]),
+                );
+            }
+        }
+        for p in &self.complementarities {
+            let (g, h) = (p.g.eval(x), p.h.eval(x));
+            for i in 0..g.len() {
+                push(
+                    format!("{}[{i}]", p.name),
+                    (-g[i]).max(-h[i]).max(g[i].min(h[i])),
+                );
+            }
+        }
+        out.sort_by(|a, b| b.amount.total_cmp(&a.amount));
+        out.truncate(count);
+        out
     }
 
     /// Assembles the NLP with the chosen reformulation of the complementarity constraints.

@@ -41,7 +41,9 @@ pub mod stationarity;
 pub mod transcription;
 
 pub use ad::{Affine, AnyResidual, Residual, Scalar};
-pub use builder::{ComplementarityId, ConstraintId, CostId, Program, ProgramBuilder, VarBlock};
+pub use builder::{
+    ComplementarityId, ConstraintId, CostId, Program, ProgramBuilder, VarBlock, Violation,
+};
 pub use mpcc::{
     solve_mpcc, solve_mpcc_observed, MpccResult, MpccSettings, Reformulation, StageSummary,
 };

@@ -220,6 +220,9 @@ pub fn solve_mpcc_observed(
             res.stages = stages;
         }
     }
+    if !matches!(res.status(), SqpStatus::Optimal | SqpStatus::Acceptable) {
+        res.sqp.message = with_worst(builder, &res.x, &res.sqp.message);
+    }
     if past(deadline) && !matches!(res.status(), SqpStatus::Optimal | SqpStatus::Acceptable) {
         res.sqp.status = SqpStatus::TimeLimit;
         res.sqp.message = format!(
@@ -228,6 +231,16 @@ pub fn solve_mpcc_observed(
         );
     }
     res
+}
+
+/// `message` followed by the three largest violations of `builder`'s problem at `x`.
+fn with_worst(builder: &ProgramBuilder, x: &[f64], message: &str) -> String {
+    let worst = builder.worst_violations(&x[..builder.num_vars()], 3);
+    if worst.is_empty() {
+        return message.to_string();
+    }
+    let list: Vec<String> = worst.iter().map(|v| v.to_string()).collect();
+    format!("{message}; largest violations: {}", list.join(", "))
 }
 
 /// Whether `deadline` has passed.
@@ -362,7 +375,13 @@ fn solve_schedule(
             lam = Some(res.lambda.clone());
         }
         if usable && piecewise {
-            let pr = solve_pieces(builder, settings, &x[..n0], deadline, observer.as_deref_mut());
+            let pr = solve_pieces(
+                builder,
+                settings,
+                &x[..n0],
+                deadline,
+                observer.as_deref_mut(),
+            );
             total_iter += pr.iterations;
             stages.extend(pr.stages.iter().cloned());
             if pr.status() == SqpStatus::Optimal {
@@ -550,6 +569,12 @@ fn solve_pieces(
             observer.as_deref_mut(),
         );
         total_iter += res.iterations;
+        if !matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable) {
+            res.message = with_worst(&pb, &res.x, &res.message);
+            if settings.sqp.verbose {
+                eprintln!("piece ended {:?}: {}", res.status, res.message);
+            }
+        }
         let compl = summary.complementarity;
         stages.push(summary);
         let optimal = res.status == SqpStatus::Optimal;

@@ -327,9 +327,7 @@ fn pinned(b: &crate::builder::Binding, x: &[f64], xl: &[f64], xu: &[f64]) -> Vec
     let nv = b.vars.len();
     let jac = b.jacobian(x);
     (0..b.n_out())
-        .map(|i| {
-            (0..nv).all(|c| jac[i * nv + c] == 0.0 || xl[b.vars[c]] == xu[b.vars[c]])
-        })
+        .map(|i| (0..nv).all(|c| jac[i * nv + c] == 0.0 || xl[b.vars[c]] == xu[b.vars[c]]))
         .collect()
 }
 

@@ -118,3 +118,25 @@ fn an_oversized_penalty_is_lowered_near_feasibility() {
         slow.status
     );
 }
+
+/// The violation report names the bound, constraint or pair and its element, largest first.
+#[test]
+fn the_worst_violations_are_named_and_ordered() {
+    let mut b = ProgramBuilder::new();
+    let x = b.add_variables("x", 2);
+    b.set_bounds(x, 0.0, 1.0);
+    b.add_named_constraint("sum", &[x], Sum, &[-f64::INFINITY], &[1.5]);
+    b.add_named_complementarity("pair", &[x.at(0)], Id, &[x.at(1)], Id);
+    // x = (1.25, 1): x[0] above its bound by 0.25, the sum above 1.5 by 0.75, and
+    // min(1.25, 1) = 1 off complementarity.
+    let w = b.worst_violations(&[1.25, 1.0], 10);
+    let got: Vec<(&str, f64)> = w.iter().map(|v| (v.what.as_str(), v.amount)).collect();
+    assert_eq!(
+        got,
+        vec![("pair[0]", 1.0), ("sum[0]", 0.75), ("bound x[0]", 0.25)]
+    );
+    assert_eq!(w[1].to_string(), "sum[0] by 7.50e-1");
+    // A feasible point has nothing to report; `count` truncates.
+    assert!(b.worst_violations(&[0.0, 1.0], 10).is_empty());
+    assert_eq!(b.worst_violations(&[1.25, 1.0], 1).len(), 1);
+}

@@ -76,7 +76,9 @@ fn a_piece_turns_single_variable_sides_into_bounds() {
     );
 }
 
-residual!(Square, 1, |x, out| { out[0] = x[0] * x[0]; });
+residual!(Square, 1, |x, out| {
+    out[0] = x[0] * x[0];
+});
 
 /// Like phi(q) at a waypoint knot: `0 <= q^2 _|_ lambda >= 0` with `q` fixed at 0.2 by its
 /// bounds. At the relaxed point lambda = 0.05 > 0.04 = q^2 the smaller side is G = q^2, but

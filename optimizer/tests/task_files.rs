@@ -63,7 +63,10 @@ fn the_gripper_grasp_and_final_state_touch_the_ball_with_three_fingers() {
     let m = &lt.model;
     let wp = &lt.task.waypoints[0];
     let full = |s: Vec<Option<f64>>| -> Vec<f64> {
-        s.iter().zip(m.home()).map(|(a, h)| a.unwrap_or(h)).collect()
+        s.iter()
+            .zip(m.home())
+            .map(|(a, h)| a.unwrap_or(h))
+            .collect()
     };
     let grasp = full(lt.resolve_state("waypoint[0].q", &wp.q).unwrap());
     let lifted = full(lt.resolve_state("final.q", &lt.task.goal.q).unwrap());

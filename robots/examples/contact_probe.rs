@@ -6,7 +6,10 @@ fn main() {
     let args: Vec<String> = std::env::args().collect();
     let model = resolve(&args[1]).expect("model");
     for spec in &args[2..] {
-        let q: Vec<f64> = spec.split(',').map(|s| s.parse().expect("number")).collect();
+        let q: Vec<f64> = spec
+            .split(',')
+            .map(|s| s.parse().expect("number"))
+            .collect();
         let mut ws = Workspace::<f64>::new(&model);
         ws.update(&model, &q);
         println!("q = {q:?}");
@@ -19,6 +22,11 @@ fn main() {
         }
         let mut g = vec![0.0; model.dof()];
         dynamics::bias(&model, &mut ws, &vec![0.0; model.dof()], &mut g);
-        println!("  G(q) = {:?}", g.iter().map(|x| (x * 1000.0).round() / 1000.0).collect::<Vec<_>>());
+        println!(
+            "  G(q) = {:?}",
+            g.iter()
+                .map(|x| (x * 1000.0).round() / 1000.0)
+                .collect::<Vec<_>>()
+        );
     }
 }

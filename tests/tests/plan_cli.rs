@@ -118,5 +118,9 @@ fn a_time_limit_bounds_the_whole_solve_and_the_best_point_is_written() {
         started < limit,
         "a stage started {started} s into a {limit} s solve: {stages:?}"
     );
-    assert_eq!(p["q"].as_array().unwrap().len(), 30, "the best point has every knot");
+    assert_eq!(
+        p["q"].as_array().unwrap().len(),
+        30,
+        "the best point has every knot"
+    );
 }

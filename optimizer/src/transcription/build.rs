@@ -184,14 +184,15 @@ impl Transcription {
         }
         // Contact and limit complementarity, eqs. 8-16 (and 17-19), at knots 1..N-1.
         let mu: Vec<f64> = m.contacts.iter().map(|c| c.mu).collect();
-        for kv in knots.iter().skip(1) {
+        for (k, kv) in knots.iter().enumerate().skip(1) {
             let cb = kv.contact.unwrap();
             if nc > 0 {
                 let lz = cb.slice(0..nc);
                 let lp = cb.slice(nc..2 * nc);
                 let lm = cb.slice(2 * nc..3 * nc);
                 let g = cb.slice(3 * nc..4 * nc);
-                b.add_complementarity(
+                b.add_named_complementarity(
+                    &format!("contact[{k}] phi _|_ lambda_z"),
                     &[kv.q],
                     Phi {
                         model: model.clone(),
@@ -201,7 +202,8 @@ impl Transcription {
                     &[lz],
                     Identity { n: nc },
                 );
-                b.add_complementarity(
+                b.add_named_complementarity(
+                    &format!("contact[{k}] gamma + psi _|_ lambda_x+"),
                     &[kv.q, kv.v, g],
                     GammaPsi {
                         model: model.clone(),
@@ -210,7 +212,8 @@ impl Transcription {
                     &[lp],
                     Identity { n: nc },
                 );
-                b.add_complementarity(
+                b.add_named_complementarity(
+                    &format!("contact[{k}] gamma - psi _|_ lambda_x-"),
                     &[kv.q, kv.v, g],
                     GammaPsi {
                         model: model.clone(),
@@ -219,7 +222,8 @@ impl Transcription {
                     &[lm],
                     Identity { n: nc },
                 );
-                b.add_complementarity(
+                b.add_named_complementarity(
+                    &format!("contact[{k}] cone _|_ gamma"),
                     &[lz, lp, lm],
                     Cone { mu: mu.clone() },
                     &[g],
@@ -227,7 +231,8 @@ impl Transcription {
                 );
             }
             if let Some(l) = kv.limits {
-                b.add_complementarity(
+                b.add_named_complementarity(
+                    &format!("limits[{k}] phi _|_ lambda"),
                     &[kv.q],
                     LimitPhi {
                         model: model.clone(),

@@ -3,8 +3,9 @@
 
 use super::build::Transcription;
 use super::task::{LoadedTask, TaskError};
-use crate::mpcc::{solve_mpcc_observed, MpccSettings, Reformulation, StageSummary};
-use crate::sqp::log::IterationRecord;
+use crate::builder::{ProgramBuilder, VarBlock};
+use crate::mpcc::{solve_mpcc_observed, MpccResult, MpccSettings, Reformulation, StageSummary};
+use crate::sqp::log::{IterationObserver, IterationRecord};
 use crate::sqp::{HessianMode, IterationObserverBox};
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
@@ -151,7 +152,10 @@ pub fn plan(
         }
         _ => tr.set_interpolated_guess(lt)?,
     }
-    let res = solve_mpcc_observed(&tr.builder, settings, observer);
+    let res = match tr.h_var.filter(|_| lt.task.time.hold_duration_first) {
+        Some(hv) => solve_with_duration_held(&mut tr.builder, hv, settings, observer),
+        None => solve_mpcc_observed(&tr.builder, settings, observer),
+    };
     let mut p = tr.extract(&res.x);
     p.task = lt.file.clone();
     p.status = snake(&format!("{:?}", res.status()));
@@ -188,6 +192,60 @@ pub fn plan(
     p.stages = res.stages.clone();
     p.log = res.sqp.log.clone();
     Ok(p)
+}
+
+/// Forwards iteration records to an observer owned elsewhere (one observer, two solves).
+struct Forward<'a, 'b>(&'a mut IterationObserverBox<'b>);
+
+impl IterationObserver for Forward<'_, '_> {
+    fn on_iteration(&mut self, rec: &IterationRecord) {
+        self.0.on_iteration(rec);
+    }
+}
+
+fn forward<'a, 'b: 'a>(
+    o: &'a mut Option<IterationObserverBox<'b>>,
+) -> Option<IterationObserverBox<'a>> {
+    o.as_mut()
+        .map(|o| Box::new(Forward(o)) as IterationObserverBox<'a>)
+}
+
+/// The MPCC solved with the step variables `hv` held at their guess, then again with them
+/// free from that solution (the eps schedule restarts there, its first stage warm). The
+/// stages, iterations and time of both solves are reported together.
+fn solve_with_duration_held(
+    b: &mut ProgramBuilder,
+    hv: VarBlock,
+    settings: &MpccSettings,
+    mut observer: Option<IterationObserverBox<'_>>,
+) -> MpccResult {
+    let t0 = std::time::Instant::now();
+    let (lo, hi) = (
+        b.bounds().0[hv.range()].to_vec(),
+        b.bounds().1[hv.range()].to_vec(),
+    );
+    let h0 = b.initial_guess()[hv.range()].to_vec();
+    b.set_bounds_vec(hv, &h0, &h0);
+    let held = solve_mpcc_observed(b, settings, forward(&mut observer));
+    b.set_bounds_vec(hv, &lo, &hi);
+    let left = settings.sqp.time_limit - t0.elapsed().as_secs_f64();
+    if held.x.iter().any(|v| !v.is_finite()) || left <= 0.0 {
+        return held;
+    }
+    let all = VarBlock {
+        start: 0,
+        len: b.num_vars(),
+    };
+    b.set_initial(all, &held.x);
+    let mut rest = settings.clone();
+    rest.sqp.time_limit = left;
+    let mut free = solve_mpcc_observed(b, &rest, forward(&mut observer));
+    let mut stages = held.stages.clone();
+    stages.append(&mut free.stages);
+    free.stages = stages;
+    free.iterations += held.iterations;
+    free.time = t0.elapsed().as_secs_f64();
+    free
 }
 
 fn snake(s: &str) -> String {

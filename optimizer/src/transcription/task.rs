@@ -77,6 +77,11 @@ pub struct TimeSpec {
     /// (`h_2j-1 + h_2j = h_2j+1 + h_2j+2`), instead of one h for the whole trajectory.
     #[serde(default)]
     pub per_step: bool,
+    /// With `duration`: solve first with the duration held at its guess, then release it and
+    /// solve again from that solution (default true). From zero forces, the first QP with a
+    /// free step shrinks h to absorb gravity's impulse (measured on gripper_lift).
+    #[serde(default = "yes")]
+    pub hold_duration_first: bool,
 }
 
 /// A quadratic tracking term on one coordinate's position or velocity.

@@ -1,0 +1,80 @@
+//! A free duration, with and without holding it for a first solve (`time.hold_duration_first`).
+//!
+//! The point brick without gravity (no normal force, so no friction) moved 1 m from rest to
+//! rest, minimising `sum_k h u_k^2` over N = 30 knots with (N-1) h in [0.5, 3] s. The
+//! backward-Euler transcription (eq. 7) gives `v_j = (h/m) sum_{i<=j} u_i` and
+//! `q_{N-1} = (h^2/m) sum_i (N-i) u_i`, so the least effort for a given h is the minimum-norm
+//! solution of two linear equations, with cost `m^2 d^2 c_N / h^3`: decreasing in h, so the
+//! optimum is at the longest duration. The test recomputes that optimum independently.
+
+use optimizer::transcription::{plan, settings_for, Task};
+use std::path::Path;
+
+const TASK: &str = r#"
+model = "brick_pt"
+knots = 30
+joint_limits = "bounds"
+effort_limits = false
+gravity = 0.0
+
+[time]
+duration = [0.5, 3.0]
+duration_guess = 1.45
+hold_duration_first = HOLD
+
+[initial]
+q = [0.0, 0.0]
+v = [0.0, 0.0]
+
+[final]
+q = [1.0, 0.0]
+v = [0.0, 0.0]
+
+[cost]
+input = 1.0
+input_dt = true
+friction = 0.0
+"#;
+
+/// `min h sum u_i^2` s.t. `sum u_i = 0`, `(h^2/m) sum (N-i) u_i = d`, i = 1..N-1, by the
+/// normal equations of the 2 x (N-1) constraint matrix.
+fn least_effort(n: usize, h: f64, m: f64, d: f64) -> f64 {
+    let a1: Vec<f64> = (1..n).map(|_| 1.0).collect();
+    let a2: Vec<f64> = (1..n).map(|i| h * h / m * (n - i) as f64).collect();
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let (g11, g12, g22) = (dot(&a1, &a1), dot(&a1, &a2), dot(&a2, &a2));
+    // b = (0, d): b' G^-1 b = d^2 g11 / det.
+    h * d * d * g11 / (g11 * g22 - g12 * g12)
+}
+
+fn solve(hold: bool) -> optimizer::transcription::Plan {
+    let text = TASK.replace("HOLD", if hold { "true" } else { "false" });
+    let lt = Task::parse(&text, "free_duration.toml", Path::new(".")).expect("task");
+    plan(&lt, &settings_for(&lt), None).expect("plan")
+}
+
+#[test]
+fn the_least_effort_push_takes_the_longest_duration_with_or_without_the_hold() {
+    let h_max = 3.0 / 29.0;
+    let best = least_effort(30, h_max, 1.0, 1.0);
+    // The held solve runs at the guess first: its own optimum is the effort at that h.
+    let held = least_effort(30, 1.45 / 29.0, 1.0, 1.0);
+    assert!(held > 8.0 * best);
+    let mut reached_held = Vec::new();
+    for hold in [true, false] {
+        let p = solve(hold);
+        assert_eq!(p.status, "optimal", "hold {hold}: {}", p.message);
+        assert!((p.h - h_max).abs() < 1e-8, "hold {hold}: h = {}", p.h);
+        assert!(
+            (p.objective - best).abs() < 1e-6 * best,
+            "hold {hold}: objective {} against {best}",
+            p.objective
+        );
+        reached_held.push(p.stages.iter().any(|s| {
+            s.status == optimizer::SqpStatus::Optimal && (s.objective - held).abs() < 1e-6 * held
+        }));
+    }
+    // Both solves are reported: with the hold, a stage ends optimal at the held duration's
+    // own optimum before the free solve; without it, no stage stops there.
+    assert_eq!(reached_held, vec![true, false]);
+}
