@@ -243,6 +243,13 @@ fn with_worst(builder: &ProgramBuilder, x: &[f64], message: &str) -> String {
     format!("{message}; largest violations: {}", list.join(", "))
 }
 
+/// Whether `x` (original variables first) satisfies every bound, constraint and
+/// complementarity pair of `builder` to `tol`.
+fn feasible(builder: &ProgramBuilder, x: &[f64], tol: f64) -> bool {
+    let worst = builder.worst_violations(&x[..builder.num_vars()], 1);
+    worst.first().is_none_or(|v| v.amount <= tol)
+}
+
 /// Whether `deadline` has passed.
 fn past(deadline: Option<Instant>) -> bool {
     deadline.is_some_and(|d| Instant::now() >= d)
@@ -314,6 +321,8 @@ fn solve_schedule(
     let mut total_iter = 0;
     let piecewise = settings.piecewise && has_c && settings.reformulation != Reformulation::Penalty;
     let mut best_piece: Option<MpccResult> = None;
+    // The lowest MPCC-feasible piece that did not converge (iteration or time limit).
+    let mut best_feasible: Option<MpccResult> = None;
     for (k, &par) in params.iter().enumerate() {
         let final_stage = k + 1 == params.len();
         let mut st = settings.sqp.clone();
@@ -397,6 +406,10 @@ fn solve_schedule(
             let better = |b: &MpccResult| pr.objective < b.objective;
             if pr.status() == SqpStatus::Acceptable && best_piece.as_ref().is_none_or(better) {
                 best_piece = Some(pr);
+            } else if feasible(builder, &pr.x, settings.sqp.tol)
+                && best_feasible.as_ref().is_none_or(better)
+            {
+                best_feasible = Some(pr);
             }
         }
         let done = settings.reformulation == Reformulation::Penalty
@@ -414,6 +427,25 @@ fn solve_schedule(
         .as_ref()
         .is_some_and(|r| r.status == SqpStatus::Optimal);
     if let Some(pr) = best_piece.filter(|_| !last_optimal) {
+        return MpccResult {
+            stages,
+            iterations: total_iter,
+            time: t0.elapsed().as_secs_f64(),
+            ..pr
+        };
+    }
+    let last_feasible_below = |b: &MpccResult| {
+        last.as_ref().is_some_and(|r| {
+            feasible(builder, &r.x, settings.sqp.tol)
+                && original_objective(builder, &r.x) <= b.objective
+        })
+    };
+    if let Some(mut pr) = best_feasible.filter(|b| !last_optimal && !last_feasible_below(b)) {
+        // No stage or piece converged: the lowest MPCC-feasible point is the one to return.
+        pr.sqp.message = format!(
+            "no piece converged; the lowest MPCC-feasible point found (a piece that ended: {})",
+            pr.sqp.message
+        );
         return MpccResult {
             stages,
             iterations: total_iter,
