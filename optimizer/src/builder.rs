@@ -158,6 +158,14 @@ impl std::fmt::Display for Violation {
     }
 }
 
+/// Where a violation is: a variable block, a constraint or a pair (by index).
+#[derive(Clone, Copy, Debug)]
+enum Place {
+    Bound(usize),
+    Constraint(usize),
+    Pair(usize),
+}
+
 /// A complementarity constraint `0 <= G(x) _|_ H(x) >= 0` (elementwise).
 #[derive(Clone)]
 pub struct Complementarity {
@@ -370,40 +378,56 @@ impl ProgramBuilder {
     /// complementarity pairs (a side below zero, or `min(G_i, H_i) > 0`), largest first, each
     /// named by its block, constraint or pair and the element index.
     pub fn worst_violations(&self, x: &[f64], count: usize) -> Vec<Violation> {
+        let mut all = self.violations(x);
+        all.sort_by(|a, b| b.0.total_cmp(&a.0));
+        all.truncate(count);
+        all.into_iter()
+            .map(|(amount, place, i)| {
+                let what = match place {
+                    Place::Bound(k) => format!("bound {}[{i}]", self.blocks[k].0),
+                    Place::Constraint(k) => format!("{}[{i}]", self.constraints[k].binding.name),
+                    Place::Pair(k) => format!("{}[{i}]", self.complementarities[k].name),
+                };
+                Violation { what, amount }
+            })
+            .collect()
+    }
+
+    /// The largest violation at `x` (0 at a feasible point), measured as in
+    /// [`ProgramBuilder::worst_violations`].
+    pub fn max_violation(&self, x: &[f64]) -> f64 {
+        self.violations(x).iter().fold(0.0, |a, v| a.max(v.0))
+    }
+
+    /// Every positive violation at `x`: (amount, where, element).
+    fn violations(&self, x: &[f64]) -> Vec<(f64, Place, usize)> {
         let mut out = Vec::new();
-        let mut push = |what: String, amount: f64| {
+        let mut push = |amount: f64, place: Place, i: usize| {
             if amount > 0.0 {
-                out.push(Violation { what, amount });
+                out.push((amount, place, i));
             }
         };
-        for (name, blk) in &self.blocks {
+        for (k, (_, blk)) in self.blocks.iter().enumerate() {
             for i in 0..blk.len {
                 let j = blk.start + i;
                 push(
-                    format!("bound {name}[{i}]"),
                     (self.xl[j] - x[j]).max(x[j] - self.xu[j]),
+                    Place::Bound(k),
+                    i,
                 );
             }
         }
-        for c in &self.constraints {
+        for (k, c) in self.constraints.iter().enumerate() {
             for (i, v) in c.binding.eval(x).into_iter().enumerate() {
-                push(
-                    format!("{}[{i}]", c.binding.name),
-                    (c.lb[i] - v).max(v - c.ub[i]),
-                );
+                push((c.lb[i] - v).max(v - c.ub[i]), Place::Constraint(k), i);
             }
         }
-        for p in &self.complementarities {
+        for (k, p) in self.complementarities.iter().enumerate() {
             let (g, h) = (p.g.eval(x), p.h.eval(x));
             for i in 0..g.len() {
-                push(
-                    format!("{}[{i}]", p.name),
-                    (-g[i]).max(-h[i]).max(g[i].min(h[i])),
-                );
+                push((-g[i]).max(-h[i]).max(g[i].min(h[i])), Place::Pair(k), i);
             }
         }
-        out.sort_by(|a, b| b.amount.total_cmp(&a.amount));
-        out.truncate(count);
         out
     }
 

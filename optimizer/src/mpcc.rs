@@ -246,8 +246,7 @@ fn with_worst(builder: &ProgramBuilder, x: &[f64], message: &str) -> String {
 /// Whether `x` (original variables first) satisfies every bound, constraint and
 /// complementarity pair of `builder` to `tol`.
 fn feasible(builder: &ProgramBuilder, x: &[f64], tol: f64) -> bool {
-    let worst = builder.worst_violations(&x[..builder.num_vars()], 1);
-    worst.first().is_none_or(|v| v.amount <= tol)
+    builder.max_violation(&x[..builder.num_vars()]) <= tol
 }
 
 /// Whether `deadline` has passed.
@@ -601,11 +600,11 @@ fn solve_pieces(
             observer.as_deref_mut(),
         );
         total_iter += res.iterations;
-        if !matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable) {
-            res.message = with_worst(&pb, &res.x, &res.message);
-            if settings.sqp.verbose {
-                eprintln!("piece ended {:?}: {}", res.status, res.message);
-            }
+        let converged = matches!(res.status, SqpStatus::Optimal | SqpStatus::Acceptable);
+        if settings.sqp.verbose && !converged {
+            // The piece's own rows name the branch sides that could not be held at zero.
+            let why = with_worst(&pb, &res.x, &res.message);
+            eprintln!("piece ended {:?}: {why}", res.status);
         }
         let compl = summary.complementarity;
         stages.push(summary);

@@ -229,32 +229,22 @@ impl Branch {
 }
 
 /// The branch of every pair at `x`: the smaller side is fixed (`G` on ties), unless the
-/// variable bounds keep that side away from zero.
+/// variable bounds keep that side away from zero ([`cannot_vanish`]).
 pub fn branches_at(builder: &ProgramBuilder, x: &[f64]) -> Vec<Vec<Branch>> {
     let (xl, xu) = builder.bounds();
-    // A single-variable side `a x_j` whose bounds exclude zero (a minimum contact force)
-    // cannot be the branch held at zero: that piece would be infeasible by its bounds.
-    let can_vanish =
-        |sv: Option<(usize, f64)>| sv.is_none_or(|(j, _)| xl[j] <= 0.0 && 0.0 <= xu[j]);
     builder
         .complementarities
         .iter()
         .map(|p| {
             let (gv, hv) = (p.g.eval(x), p.h.eval(x));
-            let (sg, sh) = (single_variables(&p.g, x), single_variables(&p.h, x));
-            // A side that depends only on fixed variables (e.g. phi at a waypoint knot)
-            // keeps its value: if that is not zero, the other side is the branch.
-            let (pg, ph) = (pinned(&p.g, x, xl, xu), pinned(&p.h, x, xl, xu));
+            let (fg, fh) = (
+                cannot_vanish(&p.g, x, xl, xu),
+                cannot_vanish(&p.h, x, xl, xu),
+            );
             (0..gv.len())
-                .map(|i| {
-                    let vg = can_vanish(sg[i]) && !(pg[i] && gv[i].abs() > PINNED_ZERO);
-                    let vh = can_vanish(sh[i]) && !(ph[i] && hv[i].abs() > PINNED_ZERO);
-                    (vg, vh)
-                })
-                .enumerate()
-                .map(|(i, v)| match v {
-                    (false, true) => Branch::H,
-                    (true, false) => Branch::G,
+                .map(|i| match (fg[i], fh[i]) {
+                    (true, false) => Branch::H,
+                    (false, true) => Branch::G,
                     _ if gv[i] <= hv[i] => Branch::G,
                     _ => Branch::H,
                 })
@@ -318,17 +308,29 @@ pub fn piece(builder: &ProgramBuilder, x: &[f64], branches: &[Vec<Branch>]) -> P
     t
 }
 
-/// A pinned side whose value exceeds this is not zero on any piece.
+/// A side fixed by its variables' bounds whose value exceeds this is not zero on any piece.
 const PINNED_ZERO: f64 = 1e-9;
 
-/// Per output `i` of `b`: whether every variable it depends on at `x` (nonzero partial) is
-/// fixed by its bounds (`xl == xu`), so that its value cannot change.
-fn pinned(b: &crate::builder::Binding, x: &[f64], xl: &[f64], xu: &[f64]) -> Vec<bool> {
-    let nv = b.vars.len();
-    let jac = b.jacobian(x);
-    (0..b.n_out())
-        .map(|i| (0..nv).all(|c| jac[i * nv + c] == 0.0 || xl[b.vars[c]] == xu[b.vars[c]]))
-        .collect()
+/// Per output `i` of `b`: whether the variable bounds keep it away from zero, so that a piece
+/// holding it at zero would be infeasible. Two cases: a single-variable side `a x_j` whose
+/// bounds exclude zero (a minimum contact force), and a side whose variables (those with a
+/// nonzero partial at `x`) are all fixed, `xl == xu`, at a value that is not zero (phi at a
+/// waypoint knot).
+fn cannot_vanish(b: &crate::builder::Binding, x: &[f64], xl: &[f64], xu: &[f64]) -> Vec<bool> {
+    let fixed = |j: usize| xl[j] == xu[j];
+    let mut out: Vec<bool> = single_variables(b, x)
+        .into_iter()
+        .map(|sv| sv.is_some_and(|(j, _)| xl[j] > 0.0 || xu[j] < 0.0))
+        .collect();
+    if !b.vars.iter().any(|&j| fixed(j)) {
+        return out;
+    }
+    let (nv, val, jac) = (b.vars.len(), b.eval(x), b.jacobian(x));
+    for (i, o) in out.iter_mut().enumerate() {
+        let pinned = (0..nv).all(|c| jac[i * nv + c] == 0.0 || fixed(b.vars[c]));
+        *o |= pinned && val[i].abs() > PINNED_ZERO;
+    }
+    out
 }
 
 /// Per output `i` of a linear binding, `Some((j, a))` if it is `a x_j` (one variable, no

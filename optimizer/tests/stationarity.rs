@@ -97,4 +97,9 @@ fn a_side_of_fixed_variables_away_from_zero_is_never_the_branch() {
     // Fixed at zero, q^2 = 0 is a feasible branch again.
     b.set_bounds(q, 0.0, 0.0);
     assert_eq!(branches_at(&b, &[0.0, 0.05]), vec![vec![Branch::G]]);
+    // A minimum force: lambda >= 0.5 is never the side held at zero, even when smaller.
+    b.set_bounds(q, -10.0, 10.0);
+    assert_eq!(branches_at(&b, &[1.0, 0.6]), vec![vec![Branch::H]]);
+    b.set_bounds(l, 0.5, f64::INFINITY);
+    assert_eq!(branches_at(&b, &[1.0, 0.6]), vec![vec![Branch::G]]);
 }

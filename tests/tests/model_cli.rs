@@ -1,6 +1,6 @@
 //! `ctopt model inspect` end to end.
 
-use e2e::{ctopt, temp_dir};
+use e2e::{ctopt, robots_file, temp_dir};
 
 fn inspect(model: &str) -> (i32, serde_json::Value, String) {
     let out = ctopt()
@@ -63,17 +63,9 @@ fn every_builtin_is_inspectable_and_the_gripper_has_seven_contacts() {
 #[test]
 fn a_model_file_path_works_and_a_broken_one_is_a_clear_error() {
     let dir = temp_dir("model-inspect");
-    let urdf = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../robots/models/brick/brick.urdf"
-    ))
-    .unwrap();
+    let urdf = robots_file("models/brick/brick.urdf");
     std::fs::write(dir.join("brick.urdf"), &urdf).unwrap();
-    let toml = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../robots/models/brick/brick.toml"
-    ))
-    .unwrap();
+    let toml = robots_file("models/brick/brick.toml");
     std::fs::write(
         dir.join("mine.toml"),
         toml.replace("name = \"brick\"", "name = \"mine\""),

@@ -1,16 +1,12 @@
 //! `ctopt run` end to end on the point-brick benchmark: plan (status optimal at eps = 0,
 //! residuals below 1e-6), physical outcome, plots, and validation in both engines.
 
-use e2e::{ctopt, temp_dir};
+use e2e::{ctopt, robots_file, temp_dir};
 
 #[test]
 fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
     let dir = temp_dir("plan-brick");
-    let task = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../robots/brick_pt.toml"
-    ))
-    .unwrap();
+    let task = robots_file("brick_pt.toml");
     // A shorter schedule than the shipped file keeps the test at a few seconds.
     let task = task.replace("max_iterations = 100", "max_iterations = 30");
     std::fs::write(dir.join("brick_pt.toml"), task).unwrap();
@@ -90,11 +86,7 @@ fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
 #[test]
 fn a_time_limit_bounds_the_whole_solve_and_the_best_point_is_written() {
     let dir = temp_dir("plan-time-limit");
-    let task = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../robots/gripper_lift.toml"
-    ))
-    .unwrap();
+    let task = robots_file("gripper_lift.toml");
     let limit = 2.0;
     let task = task.replace("[solver]\n", &format!("[solver]\ntime_limit = {limit}\n"));
     std::fs::write(dir.join("gripper.toml"), task).unwrap();

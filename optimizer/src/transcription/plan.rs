@@ -5,7 +5,8 @@ use super::build::Transcription;
 use super::task::{LoadedTask, TaskError};
 use crate::builder::{ProgramBuilder, VarBlock};
 use crate::mpcc::{solve_mpcc_observed, MpccResult, MpccSettings, Reformulation, StageSummary};
-use crate::sqp::log::{IterationObserver, IterationRecord};
+use crate::sqp::log::IterationRecord;
+use crate::sqp::SqpStatus;
 use crate::sqp::{HessianMode, IterationObserverBox};
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
@@ -194,20 +195,12 @@ pub fn plan(
     Ok(p)
 }
 
-/// Forwards iteration records to an observer owned elsewhere (one observer, two solves).
-struct Forward<'a, 'b>(&'a mut IterationObserverBox<'b>);
-
-impl IterationObserver for Forward<'_, '_> {
-    fn on_iteration(&mut self, rec: &IterationRecord) {
-        self.0.on_iteration(rec);
-    }
-}
-
+/// A borrowing observer that passes records on to `o` (one observer, two solves).
 fn forward<'a, 'b: 'a>(
     o: &'a mut Option<IterationObserverBox<'b>>,
 ) -> Option<IterationObserverBox<'a>> {
     o.as_mut()
-        .map(|o| Box::new(Forward(o)) as IterationObserverBox<'a>)
+        .map(|o| Box::new(move |r: &IterationRecord| o.on_iteration(r)) as IterationObserverBox<'a>)
 }
 
 /// The MPCC solved with the step variables `hv` held at their guess, then again with them
@@ -226,10 +219,21 @@ fn solve_with_duration_held(
     );
     let h0 = b.initial_guess()[hv.range()].to_vec();
     b.set_bounds_vec(hv, &h0, &h0);
-    let held = solve_mpcc_observed(b, settings, forward(&mut observer));
+    let mut held = solve_mpcc_observed(b, settings, forward(&mut observer));
     b.set_bounds_vec(hv, &lo, &hi);
     let left = settings.sqp.time_limit - t0.elapsed().as_secs_f64();
-    if held.x.iter().any(|v| !v.is_finite()) || left <= 0.0 {
+    if held.x.iter().any(|v| !v.is_finite()) {
+        return held;
+    }
+    if left <= 0.0 {
+        // Converged or not, the held solve does not answer the task with a free duration.
+        held.sqp.message = format!(
+            "time limit reached before the duration was released; the solve with it held \
+             ended {:?}: {}",
+            held.status(),
+            held.sqp.message
+        );
+        held.sqp.status = SqpStatus::TimeLimit;
         return held;
     }
     let all = VarBlock {
@@ -240,12 +244,28 @@ fn solve_with_duration_held(
     let mut rest = settings.clone();
     rest.sqp.time_limit = left;
     let mut free = solve_mpcc_observed(b, &rest, forward(&mut observer));
-    let mut stages = held.stages.clone();
+    let iterations = held.iterations + free.iterations;
+    let mut stages = std::mem::take(&mut held.stages);
     stages.append(&mut free.stages);
-    free.stages = stages;
-    free.iterations += held.iterations;
-    free.time = t0.elapsed().as_secs_f64();
-    free
+    let converged =
+        |r: &MpccResult| matches!(r.status(), SqpStatus::Optimal | SqpStatus::Acceptable);
+    let mut out = if converged(&free) || !converged(&held) {
+        free
+    } else {
+        // The held optimum is feasible with the duration free too: return it rather than the
+        // failed free solve's point, under the free solve's status.
+        held.sqp.status = free.status();
+        held.sqp.message = format!(
+            "the solve with the duration free ended: {}; returned: the optimum with the \
+             duration held at its guess",
+            free.sqp.message
+        );
+        held
+    };
+    out.stages = stages;
+    out.iterations = iterations;
+    out.time = t0.elapsed().as_secs_f64();
+    out
 }
 
 fn snake(s: &str) -> String {
