@@ -101,6 +101,7 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
                 .iter()
                 .map(|l| format!("{} {:?}", model.joints[l.joint].name, l.side).to_lowercase()),
         )
+        .chain(model.clutches.iter().map(|c| format!("clutch {c}")))
         .collect();
     let nk = p.modes.len();
     let mut svg = String::new();
@@ -112,7 +113,7 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
         // The left 30% of the x range holds the row names.
         let x0 = -0.3 * t1;
         let mut chart = ChartBuilder::on(&root)
-            .caption("mode sequence (separated white, sticking blue, sliding+ orange, sliding- red, at limit black)", ("sans-serif", 14))
+            .caption("mode sequence (separated white, sticking blue, sliding+ orange, sliding- red, at limit black, clutch engaged green)", ("sans-serif", 14))
             .margin(10)
             .x_label_area_size(30)
             .y_label_area_size(10)
@@ -160,6 +161,16 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
                 let y = (model.n_contacts() + l) as f64;
                 let col = if *m == LimitMode::AtLimit {
                     BLACK
+                } else {
+                    WHITE
+                };
+                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
+            }
+            // Interval k runs with knot k+1's engagement, as the dynamics do.
+            for (j, &c) in p.clutch.get(k + 1).into_iter().flatten().enumerate() {
+                let y = (model.n_contacts() + model.n_limits() + j) as f64;
+                let col = if c >= 0.5 {
+                    RGBColor(44, 160, 44)
                 } else {
                     WHITE
                 };

@@ -1,6 +1,6 @@
 //! Physics checks of the rapier replay engine against analytic results and the robots model.
 
-use harness::replay::rapier::{replay, RapierError, RapierSettings, RapierSim};
+use harness::replay::rapier::{replay, replay_clutched, RapierError, RapierSettings, RapierSim};
 use robots::{builtin, ContactMode, Model, Workspace};
 
 /// Small deterministic generator for random configurations.
@@ -487,12 +487,33 @@ fn bad_inputs_give_typed_errors() {
         }
         other => panic!("expected Unsupported, got {:?}", other.err()),
     }
-    let mut cl = builtin("finger").unwrap();
-    cl.clutches = vec!["c".into()];
-    cl.elements[0].clutch = Some(0);
+}
+
+/// A clutched element acts with its scheduled engagement: engaged, the replay is the one of
+/// the model with the element unclutched; disengaged, the one of the model without it.
+#[test]
+fn clutched_elements_follow_the_schedule() {
+    let plain = builtin("finger").unwrap();
+    let mut clutched = plain.clone();
+    clutched.clutches = vec!["c".into()];
+    clutched.elements[0].clutch = Some(0);
+    let mut without = plain.clone();
+    without.elements.remove(0);
+    let (q0, v0) = (vec![0.3, 0.5, 0.0], vec![4.0, -2.0, 0.0]);
+    let n = 40;
+    let u = vec![vec![0.0; plain.n_inputs()]; n];
+    let s = settings(4);
+    let run = |m: &Model, c: &[Vec<f64>]| replay_clutched(m, &q0, &v0, &u, c, 0.01, &s).unwrap();
+    let engaged = run(&clutched, &vec![vec![1.0]; n]);
+    let released = run(&clutched, &vec![vec![0.0]; n]);
+    let last = |t: &harness::replay::Trajectory| t.q[n].clone();
+    assert!(max_abs_diff(&last(&engaged), &last(&run(&plain, &[]))) <= 1e-12);
+    assert!(max_abs_diff(&last(&released), &last(&run(&without, &[]))) <= 1e-12);
+    let d = max_abs_diff(&last(&engaged), &last(&released));
+    assert!(d > 1e-3, "the damper makes no difference ({d:e})");
     assert!(matches!(
-        RapierSim::new(&cl, &[0.0; 3], &[0.0; 3], &s),
-        Err(RapierError::Unsupported { .. })
+        replay_clutched(&clutched, &q0, &v0, &u, &[vec![1.0]], 0.01, &s),
+        Err(RapierError::BadLength { .. })
     ));
 }
 

@@ -557,3 +557,44 @@ fn a_plan_is_replayed_with_the_gravity_it_was_made_with() {
     let e = harness::validate::plan_model("finger", &p).unwrap_err();
     assert!(e.contains("gravity"), "{e}");
 }
+
+/// A plan with clutch variables (robots/clutch_bounce.toml: a cart bounced by a clutched
+/// spring for half a period, planned here) replays in the LCP stepper, the plan's own
+/// discretisation, to round-off with its clutch schedule, and far off without it; the spring's
+/// energy is counted while it is engaged (at the turn the cart is at rest and the energy is all
+/// in the spring).
+#[test]
+fn clutch_plan_replays_with_its_schedule() {
+    use optimizer::transcription::{plan, settings_for, Task};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/clutch_bounce.toml");
+    let lt = Task::load(&path).unwrap();
+    let p = plan(&lt, &settings_for(&lt), None).unwrap();
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    let m = lt.model.clone();
+    let o = validate(&m, &p, "clutch_bounce", &opts(&[Engine::Lcp])).unwrap();
+    let e = engine(&o, "lcp");
+    let drift = e.drift.as_ref().unwrap().position.max;
+    assert!(drift <= 1e-9, "drift {drift:e} with the clutch schedule");
+    let en = e.energetics.as_ref().unwrap();
+    assert!(
+        en.min >= 0.3,
+        "energy fell to {} J: the engaged spring was not counted",
+        en.min
+    );
+    let (free, _) = lcp_engine::replay(
+        &m,
+        &p.q[0],
+        &p.v[0],
+        &p.u,
+        p.h,
+        1,
+        &Options::default().stepper,
+    )
+    .unwrap();
+    let off = (free.q[p.q.len() - 1][0] - p.q[p.q.len() - 1][0]).abs();
+    assert!(
+        off > 0.1,
+        "without the schedule the replay ends {off} m from the plan"
+    );
+}

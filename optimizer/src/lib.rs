@@ -10,6 +10,7 @@
 //! - [`builder`]: the block-structured [`ProgramBuilder`] (implements [`Nlp`] once built).
 //! - [`mpcc`]: complementarity reformulations and the eps schedule ([`solve_mpcc`]).
 //! - [`sqp`]: the SQP method ([`SqpSolver`], [`SqpSettings`], [`SqpResult`]).
+//! - `ipopt` (feature `ipopt`): IPOPT on the same [`Nlp`]s, for side-by-side benchmarks.
 //!
 //! Defaults (measured with `cargo run --release -p optimizer --bin sqp_bench -- compare` over
 //! 32 HS + 20 MacMPEC problems and the N = 100 trajectory): exact AD Hessian with the
@@ -33,6 +34,8 @@
 
 pub mod ad;
 pub mod builder;
+#[cfg(feature = "ipopt")]
+pub mod ipopt;
 pub mod mpcc;
 pub mod nlp;
 pub mod problems;

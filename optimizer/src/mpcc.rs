@@ -174,7 +174,7 @@ impl MpccResult {
     }
 }
 
-fn original_objective(b: &ProgramBuilder, x: &[f64]) -> f64 {
+pub(crate) fn original_objective(b: &ProgramBuilder, x: &[f64]) -> f64 {
     b.costs
         .iter()
         .map(|c| c.weight * c.binding.eval(x).iter().sum::<f64>())
@@ -545,7 +545,7 @@ fn solve_schedule(
 
 /// `max_i |min(G_i(x), H_i(x))|` over the pairs of `builder` (`x` may carry slacks after
 /// the original variables).
-fn pair_residual(builder: &ProgramBuilder, x: &[f64]) -> f64 {
+pub(crate) fn pair_residual(builder: &ProgramBuilder, x: &[f64]) -> f64 {
     let mut r: f64 = 0.0;
     for c in &builder.complementarities {
         let (g, h) = (c.g.eval(x), c.h.eval(x));

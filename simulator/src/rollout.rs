@@ -40,6 +40,9 @@ pub struct Rollout {
     pub v: Vec<Vec<f64>>,
     /// Inputs of step k (held over [t_k, t_k+1]), N of them.
     pub u: Vec<Vec<f64>>,
+    /// Clutch engagements of each step (empty when the model has no clutches).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clutch: Vec<Vec<f64>>,
     /// Per step, per contact: average normal and tangential force (N).
     pub lambda_n: Vec<Vec<f64>>,
     pub lambda_t: Vec<Vec<f64>>,
@@ -66,18 +69,22 @@ pub struct StepModes {
 }
 
 impl Rollout {
-    /// Total mechanical energy (kinetic + gravitational + elastic) at each knot.
+    /// Total mechanical energy (kinetic + gravitational + elastic) at each knot; a clutched
+    /// spring counts with the engagement of the step that ends at the knot (the first step's at
+    /// knot 0).
     pub fn energies(&self, model: &Model) -> Vec<f64> {
         let mut ws = robots::Workspace::<f64>::new(model);
+        let off = vec![0.0; model.clutches.len()];
         self.q
             .iter()
             .zip(&self.v)
-            .map(|(q, v)| {
+            .enumerate()
+            .map(|(j, (q, v))| {
                 ws.update(model, q);
-                let clutch = vec![1.0; model.clutches.len()];
+                let clutch = self.clutch.get(j.saturating_sub(1)).unwrap_or(&off);
                 robots::dynamics::kinetic_energy(model, &mut ws, v)
                     + robots::dynamics::potential_energy(model, &ws)
-                    + model.elastic_energy(&ws, q, &clutch)
+                    + model.elastic_energy(&ws, q, clutch)
             })
             .collect()
     }
@@ -98,7 +105,7 @@ pub fn simulate(
 }
 
 /// [`simulate`] with a stepper the caller keeps (for its settings, bilateral constraints and
-/// dump paths).
+/// dump paths). Clutches stay disengaged.
 pub fn simulate_with(
     stepper: &mut Stepper,
     q0: &[f64],
@@ -107,10 +114,25 @@ pub fn simulate_with(
     h: f64,
     steps: usize,
 ) -> Result<Rollout, StepError> {
+    simulate_clutched(stepper, q0, v0, inputs, &InputSchedule::Zero, h, steps)
+}
+
+/// [`simulate_with`] with a clutch schedule: step `k` uses the engagements `clutch.at(k)`
+/// (one per clutch of the model, in [0, 1]; paper eqs. 41-42), recorded in
+/// [`Rollout::clutch`].
+pub fn simulate_clutched(
+    stepper: &mut Stepper,
+    q0: &[f64],
+    v0: &[f64],
+    inputs: &InputSchedule,
+    clutch: &InputSchedule,
+    h: f64,
+    steps: usize,
+) -> Result<Rollout, StepError> {
     let model = stepper.model.clone();
     let model = &model;
     let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
-    let clutch = vec![0.0; model.clutches.len()];
+    let ncl = model.clutches.len();
     let mut r = Rollout {
         model: model.name.clone(),
         h,
@@ -121,11 +143,15 @@ pub fn simulate_with(
     };
     for k in 0..steps {
         let u = inputs.at(k, model.n_inputs());
-        let rec = stepper.step(&mut q, &mut v, &u, &clutch, h, k, k as f64 * h)?;
+        let c = clutch.at(k, ncl);
+        let rec = stepper.step(&mut q, &mut v, &u, &c, h, k, k as f64 * h)?;
         r.t.push((k + 1) as f64 * h);
         r.q.push(q.clone());
         r.v.push(v.clone());
         r.u.push(u);
+        if ncl > 0 {
+            r.clutch.push(c);
+        }
         r.lambda_n.push(rec.lambda_n);
         r.lambda_t.push(rec.lambda_t);
         r.lambda_l.push(rec.lambda_l);

@@ -38,6 +38,9 @@ pub struct Trajectory {
     pub contact_modes: Vec<Vec<ContactMode>>,
     /// Mode of each joint limit over each interval (`N` rows of `n_limits`).
     pub limit_modes: Vec<Vec<LimitMode>>,
+    /// Clutch engagements held over each interval (`N` rows of `n_clutches`); empty: every
+    /// clutch disengaged.
+    pub clutch: Vec<Vec<f64>>,
 }
 
 impl Trajectory {

@@ -32,8 +32,7 @@
 //!   locates them), so contacts and inertias arrive in body frames.
 //!
 //! Not representable ([`RapierError::Unsupported`], naming the element): a free body (floating
-//! base with nothing below it) without positive mass and inertia; clutched force elements; more
-//! than 32 colliders (contacts plus distinct surfaces); a disc not larger than the point radius;
+//! base with nothing below it) without positive mass and inertia; more than 32 colliders (contacts plus distinct surfaces); a disc not larger than the point radius;
 //! an ellipse whose smallest radius of curvature is not larger than the point radius; a joint
 //! below, or a contact or surface on, a floating-base carriage (cannot happen: such a chain is
 //! mirrored instead). All built-in models are representable.
@@ -186,6 +185,7 @@ pub enum RapierError {
 
 /// Replay `inputs` open loop from `(q0, v0)`: `inputs[k]` is held over knot `k` of length `h`,
 /// simulated with `settings.substeps` rapier steps; the result is sampled at the `N + 1` knots.
+/// Clutches stay disengaged.
 pub fn replay(
     model: &robots::Model,
     q0: &[f64],
@@ -194,7 +194,31 @@ pub fn replay(
     h: f64,
     settings: &RapierSettings,
 ) -> Result<Trajectory, RapierError> {
+    replay_clutched(model, q0, v0, inputs, &[], h, settings)
+}
+
+/// [`replay`] with the clutch engagements `clutch[k]` (one per clutch of the model) held over
+/// knot `k`, as a plan's clutch variables give them (eqs. 41-42); empty: all disengaged.
+pub fn replay_clutched(
+    model: &robots::Model,
+    q0: &[f64],
+    v0: &[f64],
+    inputs: &[Vec<f64>],
+    clutch: &[Vec<f64>],
+    h: f64,
+    settings: &RapierSettings,
+) -> Result<Trajectory, RapierError> {
     check_inputs(model, inputs)?;
+    if !clutch.is_empty() && clutch.len() != inputs.len() {
+        return Err(RapierError::BadLength {
+            what: "clutch schedule (one row per knot interval)".into(),
+            expected: inputs.len(),
+            got: clutch.len(),
+        });
+    }
+    for (k, c) in clutch.iter().enumerate() {
+        check_vec(&format!("clutch[{k}]"), c, model.clutches.len())?;
+    }
     if !(h.is_finite() && h > 0.0) {
         return Err(RapierError::BadSetting(format!(
             "knot length h = {h} must be positive"
@@ -212,11 +236,16 @@ pub fn replay(
         lambda_t: Vec::with_capacity(n),
         contact_modes: Vec::with_capacity(n),
         limit_modes: Vec::with_capacity(n),
+        clutch: vec![],
     };
+    tr.clutch = clutch.to_vec();
     tr.t.push(0.0);
     tr.q.push(sim.q.clone());
     tr.v.push(sim.v.clone());
     for (k, u) in inputs.iter().enumerate() {
+        if let Some(c) = clutch.get(k) {
+            sim.clutch.clone_from(c);
+        }
         let rec = sim.step_knot(u, h, k)?;
         tr.t.push(h * (k + 1) as f64);
         tr.q.push(sim.q.clone());
@@ -335,7 +364,8 @@ pub struct RapierSim<'m> {
     pub q: Vec<f64>,
     /// Current generalized velocities (as last read back from rapier).
     pub v: Vec<f64>,
-    clutch: Vec<f64>,
+    /// Engagement of each clutch in the passive forces (0: disengaged, the default).
+    pub clutch: Vec<f64>,
     steps: usize,
 }
 
@@ -484,11 +514,6 @@ impl<'m> RapierSim<'m> {
             element,
             why: why.into(),
         };
-        for e in &model.elements {
-            if e.clutch.is_some() {
-                return Err(unsupported(format!("element '{}'", e.name), "clutched elements need a clutch schedule, which open-loop replay does not have"));
-            }
-        }
 
         let mut bases = find_bases(model);
         let mut base_of_joint: Vec<Option<(usize, usize)>> = vec![None; n];
@@ -672,7 +697,7 @@ impl<'m> RapierSim<'m> {
             ws: Workspace::new(model),
             q: q0.to_vec(),
             v: v0.to_vec(),
-            clutch: vec![1.0; model.clutches.len()],
+            clutch: vec![0.0; model.clutches.len()],
             steps: 0,
         };
         sim.init_state(q0, v0);

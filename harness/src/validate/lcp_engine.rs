@@ -3,8 +3,8 @@
 
 use crate::replay::Trajectory;
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
-use simulator::rollout::{simulate, InputSchedule, Rollout};
-use simulator::stepper::StepperSettings;
+use simulator::rollout::{simulate_clutched, InputSchedule, Rollout};
+use simulator::stepper::{Stepper, StepperSettings};
 
 /// Replay `inputs` (held over knot intervals of length `h`) with `substeps` stepper steps of
 /// `h / substeps` each, sampled at the knots.
@@ -22,7 +22,41 @@ pub fn replay(
     substeps: usize,
     settings: &StepperSettings,
 ) -> Result<(Trajectory, Rollout), String> {
+    replay_clutched(model, q0, v0, inputs, &[], h, substeps, settings)
+}
+
+/// [`replay`] with the clutch engagements `clutch[k]` held over knot interval `k` (a plan's
+/// clutch variables, eqs. 41-42); empty: all disengaged.
+#[allow(clippy::too_many_arguments)]
+pub fn replay_clutched(
+    model: &Model,
+    q0: &[f64],
+    v0: &[f64],
+    inputs: &[Vec<f64>],
+    clutch: &[Vec<f64>],
+    h: f64,
+    substeps: usize,
+    settings: &StepperSettings,
+) -> Result<(Trajectory, Rollout), String> {
     let k = substeps.max(1);
+    if !clutch.is_empty() && clutch.len() != inputs.len() {
+        return Err(format!(
+            "the clutch schedule has {} rows for {} knot intervals",
+            clutch.len(),
+            inputs.len()
+        ));
+    }
+    if let Some((i, c)) = clutch
+        .iter()
+        .enumerate()
+        .find(|(_, c)| c.len() != model.clutches.len())
+    {
+        return Err(format!(
+            "clutch[{i}] has {} values; the model has {} clutches",
+            c.len(),
+            model.clutches.len()
+        ));
+    }
     if !(h.is_finite() && h > 0.0) {
         return Err(format!("knot length h = {h} must be positive"));
     }
@@ -39,6 +73,12 @@ pub fn replay(
         .iter()
         .flat_map(|u| std::iter::repeat_n(u.clone(), k))
         .collect();
+    let clutch_steps = InputSchedule::PerStep(
+        clutch
+            .iter()
+            .flat_map(|c| std::iter::repeat_n(c.clone(), k))
+            .collect(),
+    );
     let n = inputs.len();
     let r = if n == 0 {
         Rollout {
@@ -50,14 +90,15 @@ pub fn replay(
             ..Default::default()
         }
     } else {
-        simulate(
-            model,
+        let mut stepper = Stepper::new(model.clone(), settings.clone());
+        simulate_clutched(
+            &mut stepper,
             q0,
             v0,
             &InputSchedule::PerStep(per_step),
+            &clutch_steps,
             h / k as f64,
             n * k,
-            settings,
         )
         .map_err(|e| format!("LCP stepper: {e}"))?
     };
@@ -87,6 +128,11 @@ pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) 
         lambda_t: Vec::with_capacity(n),
         contact_modes: Vec::with_capacity(n),
         limit_modes: Vec::with_capacity(n),
+        clutch: if r.clutch.is_empty() {
+            vec![]
+        } else {
+            (0..n).map(|i| r.clutch[i * k].clone()).collect()
+        },
     };
     let hk = r.h * k as f64;
     let mut ws = Workspace::<f64>::new(model);

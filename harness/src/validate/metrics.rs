@@ -243,18 +243,21 @@ pub fn mode_agreement(model: &Model, p: &Trajectory, r: &Trajectory) -> ModeAgre
     }
 }
 
-/// Total mechanical energy at each knot: kinetic + gravitational + elastic (clutches
-/// disengaged, as in the replays).
+/// Total mechanical energy at each knot: kinetic + gravitational + elastic, a clutched spring
+/// with the engagement of the interval ending at the knot (the first interval's at knot 0;
+/// eq. 42 puts a switching spring at rest, so the choice does not matter there).
 pub fn energy_series(model: &Model, tr: &Trajectory) -> Vec<f64> {
     let mut ws = Workspace::<f64>::new(model);
-    let clutch = vec![0.0; model.clutches.len()];
+    let off = vec![0.0; model.clutches.len()];
     tr.q.iter()
         .zip(&tr.v)
-        .map(|(q, v)| {
+        .enumerate()
+        .map(|(j, (q, v))| {
             ws.update(model, q);
+            let clutch = tr.clutch.get(j.saturating_sub(1)).unwrap_or(&off);
             robots::dynamics::kinetic_energy(model, &mut ws, v)
                 + robots::dynamics::potential_energy(model, &ws)
-                + model.elastic_energy(&ws, q, &clutch)
+                + model.elastic_energy(&ws, q, clutch)
         })
         .collect()
 }

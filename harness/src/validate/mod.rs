@@ -293,6 +293,9 @@ pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
     rows("v", &p.v, nk, n)?;
     rows("u", &p.u, nk - 1, nu)?;
     rows("lambda_l", &p.lambda_l, nk - 1, nl)?;
+    if !p.clutch.is_empty() {
+        rows("clutch", &p.clutch, nk, model.clutches.len())?;
+    }
     if p.lambda.len() != nk - 1 {
         return Err(format!(
             "lambda has {} rows, expected {}",
@@ -359,6 +362,7 @@ pub fn plan_trajectory(
             .collect(),
         contact_modes: modes.iter().map(|m| m.contacts.clone()).collect(),
         limit_modes: modes.iter().map(|m| m.limits.clone()).collect(),
+        clutch: interval_clutch(p),
     };
     (tr, res)
 }
@@ -389,25 +393,38 @@ fn run_engine(
     o: &Options,
 ) -> Result<Trajectory, (bool, String)> {
     match e {
-        Engine::Lcp => lcp_engine::replay(
+        Engine::Lcp => lcp_engine::replay_clutched(
             model,
             &p.q[0],
             &p.v[0],
             &p.u,
+            &interval_clutch(p),
             p.h,
             o.lcp_substeps,
             &o.stepper,
         )
         .map(|r| r.0)
         .map_err(|m| (false, m)),
-        Engine::Rapier => crate::replay::rapier::replay(
-            model, &p.q[0], &p.v[0], &p.u, p.h, &o.rapier,
+        Engine::Rapier => crate::replay::rapier::replay_clutched(
+            model,
+            &p.q[0],
+            &p.v[0],
+            &p.u,
+            &interval_clutch(p),
+            p.h,
+            &o.rapier,
         )
         .map_err(|err| match err {
             RapierError::Unsupported { .. } => (true, err.to_string()),
             other => (false, format!("rapier: {other}")),
         }),
     }
+}
+
+/// The plan's clutch engagements per knot interval: interval k uses knot k+1's, as the
+/// plan's backward-Euler dynamics do (empty when the plan has none).
+fn interval_clutch(p: &Plan) -> Vec<Vec<f64>> {
+    p.clutch.iter().skip(1).cloned().collect()
 }
 
 /// Validate a plan against `model`.

@@ -18,6 +18,8 @@ pub struct KnotVars {
     pub limits: Option<VarBlock>,
     /// Positive and negative actuator power (cost of transport only).
     pub power: Option<VarBlock>,
+    /// Clutch engagements, one per clutch of the model (eqs. 41-42), at every knot.
+    pub clutch: Option<VarBlock>,
 }
 
 /// The transcribed problem: the builder plus where every variable lives.
@@ -44,6 +46,7 @@ impl Transcription {
         let m = &*model;
         let (n, nu, nc, nl) = (m.dof(), m.n_inputs(), m.n_contacts(), m.n_limits());
         let big_n = t.knots;
+        let ncl = m.clutches.len();
         let limits_c = t.joint_limits.as_deref() != Some("bounds") && nl > 0;
         // Forces of the order of the robot's weight shared by its contacts are O(1) variables.
         let fscale = (m.total_mass() * m.gravity.max(1.0) / nc.max(1) as f64).max(1e-3);
@@ -104,6 +107,23 @@ impl Transcription {
             } else {
                 None
             };
+            let clutch = if ncl > 0 {
+                let cb = b.add_variables(&format!("clutch[{k}]"), ncl);
+                let spec = t.clutch.clone().unwrap_or_default();
+                let fixed = match k {
+                    0 => spec.initial,
+                    _ if k == big_n - 1 => spec.goal,
+                    _ => None,
+                };
+                match fixed {
+                    Some(c) => b.set_bounds_vec(cb, &c, &c),
+                    None => b.set_bounds(cb, 0.0, 1.0),
+                }
+                b.set_initial(cb, &vec![spec.guess.unwrap_or(0.0); ncl]);
+                Some(cb)
+            } else {
+                None
+            };
             knots.push(KnotVars {
                 q,
                 v,
@@ -111,6 +131,7 @@ impl Transcription {
                 contact,
                 limits,
                 power,
+                clutch,
             });
         }
         let per_step = t.time.per_step && h_var.is_some();
@@ -167,6 +188,7 @@ impl Transcription {
             if let Some(l) = c.limits {
                 blocks.push(l);
             }
+            blocks.extend(c.clutch);
             blocks.extend(h_of(k));
             b.add_named_constraint(
                 &format!("dynamics[{k}]"),
@@ -176,11 +198,43 @@ impl Transcription {
                     h: h_fixed,
                     fscale,
                     limits: limits_c,
+                    clutches: ncl > 0,
                     row_scale: row_scale.clone(),
                 },
                 &vec![0.0; n],
                 &vec![0.0; n],
             );
+        }
+        // Clutches: binary engagement (eq. 41) as the pair 0 <= c _|_ 1 - c >= 0, and a switch
+        // only with the clutched springs at rest (eq. 42).
+        let clutched: Vec<(usize, usize)> = m
+            .elements
+            .iter()
+            .enumerate()
+            .filter_map(|(e, el)| el.clutch.map(|c| (e, c)))
+            .collect();
+        for (k, kv) in knots.iter().enumerate() {
+            let Some(c) = kv.clutch else { continue };
+            b.add_named_complementarity(
+                &format!("clutch[{k}] c _|_ 1 - c"),
+                &[c],
+                Identity { n: ncl },
+                &[c],
+                OneMinus { n: ncl },
+            );
+            if k + 1 < big_n && !clutched.is_empty() {
+                let next = &knots[k + 1];
+                b.add_named_constraint(
+                    &format!("clutch[{k}] switch at rest"),
+                    &[next.q, c, next.clutch.expect("every knot has clutches")],
+                    ClutchNeutral {
+                        model: model.clone(),
+                        elements: clutched.clone(),
+                    },
+                    &vec![0.0; clutched.len()],
+                    &vec![0.0; clutched.len()],
+                );
+            }
         }
         // Contact and limit complementarity, eqs. 8-16 (and 17-19), at knots 1..N-1.
         let mu: Vec<f64> = m.contacts.iter().map(|c| c.mu).collect();

@@ -27,6 +27,9 @@ pub struct PlanResiduals {
     pub friction_cone: f64,
     /// max(0, -phi_l) over all knots and joint limits.
     pub joint_limits: f64,
+    /// Clutches: max |c^2 - c| (eq. 41) and max |(l(q_k+1) - rest)(c_k+1 - c_k)| (eq. 42, m).
+    #[serde(default)]
+    pub clutch: f64,
 }
 
 /// The modes of one interval (as in the simulator's rollouts).
@@ -46,6 +49,10 @@ pub struct IntervalModes {
 pub struct Plan {
     pub task: String,
     pub model: String,
+    /// The model file, when the task named one rather than a built-in model (a replay loads
+    /// it from there).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model_file: Option<String>,
     /// The gravity the plan was made with, when the task overrides the model's
     /// (e.g. `finger_nogravity`); a replay must use the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -78,6 +85,10 @@ pub struct Plan {
     pub lambda_l: Vec<Vec<f64>>,
     /// Per interval, per contact: gamma (the sliding speed, eq. 11-12).
     pub gamma: Vec<Vec<f64>>,
+    /// Per knot, per clutch of the model: the engagement c in {0, 1} (eqs. 41-42); empty
+    /// when the model has no clutches. Interval k's dynamics use knot k+1's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clutch: Vec<Vec<f64>>,
     pub modes: Vec<IntervalModes>,
     pub residuals: PlanResiduals,
     /// The MPCC stationarity certificate at the returned point (written, not read back).
@@ -143,22 +154,17 @@ pub fn plan(
     settings: &MpccSettings,
     observer: Option<IterationObserverBox<'_>>,
 ) -> Result<Plan, TaskError> {
-    let mut tr = Transcription::new(lt)?;
-    match lt.task.guess.kind.as_str() {
-        "file" => {
-            let path = lt.dir.join(lt.task.guess.file.as_ref().expect("checked"));
-            let (q, v, u) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
-            tr.set_trajectory_guess(&q, &v, u.as_deref())
-                .map_err(|m| lt.invalid("guess.file", m))?;
-        }
-        _ => tr.set_interpolated_guess(lt)?,
-    }
+    let mut tr = Transcription::with_guess(lt)?;
     let res = match tr.h_var.filter(|_| lt.task.time.hold_duration_first) {
         Some(hv) => solve_with_duration_held(&mut tr.builder, hv, settings, observer),
         None => solve_mpcc_observed(&tr.builder, settings, observer),
     };
     let mut p = tr.extract(&res.x);
     p.task = lt.file.clone();
+    if robots::builtin(&lt.task.model).is_err() {
+        let f = lt.dir.join(&lt.task.model);
+        p.model_file = Some(std::fs::canonicalize(&f).unwrap_or(f).display().to_string());
+    }
     p.status = snake(&format!("{:?}", res.status()));
     p.message = res.sqp.message.clone();
     // The NLP's KKT test can fail at biactive pairs where no NLP multipliers exist; the
@@ -171,6 +177,7 @@ pub fn plan(
         .max(r.penetration)
         .max(r.friction_cone)
         .max(r.joint_limits)
+        .max(r.clutch)
         <= 1e-6
         && cert.feasibility <= 1e-6;
     let tol = settings.sqp.tol;
@@ -308,6 +315,21 @@ fn read_guess(
 }
 
 impl Transcription {
+    /// The task transcribed, with the initial guess its `[guess]` table asks for.
+    pub fn with_guess(lt: &LoadedTask) -> Result<Transcription, TaskError> {
+        let mut tr = Transcription::new(lt)?;
+        match lt.task.guess.kind.as_str() {
+            "file" => {
+                let path = lt.dir.join(lt.task.guess.file.as_ref().expect("checked"));
+                let (q, v, u) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
+                tr.set_trajectory_guess(&q, &v, u.as_deref())
+                    .map_err(|m| lt.invalid("guess.file", m))?;
+            }
+            _ => tr.set_interpolated_guess(lt)?,
+        }
+        Ok(tr)
+    }
+
     /// The plan at the original variables `x` (status fields left for the caller).
     pub fn extract(&self, x: &[f64]) -> Plan {
         let m = &*self.model;
@@ -332,6 +354,9 @@ impl Transcription {
             p.t.push(time);
             p.q.push(get(kv.q));
             p.v.push(get(kv.v));
+            if let Some(c) = kv.clutch {
+                p.clutch.push(get(c));
+            }
             if k == 0 {
                 continue;
             }
@@ -415,7 +440,7 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
         let j = k - 1;
         let ln: Vec<f64> = p.lambda[j].iter().map(|l| l[0]).collect();
         let lt: Vec<f64> = p.lambda[j].iter().map(|l| l[1]).collect();
-        let clutch = vec![0.0; m.clutches.len()];
+        let clutch = clutch_at(m, p, k);
         let h = p.dt.get(j).copied().unwrap_or(p.h);
         let inputs = KnotInputs {
             q1: &p.q[k],
@@ -464,5 +489,36 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
         });
     }
     r.friction_cone = r.friction_cone.max(0.0);
+    r.clutch = clutch_residual(m, p);
     (r, modes)
+}
+
+/// The clutch engagements of knot `k` (all disengaged when the plan has none).
+fn clutch_at(m: &Model, p: &Plan, k: usize) -> Vec<f64> {
+    p.clutch
+        .get(k)
+        .cloned()
+        .unwrap_or_else(|| vec![0.0; m.clutches.len()])
+}
+
+/// Eqs. 41-42 recomputed from the plan: max |c^2 - c| and max |(l(q_k+1) - rest) (c_k+1 - c_k)|.
+fn clutch_residual(m: &Model, p: &Plan) -> f64 {
+    let mut worst: f64 = 0.0;
+    let mut ws = Workspace::<f64>::new(m);
+    for k in 0..p.q.len() {
+        let c1 = clutch_at(m, p, k);
+        worst = c1.iter().fold(worst, |w, c| w.max((c * c - c).abs()));
+        if k == 0 {
+            continue;
+        }
+        let c0 = clutch_at(m, p, k - 1);
+        ws.update(m, &p.q[k]);
+        for (e, el) in m.elements.iter().enumerate() {
+            if let Some(c) = el.clutch {
+                let d = m.element_length(&ws, &p.q[k], e) - el.rest;
+                worst = worst.max((d * (c1[c] - c0[c])).abs());
+            }
+        }
+    }
+    worst
 }

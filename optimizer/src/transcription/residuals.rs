@@ -37,8 +37,9 @@ impl Residual for Kinematics {
 }
 
 /// Manipulator dynamics of backward Euler (paper eq. 7, second line), all terms at k+1.
-/// Variables `[v_k, q_k+1, v_k+1, u_k+1, lambda_z, lambda_x+, lambda_x-, gamma, (lambda_l), (h)]`
-/// of knot k+1 (gamma does not enter; it is bound so the block stays contiguous).
+/// Variables `[v_k, q_k+1, v_k+1, u_k+1, lambda_z, lambda_x+, lambda_x-, gamma, (lambda_l),
+/// (c_k+1), (h)]` of knot k+1 (gamma does not enter; it is bound so the block stays
+/// contiguous; `c` are the clutch engagements, eq. 41).
 #[derive(Clone)]
 pub struct Dynamics {
     pub model: Arc<Model>,
@@ -46,6 +47,8 @@ pub struct Dynamics {
     pub fscale: f64,
     /// Whether joint-limit impulses are variables.
     pub limits: bool,
+    /// Whether clutch engagements are variables (else every clutch is disengaged).
+    pub clutches: bool,
     /// Row `i` is divided by `H_ii` at a reference configuration, so that every row is a
     /// velocity change (rad/s or m/s) and the elastic penalty weighs all rows alike.
     pub row_scale: Vec<f64>,
@@ -69,6 +72,7 @@ impl Residual for Dynamics {
         let (iv0, iq1, iv1, iu) = (take(n), take(n), take(n), take(nu));
         let (iz, ip, im, _ig) = (take(nc), take(nc), take(nc), take(nc));
         let il = take(nl);
+        let ic = take(if self.clutches { m.clutches.len() } else { 0 });
         let h = match self.h {
             Some(h) => T::from(h),
             None => x[o],
@@ -84,7 +88,11 @@ impl Residual for Dynamics {
         } else {
             vec![T::zero(); m.n_limits()]
         };
-        let clutch: Vec<T> = vec![T::zero(); m.clutches.len()];
+        let clutch: Vec<T> = if self.clutches {
+            x[ic].to_vec()
+        } else {
+            vec![T::zero(); m.clutches.len()]
+        };
         let mut rw = ResidualWorkspace::<T>::new(m);
         let inputs = KnotInputs {
             q1: &x[iq1],
@@ -204,6 +212,54 @@ impl Residual for Identity {
     }
     fn is_linear(&self) -> bool {
         true
+    }
+}
+
+/// `1 - x` on a block: with [`Identity`], the pair `0 <= c _|_ 1 - c >= 0` that makes a
+/// clutch engagement binary (eq. 41, `c^2 - c = 0`, within the bounds `0 <= c <= 1`).
+#[derive(Clone)]
+pub struct OneMinus {
+    pub n: usize,
+}
+
+impl Residual for OneMinus {
+    fn n_out(&self) -> usize {
+        self.n
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        for (o, &c) in out[..self.n].iter_mut().zip(x) {
+            *o = T::one() - c;
+        }
+    }
+    fn is_linear(&self) -> bool {
+        true
+    }
+}
+
+/// Eq. 42: a clutch may engage or release only with its spring at rest,
+/// `(l_e(q_k+1) - rest_e) (c_k+1 - c_k) = 0` for every element `e` on a clutch.
+/// Variables `[q_k+1, c_k, c_k+1]`.
+#[derive(Clone)]
+pub struct ClutchNeutral {
+    pub model: Arc<Model>,
+    /// `(element, clutch)` for every clutched element.
+    pub elements: Vec<(usize, usize)>,
+}
+
+impl Residual for ClutchNeutral {
+    fn n_out(&self) -> usize {
+        self.elements.len()
+    }
+    fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+        let m = &*self.model;
+        let (n, ncl) = (m.dof(), m.clutches.len());
+        let (q, c0, c1) = (&x[..n], &x[n..n + ncl], &x[n + ncl..n + 2 * ncl]);
+        let mut ws = Workspace::<T>::new(m);
+        ws.update(m, q);
+        for (o, &(e, c)) in out.iter_mut().zip(&self.elements) {
+            let d = m.element_length(&ws, q, e) - T::from(m.elements[e].rest);
+            *o = d * (c1[c] - c0[c]);
+        }
     }
 }
 

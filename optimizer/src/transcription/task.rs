@@ -214,6 +214,21 @@ pub struct ForceSpec {
     pub knots: [usize; 2],
 }
 
+/// Clutch engagements (eqs. 41-42). Every clutch of the model is a decision variable
+/// `c_k in {0, 1}` at every knot, free to switch where its springs are at rest; this table
+/// only pins or guesses them.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClutchSpec {
+    /// Engagement per clutch at knot 0 (each 0 or 1); default free.
+    pub initial: Option<Vec<f64>>,
+    /// Engagement per clutch at the last knot; default free.
+    #[serde(rename = "final")]
+    pub goal: Option<Vec<f64>>,
+    /// Guess at every knot (in [0, 1]; default 0, disengaged).
+    pub guess: Option<f64>,
+}
+
 /// The initial guess.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -308,6 +323,7 @@ pub struct Task {
     #[serde(default, rename = "region")]
     pub regions: Vec<RegionSpec>,
     pub periodic: Option<PeriodicSpec>,
+    pub clutch: Option<ClutchSpec>,
     #[serde(default)]
     pub guess: GuessSpec,
     #[serde(default)]
@@ -477,7 +493,44 @@ impl LoadedTask {
         Ok(())
     }
 
+    fn check_clutch(&self) -> Result<(), TaskError> {
+        let Some(c) = &self.task.clutch else {
+            return Ok(());
+        };
+        let names = &self.model.clutches;
+        if names.is_empty() {
+            return Err(self.invalid(
+                "clutch",
+                format!("the model '{}' has no clutches", self.model.name),
+            ));
+        }
+        for (key, vals) in [("clutch.initial", &c.initial), ("clutch.final", &c.goal)] {
+            let Some(vals) = vals else { continue };
+            if vals.len() != names.len() {
+                return Err(self.invalid(
+                    key,
+                    format!(
+                        "has {} values; the model has {} clutches ({})",
+                        vals.len(),
+                        names.len(),
+                        names.join(", ")
+                    ),
+                ));
+            }
+            if let Some(x) = vals.iter().find(|&&x| x != 0.0 && x != 1.0) {
+                return Err(self.invalid(key, format!("{x} is not 0 or 1 (eq. 41)")));
+            }
+        }
+        if let Some(g) = c.guess {
+            if !(0.0..=1.0).contains(&g) {
+                return Err(self.invalid("clutch.guess", format!("{g} is not in [0, 1]")));
+            }
+        }
+        Ok(())
+    }
+
     fn check(&self) -> Result<(), TaskError> {
+        self.check_clutch()?;
         let t = &self.task;
         if t.knots < 3 {
             return Err(self.invalid("knots", format!("{} knots; at least 3 are needed", t.knots)));
