@@ -492,13 +492,20 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     let names: Vec<&str> = suite.tasks.iter().map(|t| t.0.as_str()).collect();
     assert_eq!(
         names,
-        ["brick_pt", "brick_blk", "hopper", "finger_nogravity"]
+        [
+            "brick_pt",
+            "brick_blk",
+            "hopper",
+            "finger_nogravity",
+            "clutch_bounce",
+            "finger_spin"
+        ]
     );
     for (name, file, lim) in &suite.tasks {
         assert!(file.exists(), "{}", file.display());
-        // Per-task overrides: the hopper and the finger are checked in the LCP replay only
+        // Per-task overrides: all but the bricks are checked in the LCP replay only
         // (quick.toml says why).
-        let want: &[&str] = if name == "hopper" || name == "finger_nogravity" {
+        let want: &[&str] = if !name.starts_with("brick") {
             &["lcp"]
         } else {
             &["lcp", "rapier"]

@@ -3,13 +3,36 @@
 use robots::{dynamics, resolve, Workspace};
 
 fn main() {
+    if let Err(e) = run() {
+        eprintln!("contact_probe: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn run() -> Result<(), String> {
     let args: Vec<String> = std::env::args().collect();
-    let model = resolve(&args[1]).expect("model");
+    let name = args
+        .get(1)
+        .ok_or("usage: contact_probe MODEL q0,q1,... [q0,q1,...]")?;
+    let model = resolve(name).map_err(|e| format!("{name}: {e}"))?;
     for spec in &args[2..] {
         let q: Vec<f64> = spec
             .split(',')
-            .map(|s| s.parse().expect("number"))
-            .collect();
+            .map(|s| {
+                s.trim()
+                    .parse()
+                    .map_err(|e| format!("'{s}' in '{spec}': {e}"))
+            })
+            .collect::<Result<_, _>>()?;
+        if q.len() != model.dof() {
+            return Err(format!(
+                "'{spec}' has {} values; {} has {} coordinates ({})",
+                q.len(),
+                model.name,
+                model.dof(),
+                model.coordinates().join(", ")
+            ));
+        }
         let mut ws = Workspace::<f64>::new(&model);
         ws.update(&model, &q);
         println!("q = {q:?}");
@@ -29,4 +52,5 @@ fn main() {
                 .collect::<Vec<_>>()
         );
     }
+    Ok(())
 }

@@ -520,3 +520,65 @@ fn end_of_step_evaluation_is_backward_euler() {
         }
     }
 }
+
+/// The end-of-step fixed point on a fast free swing of the finger (the state of the
+/// finger_spin plan at t = 0.24 s: 3.7 and 6.0 rad/s, h = 0.02 s, no contact): plain
+/// iteration `v_e <- v+(v_e)` does not converge within its 30 iterations there, and the
+/// replay of that plan left it 2.2 rad off; with Anderson acceleration (the default) the step
+/// converges and satisfies backward Euler, `H(q1)(v1 - v0) + h (bias(q1, v1) - tau) = 0`,
+/// recomputed with `robots::residual`.
+#[test]
+fn anderson_acceleration_converges_where_plain_iteration_does_not() {
+    let model = robots::builtin("finger").unwrap();
+    let (q0, v0) = (vec![0.09126, 0.50144, 1.40911], vec![-3.718, -6.003, 6.0]);
+    let u = vec![0.0; model.n_inputs()];
+    let h = 0.02;
+    let step = |depth: usize| {
+        let settings = StepperSettings {
+            evaluation: simulator::stepper::Evaluation::End,
+            end_anderson: depth,
+            ..Default::default()
+        };
+        let mut st = Stepper::new(model.clone(), settings);
+        let (mut q, mut v) = (q0.clone(), v0.clone());
+        let rec = st.step(&mut q, &mut v, &u, &[], h, 0, 0.0).unwrap();
+        let tol = st.settings.end_tolerance_for(&v);
+        (q, v, rec, tol)
+    };
+    let (_, _, plain, tol) = step(0);
+    assert!(
+        plain.end_change > tol,
+        "plain iteration converged here ({:e}): the test no longer shows the difference",
+        plain.end_change
+    );
+    let (q, v, rec, tol) = step(3);
+    assert!(
+        rec.end_change <= tol,
+        "Anderson: fixed point {:e}",
+        rec.end_change
+    );
+    assert!(rec.end_iterations < 30, "{} iterations", rec.end_iterations);
+    assert!(rec.lambda_n.iter().chain(&rec.lambda_l).all(|l| *l == 0.0));
+    let n = model.dof();
+    let mut rw = robots::residual::ResidualWorkspace::<f64>::new(&model);
+    let zero_c = vec![0.0; model.n_contacts()];
+    let zero_l = vec![0.0; model.n_limits()];
+    let inputs = robots::residual::KnotInputs {
+        q1: &q,
+        v1: &v,
+        v0: &v0,
+        u: &u,
+        lambda_n: &zero_c,
+        lambda_t: &zero_c,
+        lambda_l: &zero_l,
+        clutch: &[],
+        h,
+    };
+    let mut out = vec![0.0; n];
+    robots::residual::residual(&model, &mut rw, &inputs, &mut out);
+    let worst = out.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+    assert!(worst < 1e-9, "backward Euler residual {worst:e}");
+    for i in 0..n {
+        assert!((q[i] - (q0[i] + h * v[i])).abs() < 1e-14);
+    }
+}

@@ -38,7 +38,7 @@ fn quick_suite_matches_baselines_and_physics() {
         "stderr:\n{}\nreport:\n{md}",
         String::from_utf8_lossy(&o.stderr)
     );
-    assert!(md.contains("4 of 4 tasks passed"), "{md}");
+    assert!(md.contains("6 of 6 tasks passed"), "{md}");
     // Every task was compared with a committed baseline (none missing).
     assert!(!md.contains("| baseline | **FAIL** |"), "{md}");
 

@@ -16,6 +16,7 @@
 //! free bilateral impulses `eta` by a Schur complement, reducing the mixed LCP to an LCP)
 //! gives an LCP in `(lambda_n, beta, lambda_l, gamma)` that Lemke's method solves.
 
+mod anderson;
 mod assemble;
 
 pub use assemble::Bilateral;
@@ -57,6 +58,9 @@ pub struct StepperSettings {
     pub evaluation: Evaluation,
     /// Fixed-point iterations of [`Evaluation::End`] per step. Default 30.
     pub end_iterations: usize,
+    /// Anderson acceleration depth of the [`Evaluation::End`] fixed point (0: plain
+    /// iteration `v_e <- v+(v_e)`). Default 3.
+    pub end_anderson: usize,
     /// [`Evaluation::End`] stops when `max |v+ - v_e|` is below this times `max(1, max |v+|)`.
     /// Default `1e-11`.
     pub end_tolerance: f64,
@@ -96,6 +100,7 @@ impl Default for StepperSettings {
             accept_tolerance: 1e-6,
             evaluation: Evaluation::Start,
             end_iterations: 30,
+            end_anderson: 3,
             end_tolerance: 1e-11,
         }
     }
@@ -254,6 +259,7 @@ impl Stepper {
         let mut ve = v0.clone();
         let mut qe = vec![0.0; n];
         let mut last: Option<StepRecord> = None;
+        let mut accel = anderson::Anderson::new(self.settings.end_anderson);
         for it in 0..self.settings.end_iterations.max(1) {
             for i in 0..n {
                 qe[i] = q0[i] + h * ve[i];
@@ -278,7 +284,8 @@ impl Stepper {
                 .iter()
                 .zip(&ve)
                 .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
-            ve.copy_from_slice(v);
+            let next = accel.next(&ve, v);
+            ve.copy_from_slice(&next);
             rec.end_iterations = it + 1;
             rec.end_change = change;
             last = Some(rec);
