@@ -10,18 +10,29 @@ fn task_path(name: &str) -> std::path::PathBuf {
         .join(name)
 }
 
-const TASKS: &[&str] = &[
-    "brick_pt.toml",
-    "brick_blk.toml",
-    "hopper.toml",
-    "finger_spin.toml",
-    "finger_nogravity.toml",
-    "gripper_lift.toml",
-];
+/// Every task file in robots/ (sorted).
+fn shipped_tasks() -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(task_path(""))
+        .unwrap()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".toml") && n != "Cargo.toml")
+        .collect();
+    v.sort();
+    v
+}
 
 #[test]
 fn every_shipped_task_loads_and_transcribes() {
-    for name in TASKS {
+    let tasks = shipped_tasks();
+    for t in [
+        "brick_pt.toml",
+        "hopper.toml",
+        "gripper_lift.toml",
+        "clutch_bounce.toml",
+    ] {
+        assert!(tasks.iter().any(|n| n == t), "{t} missing from {tasks:?}");
+    }
+    for name in &tasks {
         let lt = Task::load(&task_path(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
         let mut tr = Transcription::new(&lt).unwrap_or_else(|e| panic!("{name}: {e}"));
         tr.set_interpolated_guess(&lt).unwrap();
@@ -33,9 +44,14 @@ fn every_shipped_task_loads_and_transcribes() {
             0
         };
         let per_knot = 2 * n + nu + 4 * nc + nl;
-        let expect = lt.task.knots * 2 * n
-            + (lt.task.knots - 1) * (per_knot - 2 * n)
-            + tr.h_var.map_or(0, |_| 1);
+        let power = if lt.task.cost.transport.is_some() {
+            2 * nu
+        } else {
+            0
+        };
+        let expect = lt.task.knots * (2 * n + lt.model.clutches.len())
+            + (lt.task.knots - 1) * (per_knot - 2 * n + power)
+            + tr.h_var.map_or(0, |h| h.len);
         assert_eq!(tr.builder.num_vars(), expect, "{name}: variable count");
     }
 }
