@@ -6,6 +6,9 @@
 //! or generate the binding with bindgen (libclang), both heavier than the binding itself.
 //! IPOPT sees the same callbacks our SQP does: values, the sparse Jacobian and the exact
 //! Lagrangian Hessian from [`Nlp`], with the same sign convention (`L = sigma f + lambda' c`).
+//!
+//! IPOPT 3.11 to 3.13 only: 3.14 made the C interface's `Bool` a C `bool` and its strings
+//! `const char*`. The build script checks the version with pkg-config.
 
 use crate::nlp::Nlp;
 use std::ffi::{c_char, c_int, c_void, CString};
@@ -212,6 +215,8 @@ pub enum IpoptError {
     Option(String),
     #[error("a starting point of length {got} for a problem with {n} variables")]
     StartLength { got: usize, n: usize },
+    #[error("warm-start multipliers of lengths {got:?} (constraints, lower and upper bounds); the problem needs {want:?}")]
+    MultiplierLength { got: [usize; 3], want: [usize; 3] },
 }
 
 struct Ctx<'a> {
@@ -222,19 +227,28 @@ struct Ctx<'a> {
     iterations: usize,
 }
 
-/// The callback's context and `x` as slices, or `None` for a null pointer.
-unsafe fn ctx_x<'c, 'a>(
-    ud: *mut c_void,
-    n: Index,
-    x: *mut Number,
-) -> Option<(&'c mut Ctx<'a>, &'c [f64])> {
-    if ud.is_null() || x.is_null() {
-        return None;
+/// `len` values at `p` as a slice: empty for `len == 0` (IPOPT may pass null then), `None`
+/// for a null pointer with `len > 0`.
+unsafe fn slice<'s>(p: *const Number, len: Index) -> Option<&'s [f64]> {
+    match (len.max(0) as usize, p.is_null()) {
+        (0, _) => Some(&[]),
+        (_, true) => None,
+        (n, false) => Some(std::slice::from_raw_parts(p, n)),
     }
-    Some((
-        &mut *(ud as *mut Ctx<'a>),
-        std::slice::from_raw_parts(x, n as usize),
-    ))
+}
+
+/// The mutable counterpart of [`slice`].
+unsafe fn slice_mut<'s>(p: *mut Number, len: Index) -> Option<&'s mut [f64]> {
+    match (len.max(0) as usize, p.is_null()) {
+        (0, _) => Some(&mut []),
+        (_, true) => None,
+        (n, false) => Some(std::slice::from_raw_parts_mut(p, n)),
+    }
+}
+
+/// The callback's context, or `None` for a null pointer.
+unsafe fn context<'c, 'a>(ud: *mut c_void) -> Option<&'c mut Ctx<'a>> {
+    (!ud.is_null()).then(|| &mut *(ud as *mut Ctx<'a>))
 }
 
 /// Runs `f` timed, turning a panic or a non-finite result into IPOPT's `FALSE`.
@@ -252,14 +266,17 @@ extern "C" fn eval_f(
     obj: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    let Some((ctx, x)) = (unsafe { ctx_x(ud, n, x) }) else {
+    let (Some(ctx), Some(x), Some(obj)) =
+        (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
+            slice_mut(obj, 1)
+        })
+    else {
         return 0;
     };
     let nlp = ctx.nlp;
     guarded(&mut ctx.eval_time, || {
-        let v = nlp.objective(x);
-        unsafe { *obj = v };
-        v.is_finite()
+        obj[0] = nlp.objective(x);
+        obj[0].is_finite()
     })
 }
 
@@ -270,12 +287,13 @@ extern "C" fn eval_grad_f(
     g: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    let Some((ctx, x)) = (unsafe { ctx_x(ud, n, x) }) else {
+    let (Some(ctx), Some(x), Some(g)) = (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
+        slice_mut(g, n)
+    }) else {
         return 0;
     };
     let nlp = ctx.nlp;
     guarded(&mut ctx.eval_time, || {
-        let g = unsafe { std::slice::from_raw_parts_mut(g, n as usize) };
         nlp.gradient(x, g);
         g.iter().all(|v| v.is_finite())
     })
@@ -289,12 +307,13 @@ extern "C" fn eval_g(
     g: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    let Some((ctx, x)) = (unsafe { ctx_x(ud, n, x) }) else {
+    let (Some(ctx), Some(x), Some(g)) = (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
+        slice_mut(g, m)
+    }) else {
         return 0;
     };
     let nlp = ctx.nlp;
     guarded(&mut ctx.eval_time, || {
-        let g = unsafe { std::slice::from_raw_parts_mut(g, m as usize) };
         nlp.constraints(x, g);
         g.iter().all(|v| v.is_finite())
     })
@@ -307,11 +326,17 @@ unsafe fn fill_structure(
     irow: *mut Index,
     jcol: *mut Index,
 ) -> Bool {
-    if irow.is_null() || jcol.is_null() || nele as usize != pattern.len() {
+    if nele.max(0) as usize != pattern.len() {
         return 0;
     }
-    let r = std::slice::from_raw_parts_mut(irow, nele as usize);
-    let c = std::slice::from_raw_parts_mut(jcol, nele as usize);
+    if pattern.is_empty() {
+        return 1;
+    }
+    if irow.is_null() || jcol.is_null() {
+        return 0;
+    }
+    let r = std::slice::from_raw_parts_mut(irow, pattern.len());
+    let c = std::slice::from_raw_parts_mut(jcol, pattern.len());
     for (k, &(i, j)) in pattern.iter().enumerate() {
         r[k] = i as Index;
         c[k] = j as Index;
@@ -330,17 +355,17 @@ extern "C" fn eval_jac_g(
     values: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    if ud.is_null() {
+    let Some(ctx) = (unsafe { context(ud) }) else {
         return 0;
-    }
-    let ctx = unsafe { &mut *(ud as *mut Ctx) };
-    let nlp = ctx.nlp;
+    };
     if values.is_null() {
         return unsafe { fill_structure(&ctx.jac, nele, irow, jcol) };
     }
-    let x = unsafe { std::slice::from_raw_parts(x, n as usize) };
+    let (Some(x), Some(v)) = (unsafe { slice(x, n) }, unsafe { slice_mut(values, nele) }) else {
+        return 0;
+    };
+    let nlp = ctx.nlp;
     guarded(&mut ctx.eval_time, || {
-        let v = unsafe { std::slice::from_raw_parts_mut(values, nele as usize) };
         nlp.jacobian_values(x, v);
         v.iter().all(|v| v.is_finite())
     })
@@ -360,18 +385,21 @@ extern "C" fn eval_h(
     values: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    if ud.is_null() {
+    let Some(ctx) = (unsafe { context(ud) }) else {
         return 0;
-    }
-    let ctx = unsafe { &mut *(ud as *mut Ctx) };
-    let nlp = ctx.nlp;
+    };
     if values.is_null() {
         return unsafe { fill_structure(&ctx.hess, nele, irow, jcol) };
     }
-    let x = unsafe { std::slice::from_raw_parts(x, n as usize) };
-    let lam = unsafe { std::slice::from_raw_parts(lambda, m as usize) };
+    let (Some(x), Some(lam), Some(v)) = (
+        unsafe { slice(x, n) },
+        unsafe { slice(lambda, m) },
+        unsafe { slice_mut(values, nele) },
+    ) else {
+        return 0;
+    };
+    let nlp = ctx.nlp;
     guarded(&mut ctx.eval_time, || {
-        let v = unsafe { std::slice::from_raw_parts_mut(values, nele as usize) };
         nlp.hessian_values(x, sigma, lam, v);
         v.iter().all(|v| v.is_finite())
     })
@@ -461,7 +489,9 @@ pub fn solve_ipopt(
     };
     if problem.is_null() {
         return Err(IpoptError::Create(format!(
-            "{n} variables, {m} constraints; a lower bound above its upper bound?"
+            "{n} variables, {m} constraints, {} Jacobian entries: IPOPT needs at least one \
+             variable, and Jacobian entries when there are constraints",
+            ctx.jac.len()
         )));
     }
     // Frees the problem on every path out of this function.
@@ -504,12 +534,20 @@ pub fn solve_ipopt(
     string("sb", "yes")?;
     let (mut lam, mut zl, mut zu) = (vec![0.0; m], vec![0.0; n], vec![0.0; n]);
     if let (true, Some((l, a, b))) = (settings.warm_start, multipliers) {
-        if l.len() == m && a.len() == n && b.len() == n {
-            string("warm_start_init_point", "yes")?;
-            lam.copy_from_slice(l);
-            zl.copy_from_slice(a);
-            zu.copy_from_slice(b);
+        if l.len() != m || a.len() != n || b.len() != n {
+            return Err(IpoptError::MultiplierLength {
+                got: [l.len(), a.len(), b.len()],
+                want: [m, n, n],
+            });
         }
+        string("warm_start_init_point", "yes")?;
+        // IPOPT's defaults (1e-3) push a warm start back into the interior, undoing it.
+        num("warm_start_bound_push", 1e-9)?;
+        num("warm_start_slack_bound_push", 1e-9)?;
+        num("warm_start_mult_bound_push", 1e-9)?;
+        lam.copy_from_slice(l);
+        zl.copy_from_slice(a);
+        zu.copy_from_slice(b);
     }
     unsafe { SetIntermediateCallback(owned.0, intermediate) };
     let mut obj = f64::NAN;
@@ -572,7 +610,8 @@ pub struct IpoptMpccResult {
 /// Solves the MPCC of `builder` with IPOPT: the program reformulated by `form`, one IPOPT
 /// solve per eps of `schedule` (the relaxation `G_i H_i <= eps`), each after the first
 /// warm-started from the last one's primal and dual point with `mu_init = 1e-4`. A failed
-/// stage ends the schedule.
+/// stage ends the schedule; the point returned is then the one IPOPT ended that stage at
+/// (what its status describes), not the last converged stage's.
 pub fn solve_mpcc_ipopt(
     builder: &crate::ProgramBuilder,
     form: crate::Reformulation,

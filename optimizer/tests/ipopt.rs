@@ -60,9 +60,8 @@ fn multipliers_follow_the_nlp_convention() {
 }
 
 /// MPECs through the slack form and a warm-started eps schedule reach their published
-/// optima (bard1: f* = 17, gauvin: f* = 20). Not every MPEC does: on scholtes3 the
-/// relaxation path leads IPOPT to the origin, a C-stationary point with f = 1
-/// (`ipopt_bench table`).
+/// optima (bard1: f* = 17, gauvin: f* = 20). Not every MPEC does: scale4 ends at f = 1.96
+/// instead of 1, others with a pair at 1e-3 (`ipopt_bench table`).
 #[test]
 fn mpec_through_the_schedule() {
     for p in [macmpec::bard1(), macmpec::gauvin()] {

@@ -73,9 +73,8 @@ fn table() {
         let b = if has_c { run(&[0.0]) } else { a.clone() };
         ip0_ok += b.0 as usize;
         let mark = |ok: bool| if ok { "" } else { " (not solved)" };
-        let none = |_: bool| "";
         println!(
-            "| {} | {:.6} | {:?}{} | {} | {:.2} | {}{} | {} | {:.2} | {}{} | {} | {:.2} |",
+            "| {} | {:.6} | {:?}{} | {} | {:.2} | {} | {} | {:.2} | {} | {} | {:.2} |",
             p.name,
             p.fstar,
             r.status(),
@@ -83,11 +82,9 @@ fn table() {
             r.iterations,
             1e3 * r.time,
             a.1,
-            none(a.0),
             a.2,
             a.3,
             b.1,
-            none(b.0),
             b.2,
             b.3
         );

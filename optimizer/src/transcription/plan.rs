@@ -493,10 +493,12 @@ pub fn evaluate(m: &Model, p: &Plan, tol: &ModeTolerances) -> (PlanResiduals, Ve
     (r, modes)
 }
 
-/// The clutch engagements of knot `k` (all disengaged when the plan has none).
+/// The clutch engagements of knot `k` (all disengaged when the plan has none, or a row of the
+/// wrong length, which `ctopt validate` rejects before it gets here).
 fn clutch_at(m: &Model, p: &Plan, k: usize) -> Vec<f64> {
     p.clutch
         .get(k)
+        .filter(|c| c.len() == m.clutches.len())
         .cloned()
         .unwrap_or_else(|| vec![0.0; m.clutches.len()])
 }

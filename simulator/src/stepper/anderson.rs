@@ -51,10 +51,11 @@ impl Anderson {
         // gamma = argmin |f - DF gamma|, by the SVD (the columns may be nearly dependent).
         let n = x.len();
         let dfm = DMatrix::from_fn(n, k, |i, j| self.df[j][i]);
-        let Ok(gamma) = dfm
-            .svd(true, true)
-            .solve(&DVector::from_column_slice(&f), 1e-12)
-        else {
+        let svd = dfm.svd(true, true);
+        // Singular values below 1e-10 of the largest count as zero: nearly collinear
+        // differences would otherwise blow gamma up.
+        let cutoff = 1e-10 * svd.singular_values.max();
+        let Ok(gamma) = svd.solve(&DVector::from_column_slice(&f), cutoff) else {
             return plain;
         };
         let mut out = plain;
