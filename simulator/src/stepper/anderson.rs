@@ -59,9 +59,9 @@ impl Anderson {
             return plain;
         };
         let mut out = plain;
-        for j in 0..k {
-            for i in 0..n {
-                out[i] -= gamma[j] * (self.dx[j][i] + self.df[j][i]);
+        for (j, (dx, df)) in self.dx.iter().zip(&self.df).enumerate() {
+            for (o, (a, b)) in out.iter_mut().zip(dx.iter().zip(df)) {
+                *o -= gamma[j] * (a + b);
             }
         }
         if out.iter().all(|v| v.is_finite()) {
