@@ -80,7 +80,7 @@ fn main() -> ExitCode {
         Command::Run(args) => harness::validate::cli::run_task(&args),
         Command::Regress(args) => {
             harness::regress::run(&args, &|task: &std::path::Path, out: &std::path::Path| {
-                plan_cmd::solve_task(task, out, false, true)
+                plan_cmd::solve_task(task, None, out, false, true)
             })
         }
     }

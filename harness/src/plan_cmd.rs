@@ -22,11 +22,29 @@ pub struct PlanArgs {
     /// Do not draw the SVG plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Start from this trajectory instead of the task's `[guess]`: a plan.json or a rollout
+    /// (q, v and u; a plan of the same task with as many knots also gives its forces, step and
+    /// clutches, a warm start, e.g. IPOPT's from `ipopt_bench --write`).
+    #[arg(long)]
+    pub guess: Option<PathBuf>,
 }
 
-/// Solve a task and write its plan; returns the plan (also on solver failure) or a message.
-pub fn solve_task(task: &Path, out: &Path, verbose: bool, plots: bool) -> Result<Plan, String> {
-    let lt = Task::load(task).map_err(|e| e.to_string())?;
+/// Solve a task (from the trajectory `guess` when given) and write its plan; returns the plan
+/// (also on solver failure) or a message.
+pub fn solve_task(
+    task: &Path,
+    guess: Option<&Path>,
+    out: &Path,
+    verbose: bool,
+    plots: bool,
+) -> Result<Plan, String> {
+    let mut lt = Task::load(task).map_err(|e| e.to_string())?;
+    if let Some(g) = guess {
+        // Resolved here, relative to the working directory, not to the task file.
+        let file = std::fs::canonicalize(g).map_err(|e| format!("--guess {}: {e}", g.display()))?;
+        lt.task.guess.kind = "file".into();
+        lt.task.guess.file = Some(file);
+    }
     let mut settings = settings_for(&lt);
     settings.sqp.verbose = verbose;
     let tty = std::io::stderr().is_terminal();
@@ -60,7 +78,7 @@ pub fn solve_task(task: &Path, out: &Path, verbose: bool, plots: bool) -> Result
 }
 
 pub fn run(a: &PlanArgs) -> ExitCode {
-    match solve_task(&a.task, &a.out, a.verbose, !a.no_plots) {
+    match solve_task(&a.task, a.guess.as_deref(), &a.out, a.verbose, !a.no_plots) {
         Ok(p) => {
             println!(
                 "{}: {} in {} SQP iterations, {:.3} s (QP {:.0}%); objective {:.6}; residuals: dynamics {:.1e}, complementarity {:.1e}, penetration {:.1e}; wrote {}",

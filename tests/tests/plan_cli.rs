@@ -116,3 +116,57 @@ fn a_time_limit_bounds_the_whole_solve_and_the_best_point_is_written() {
         "the best point has every knot"
     );
 }
+
+/// `ctopt plan --guess PLAN`: a plan of the same task is a warm start (its forces too), so
+/// re-planning from it takes fewer iterations to the same optimum; a missing file is an error
+/// that names the flag.
+#[test]
+fn a_guess_file_warm_starts_the_plan() {
+    let dir = temp_dir("plan-guess");
+    let task = dir.join("brick_pt.toml");
+    std::fs::write(&task, robots_file("brick_pt.toml")).unwrap();
+    let plan_in = |out: &std::path::Path, guess: Option<&std::path::Path>| {
+        let mut c = ctopt();
+        c.arg("plan")
+            .arg(&task)
+            .arg("--out")
+            .arg(out)
+            .arg("--no-plots");
+        if let Some(g) = guess {
+            c.arg("--guess").arg(g);
+        }
+        let o = c.output().unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let p: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+        (
+            p["iterations"].as_u64().unwrap(),
+            p["objective"].as_f64().unwrap(),
+        )
+    };
+    let (cold_it, cold_f) = plan_in(&dir.join("cold"), None);
+    let (warm_it, warm_f) = plan_in(&dir.join("warm"), Some(&dir.join("cold/plan.json")));
+    assert!(
+        (warm_f - cold_f).abs() <= 1e-6 * cold_f,
+        "{warm_f} vs {cold_f}"
+    );
+    assert!(
+        warm_it < cold_it,
+        "warm {warm_it} iterations, cold {cold_it}"
+    );
+    let o = ctopt()
+        .arg("plan")
+        .arg(&task)
+        .args(["--no-plots", "--guess", "no/such/plan.json", "--out"])
+        .arg(dir.join("bad"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--guess no/such/plan.json"), "{err}");
+}

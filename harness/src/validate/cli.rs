@@ -206,7 +206,13 @@ pub fn run_task(args: &RunArgs) -> ExitCode {
         eprintln!("ctopt run: {e}");
         return ExitCode::from(2);
     }
-    let plan = match crate::plan_cmd::solve_task(&a.task, &a.out, a.verbose, !a.no_plots) {
+    let plan = match crate::plan_cmd::solve_task(
+        &a.task,
+        a.guess.as_deref(),
+        &a.out,
+        a.verbose,
+        !a.no_plots,
+    ) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("ctopt run: {e}");

@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release -p optimizer --features ipopt --bin ipopt_bench -- table           # HS / MacMPEC
-//! cargo run --release -p optimizer --features ipopt --bin ipopt_bench -- tasks [TASK...]  # planning tasks
+//! cargo run --release -p optimizer --features ipopt --bin ipopt_bench -- tasks [--ipopt-only] [TASK...]
 //! ```
 //! Tasks default to the benchmark problems of `benchmarks.md` and the two finger tasks. Each
 //! is solved four ways: our MPCC driver with the task's schedule, ours with `eps = 0`
@@ -93,7 +93,20 @@ fn table() {
 }
 
 fn tasks(args: &[String]) {
-    let mut paths: Vec<PathBuf> = args.iter().map(PathBuf::from).collect();
+    // `--ipopt-only`: skip ctopt's solves (for tasks where they run into their time limit).
+    let ipopt_only = args.iter().any(|a| a == "--ipopt-only");
+    // `--write DIR`: IPOPT's scheduled solution of each task as DIR/TASK.json (a plan file,
+    // usable as `[guess] kind = "file"`).
+    let write_dir = args
+        .iter()
+        .position(|a| a == "--write")
+        .and_then(|i| args.get(i + 1))
+        .map(PathBuf::from);
+    let mut paths: Vec<PathBuf> = args
+        .iter()
+        .filter(|a| !a.starts_with("--") && Some(PathBuf::from(a)) != write_dir)
+        .map(PathBuf::from)
+        .collect();
     if paths.is_empty() {
         let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots");
         for t in [
@@ -121,7 +134,7 @@ fn tasks(args: &[String]) {
                 std::process::exit(2);
             }
         };
-        for direct in [false, true] {
+        for direct in [false, true].into_iter().filter(|_| !ipopt_only) {
             let mut s = settings_for(&lt);
             if direct {
                 s.eps_schedule = vec![0.0];
@@ -159,7 +172,25 @@ fn tasks(args: &[String]) {
             };
             match solve_mpcc_ipopt(&tr.builder, Reformulation::Slack, sched, &st) {
                 Ok(r) => {
-                    let p = tr.extract(&r.x);
+                    let mut p = tr.extract(&r.x);
+                    if let (Some(dir), false) = (&write_dir, direct) {
+                        p.task = path.display().to_string();
+                        p.status = format!("{:?}", r.status);
+                        p.solver = "ipopt".into();
+                        p.objective = r.objective;
+                        p.iterations = r.iterations;
+                        p.solve_time_s = r.time;
+                        let f = dir.join(format!("{name}.json"));
+                        let text = serde_json::to_string(&p).expect("a plan serialises");
+                        // Written whole or not at all: a temporary file, then a rename.
+                        let tmp = f.with_extension("json.tmp");
+                        let written = std::fs::create_dir_all(dir)
+                            .and_then(|_| std::fs::write(&tmp, text))
+                            .and_then(|_| std::fs::rename(&tmp, &f));
+                        if let Err(e) = written {
+                            eprintln!("{}: {e}", f.display());
+                        }
+                    }
                     println!(
                         "| {name} | IPOPT | {label} | {:?} | {:.4} | {:.1e} | {:.1e} | {:.1e} | {} | {:.2} | {:.0}% |",
                         r.status,

@@ -315,6 +315,57 @@ fn read_guess(
 }
 
 impl Transcription {
+    /// Forces, gamma, joint-limit forces, the step and the clutches of `p` (a plan of the same
+    /// task with as many knots) as the guess, in addition to its q, v and u: a solution from
+    /// elsewhere (another solver, a coarser tolerance) is then a warm start, not only a path.
+    /// Rows whose sizes do not fit the model are left as they are.
+    pub fn set_plan_guess(&mut self, p: &Plan) {
+        let m = self.model.clone();
+        let (nc, nl, ncl) = (m.n_contacts(), m.n_limits(), m.clutches.len());
+        let s = self.fscale;
+        for k in 1..self.knots.len() {
+            let kv = self.knots[k].clone();
+            let (Some(lam), Some(cb)) = (p.lambda.get(k - 1), kv.contact) else {
+                continue;
+            };
+            let gam = p.gamma.get(k - 1);
+            if lam.len() == nc && gam.is_some_and(|g| g.len() == nc) {
+                let g = gam.unwrap();
+                let mut x = vec![0.0; 4 * nc];
+                for c in 0..nc {
+                    x[c] = lam[c][0].max(0.0) / s;
+                    x[nc + c] = lam[c][1].max(0.0) / s;
+                    x[2 * nc + c] = (-lam[c][1]).max(0.0) / s;
+                    x[3 * nc + c] = g[c].max(0.0);
+                }
+                self.builder.set_initial(cb, &x);
+            }
+            if let (Some(lb), Some(ll)) = (kv.limits, p.lambda_l.get(k - 1)) {
+                if ll.len() == nl {
+                    let x: Vec<f64> = ll.iter().map(|l| l.max(0.0) / s).collect();
+                    self.builder.set_initial(lb, &x);
+                }
+            }
+        }
+        for (k, kv) in self.knots.iter().enumerate() {
+            if let (Some(cb), Some(c)) = (kv.clutch, p.clutch.get(k)) {
+                if c.len() == ncl {
+                    self.builder.set_initial(cb, c);
+                }
+            }
+        }
+        if let Some(hv) = self.h_var {
+            let h: Vec<f64> = if self.per_step {
+                p.dt.clone()
+            } else {
+                vec![p.h]
+            };
+            if h.len() == hv.len && h.iter().all(|x| x.is_finite() && *x > 0.0) {
+                self.builder.set_initial(hv, &h);
+            }
+        }
+    }
+
     /// The task transcribed, with the initial guess its `[guess]` table asks for.
     pub fn with_guess(lt: &LoadedTask) -> Result<Transcription, TaskError> {
         let mut tr = Transcription::new(lt)?;
@@ -324,6 +375,13 @@ impl Transcription {
                 let (q, v, u) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
                 tr.set_trajectory_guess(&q, &v, u.as_deref())
                     .map_err(|m| lt.invalid("guess.file", m))?;
+                // A plan file with as many knots also gives forces, step and clutches.
+                let plan: Option<Plan> = std::fs::read_to_string(&path)
+                    .ok()
+                    .and_then(|t| serde_json::from_str(&t).ok());
+                if let Some(p) = plan.filter(|p| p.q.len() == tr.knots.len()) {
+                    tr.set_plan_guess(&p);
+                }
             }
             _ => tr.set_interpolated_guess(lt)?,
         }
