@@ -221,8 +221,8 @@ pub enum IpoptError {
 
 struct Ctx<'a> {
     nlp: &'a dyn Nlp,
-    jac: Vec<(usize, usize)>,
-    hess: Vec<(usize, usize)>,
+    jac: &'a [(usize, usize)],
+    hess: &'a [(usize, usize)],
     eval_time: f64,
     iterations: usize,
 }
@@ -359,7 +359,7 @@ extern "C" fn eval_jac_g(
         return 0;
     };
     if values.is_null() {
-        return unsafe { fill_structure(&ctx.jac, nele, irow, jcol) };
+        return unsafe { fill_structure(ctx.jac, nele, irow, jcol) };
     }
     let (Some(x), Some(v)) = (unsafe { slice(x, n) }, unsafe { slice_mut(values, nele) }) else {
         return 0;
@@ -389,7 +389,7 @@ extern "C" fn eval_h(
         return 0;
     };
     if values.is_null() {
-        return unsafe { fill_structure(&ctx.hess, nele, irow, jcol) };
+        return unsafe { fill_structure(ctx.hess, nele, irow, jcol) };
     }
     let (Some(x), Some(lam), Some(v)) = (
         unsafe { slice(x, n) },
@@ -464,8 +464,8 @@ pub fn solve_ipopt(
     }
     let mut ctx = Ctx {
         nlp,
-        jac: nlp.jacobian_structure().to_vec(),
-        hess: nlp.hessian_structure().to_vec(),
+        jac: nlp.jacobian_structure(),
+        hess: nlp.hessian_structure(),
         eval_time: 0.0,
         iterations: 0,
     };

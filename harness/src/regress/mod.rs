@@ -416,12 +416,8 @@ pub fn run_task(
     }
     let res = (|| -> Result<Summary, String> {
         let plan = planner(file, out)?;
-        let model_name = plan
-            .model_file
-            .clone()
-            .unwrap_or_else(|| plan.model.clone());
-        let model = validate::plan_model(&model_name, &plan)
-            .map_err(|e| format!("model '{model_name}': {e}"))?;
+        let model = validate::plan_model(&plan.model, &plan)
+            .map_err(|e| format!("model '{}': {e}", plan.model))?;
         let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
         let v = validate::validate(
             &model,

@@ -40,8 +40,8 @@ pub struct ValidateFlags {
     /// penetration, friction cone, joint limits) against this [default: not checked].
     #[arg(long)]
     pub max_plan_residual: Option<f64>,
-    /// Model to validate against (built-in name or model file) [default: the plan's
-    /// `model_file`, else its `model`].
+    /// Model to validate against (built-in name or model file) [default: the plan's `model`,
+    /// loaded from its `model_file` when it has one].
     #[arg(long)]
     pub model: Option<String>,
 }
@@ -152,11 +152,7 @@ fn validate_inner(
     flags: &ValidateFlags,
 ) -> Result<bool, String> {
     let opts = flags.options()?;
-    let model_name = flags
-        .model
-        .clone()
-        .or_else(|| plan.model_file.clone())
-        .unwrap_or_else(|| plan.model.clone());
+    let model_name = flags.model.clone().unwrap_or_else(|| plan.model.clone());
     let model = super::plan_model(&model_name, plan)
         .map_err(|e| format!("{plan_file}: model '{model_name}': {e}"))?;
     let o = validate(&model, plan, plan_file, &opts).map_err(|e| e.0)?;

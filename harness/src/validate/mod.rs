@@ -245,8 +245,10 @@ pub fn load_plan(path: &Path) -> Result<(Plan, serde_json::Value), BadInput> {
 
 /// The model a plan was made with: `name` resolved (built-in or file), with the plan's
 /// gravity when it records one (a task may override the model's).
+/// The plan's own model (`name == p.model`) comes from its `model_file` when it has one.
 pub fn plan_model(name: &str, p: &Plan) -> Result<Model, String> {
-    let mut m = robots::resolve(name).map_err(|e| e.to_string())?;
+    let file = p.model_file.as_deref().filter(|_| name == p.model);
+    let mut m = robots::resolve(file.unwrap_or(name)).map_err(|e| e.to_string())?;
     if let Some(g) = p.gravity {
         if !g.is_finite() {
             return Err(format!("the plan's gravity {g} is not a finite number"));

@@ -13,7 +13,7 @@
 
 use optimizer::ipopt::{solve_mpcc_ipopt, IpoptSettings};
 use optimizer::problems::{hs, macmpec, TestProblem};
-use optimizer::transcription::{plan, settings_for, Task, Transcription};
+use optimizer::transcription::{plan, settings_for, Plan, Task, Transcription};
 use optimizer::{solve_mpcc, MpccSettings, Reformulation, SqpStatus};
 use std::path::PathBuf;
 
@@ -141,17 +141,7 @@ fn tasks(args: &[String]) {
             }
             let label = if direct { "0" } else { "schedule" };
             match plan(&lt, &s, None) {
-                Ok(p) => println!(
-                    "| {name} | ctopt SQP | {label} | {} | {:.4} | {:.1e} | {:.1e} | {:.1e} | {} | {:.2} | {:.0}% |",
-                    p.status,
-                    p.objective,
-                    p.residuals.complementarity,
-                    p.residuals.complementarity_min,
-                    p.residuals.dynamics,
-                    p.iterations,
-                    p.solve_time_s,
-                    100.0 * p.eval_time_s / p.solve_time_s.max(1e-12)
-                ),
+                Ok(p) => row(&name, "ctopt SQP", label, &p.status, &p, p.eval_time_s),
                 Err(e) => println!("| {name} | ctopt SQP | {label} | error: {e} | | | | | | | |"),
             }
         }
@@ -173,13 +163,13 @@ fn tasks(args: &[String]) {
             match solve_mpcc_ipopt(&tr.builder, Reformulation::Slack, sched, &st) {
                 Ok(r) => {
                     let mut p = tr.extract(&r.x);
+                    p.task = path.display().to_string();
+                    p.status = format!("{:?}", r.status);
+                    p.solver = "ipopt".into();
+                    p.objective = r.objective;
+                    p.iterations = r.iterations;
+                    p.solve_time_s = r.time;
                     if let (Some(dir), false) = (&write_dir, direct) {
-                        p.task = path.display().to_string();
-                        p.status = format!("{:?}", r.status);
-                        p.solver = "ipopt".into();
-                        p.objective = r.objective;
-                        p.iterations = r.iterations;
-                        p.solve_time_s = r.time;
                         let f = dir.join(format!("{name}.json"));
                         let text = serde_json::to_string(&p).expect("a plan serialises");
                         // Written whole or not at all: a temporary file, then a rename.
@@ -191,20 +181,25 @@ fn tasks(args: &[String]) {
                             eprintln!("{}: {e}", f.display());
                         }
                     }
-                    println!(
-                        "| {name} | IPOPT | {label} | {:?} | {:.4} | {:.1e} | {:.1e} | {:.1e} | {} | {:.2} | {:.0}% |",
-                        r.status,
-                        r.objective,
-                        p.residuals.complementarity,
-                        p.residuals.complementarity_min,
-                        p.residuals.dynamics,
-                        r.iterations,
-                        r.time,
-                        100.0 * r.eval_time / r.time.max(1e-12)
-                    );
+                    row(&name, "IPOPT", label, &p.status, &p, r.eval_time);
                 }
                 Err(e) => println!("| {name} | IPOPT | {label} | error: {e} | | | | | | | |"),
             }
         }
     }
+}
+
+/// One table row: the plan's objective, residuals recomputed from its trajectory, iterations
+/// and time, and the share of that time in function and derivative evaluation.
+fn row(name: &str, solver: &str, eps: &str, status: &str, p: &Plan, eval_time: f64) {
+    println!(
+        "| {name} | {solver} | {eps} | {status} | {:.4} | {:.1e} | {:.1e} | {:.1e} | {} | {:.2} | {:.0}% |",
+        p.objective,
+        p.residuals.complementarity,
+        p.residuals.complementarity_min,
+        p.residuals.dynamics,
+        p.iterations,
+        p.solve_time_s,
+        100.0 * eval_time / p.solve_time_s.max(1e-12)
+    );
 }

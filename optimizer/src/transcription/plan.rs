@@ -286,9 +286,15 @@ fn snake(s: &str) -> String {
     o
 }
 
-fn read_guess(
-    path: &std::path::Path,
-) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>, Option<Vec<Vec<f64>>>), String> {
+/// q, v, u of a trajectory file and the whole JSON (a plan file carries more).
+type GuessFile = (
+    Vec<Vec<f64>>,
+    Vec<Vec<f64>>,
+    Option<Vec<Vec<f64>>>,
+    serde_json::Value,
+);
+
+fn read_guess(path: &std::path::Path) -> Result<GuessFile, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     let j: serde_json::Value =
@@ -311,7 +317,8 @@ fn read_guess(
     } else {
         None
     };
-    Ok((rows("q")?, rows("v")?, u))
+    let (q, v) = (rows("q")?, rows("v")?);
+    Ok((q, v, u, j))
 }
 
 impl Transcription {
@@ -372,13 +379,11 @@ impl Transcription {
         match lt.task.guess.kind.as_str() {
             "file" => {
                 let path = lt.dir.join(lt.task.guess.file.as_ref().expect("checked"));
-                let (q, v, u) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
+                let (q, v, u, json) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
                 tr.set_trajectory_guess(&q, &v, u.as_deref())
                     .map_err(|m| lt.invalid("guess.file", m))?;
                 // A plan file with as many knots also gives forces, step and clutches.
-                let plan: Option<Plan> = std::fs::read_to_string(&path)
-                    .ok()
-                    .and_then(|t| serde_json::from_str(&t).ok());
+                let plan: Option<Plan> = serde_json::from_value(json).ok();
                 if let Some(p) = plan.filter(|p| p.q.len() == tr.knots.len()) {
                     tr.set_plan_guess(&p);
                 }
