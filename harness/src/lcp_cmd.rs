@@ -5,7 +5,8 @@
 //!   "z": [...], "w": [...], "pivots": N, "residuals": {"min_z", "min_w",
 //!   "max_complementarity", "max_linear", "artificial"}}`. For a non-solved status `z`, `w`
 //! are Lemke's last almost-complementary point, with `w = M z + q + artificial` (the covering
-//! vector is all ones).
+//! vector is all ones). `regularized` says the solution came from the basis of the
+//! regularised LCP (`--regularization`, the time-stepper's fallback).
 //! Exit code: 0 when solved, 1 for any other status, 2 for bad input (message on stderr
 //! naming the file and the problem).
 use serde::Serialize;
@@ -20,6 +21,7 @@ struct Output<'a> {
     z: &'a [f64],
     w: &'a [f64],
     pivots: usize,
+    regularized: bool,
     residuals: Residuals,
 }
 
@@ -35,7 +37,13 @@ struct Residuals {
 }
 
 /// Runs `ctopt lcp solve` on `path`.
-pub fn run_solve(path: &Path) -> ExitCode {
+pub fn run_solve(path: &Path, regularization: f64) -> ExitCode {
+    if !(regularization.is_finite() && regularization >= 0.0) {
+        eprintln!(
+            "ctopt lcp solve: --regularization must be finite and >= 0, got {regularization}"
+        );
+        return ExitCode::from(2);
+    }
     let problem = match LcpProblem::from_json_file(path) {
         Ok(p) => p,
         Err(simulator::lcp::LcpError::Io { source, .. }) => {
@@ -51,19 +59,40 @@ pub fn run_solve(path: &Path) -> ExitCode {
         }
     };
     let mut solver = LemkeSolver::new(LemkeSettings::default());
-    let s = match solver.solve(&problem) {
+    let mut s = match solver.solve(&problem) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("ctopt lcp solve: {}: {e}", path.display());
             return ExitCode::from(2);
         }
     };
+    let mut regularized = false;
+    if matches!(
+        s.status,
+        LcpStatus::RayTermination | LcpStatus::NumericalFailure
+    ) && regularization > 0.0
+    {
+        let mut r = simulator::lcp::LcpSolution::default();
+        match solver.solve_regularized(&problem, regularization, &mut r) {
+            Ok(true) => {
+                r.pivots += s.pivots;
+                s = r;
+                regularized = true;
+            }
+            Ok(false) => {}
+            Err(e) => {
+                eprintln!("ctopt lcp solve: {}: {e}", path.display());
+                return ExitCode::from(2);
+            }
+        }
+    }
     let r = &s.residuals;
     let out = Output {
         status: s.status.as_str(),
         z: s.z.as_slice(),
         w: s.w.as_slice(),
         pivots: s.pivots,
+        regularized,
         residuals: Residuals {
             min_z: r.min_z,
             min_w: r.min_w,

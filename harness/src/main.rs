@@ -62,6 +62,10 @@ enum LcpAction {
     Solve {
         /// JSON file with the matrix M (row-major, square) and the vector q.
         file: PathBuf,
+        /// When Lemke's method fails, solve LCP(q, M + r I), r = R max(1, max |M_ii|), and
+        /// warm-start the original from its basis, as the time-stepper does (0: plain Lemke).
+        #[arg(long, default_value_t = 1e-10, value_name = "R")]
+        regularization: f64,
     },
 }
 
@@ -72,8 +76,12 @@ fn main() -> ExitCode {
             action: ModelAction::Inspect { model },
         } => model_cmd::inspect(&model),
         Command::Lcp {
-            action: LcpAction::Solve { file },
-        } => lcp_cmd::run_solve(&file),
+            action:
+                LcpAction::Solve {
+                    file,
+                    regularization,
+                },
+        } => lcp_cmd::run_solve(&file, regularization),
         Command::Simulate(args) => simulate_cmd::run(&args),
         Command::Plan(args) => plan_cmd::run(&args),
         Command::Validate(args) => harness::validate::cli::run_validate(&args),

@@ -1220,3 +1220,57 @@ impl ContactData {
         LcpProblem::new(m, q).unwrap()
     }
 }
+
+// ---------------------------------------------------------------- regularised fallback
+
+/// The LCP of step 21 of the gripper_lift plan's replay (`ctopt validate`, session 7): seven
+/// contacts on the grasped ball and the fingers, 28 unknowns (normal, two friction, gamma per
+/// contact), `M` of rank 16. Lemke's method ends in ray termination on it in floating point;
+/// the regularised copy `M + r I` solves, and its basis solves the original exactly.
+fn grasp_lcp() -> LcpProblem {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/grasp_lcp.json");
+    LcpProblem::from_json_file(std::path::Path::new(path)).unwrap()
+}
+
+#[test]
+fn degenerate_grasp_lcp_is_solved_from_the_regularised_basis() {
+    let p = grasp_lcp();
+    let mut lemke = solver();
+    let plain = lemke.solve(&p).unwrap();
+    assert_ne!(
+        plain.status,
+        LcpStatus::Solved,
+        "the fixture no longer fails plain Lemke"
+    );
+    for rel in [1e-12, 1e-10, 1e-8] {
+        let mut s = LcpSolution::default();
+        assert!(
+            lemke.solve_regularized(&p, rel, &mut s).unwrap(),
+            "r = {rel}"
+        );
+        assert_eq!(s.status, LcpStatus::Solved);
+        // The original LCP, recomputed here: z >= 0, w = M z + q >= 0, z'w = 0.
+        let z = &s.z;
+        let w = p.m() * z + p.q();
+        let scale = 1.0 + p.q().amax() + p.m().amax() * z.amax();
+        assert!(z.min() >= -1e-10 * scale, "min z {} (r = {rel})", z.min());
+        assert!(w.min() >= -1e-10 * scale, "min w {} (r = {rel})", w.min());
+        let zw = z.component_mul(&w).amax();
+        assert!(
+            zw <= 1e-10 * scale * (1.0 + z.amax()),
+            "z'w {zw} (r = {rel})"
+        );
+        // A real grasp: the ball is pressed, some normal impulse is positive.
+        assert!(z.amax() > 1.0);
+    }
+}
+
+#[test]
+fn infeasible_lcps_stay_infeasible_through_the_regularised_fallback() {
+    // Skew M + r I is positive definite, so the regularised copy always solves; its basis
+    // cannot solve the original, which has no solution.
+    let p = prob(dmatrix![0.0, 1.0; -1.0, 0.0], dvector![-1.0, -1.0]);
+    let mut s = LcpSolution::default();
+    assert!(!solver().solve_regularized(&p, 1e-10, &mut s).unwrap());
+    assert!(enumerate_solutions(&p, 1e-9).is_empty());
+}

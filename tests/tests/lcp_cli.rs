@@ -252,3 +252,43 @@ fn malformed_files_exit_2_with_a_message() {
     );
     assert!(!stderr.contains("panicked"));
 }
+
+#[test]
+fn degenerate_grasp_lcp_is_solved_by_the_steppers_fallback_and_not_by_plain_lemke() {
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../simulator/tests/data/grasp_lcp.json"
+    ));
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let m: Vec<Vec<f64>> = data["M"].as_array().unwrap().iter().map(json_vec).collect();
+    let q = json_vec(&data["q"]);
+    let out = solve(path);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).expect("stdout is JSON");
+    assert_eq!(v["status"], "solved");
+    assert_eq!(v["regularized"], true);
+    check_solution(&m, &q, &v);
+
+    let plain = Command::new(ctopt())
+        .args(["lcp", "solve", "--regularization", "0"])
+        .arg(path)
+        .output()
+        .expect("run ctopt");
+    assert_eq!(plain.status.code(), Some(1));
+    let v: Value = serde_json::from_slice(&plain.stdout).expect("stdout is JSON");
+    assert_eq!(v["status"], "ray_termination");
+    assert_eq!(v["regularized"], false);
+
+    let bad = Command::new(ctopt())
+        .args(["lcp", "solve", "--regularization", "nan"])
+        .arg(path)
+        .output()
+        .expect("run ctopt");
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--regularization"));
+}

@@ -5,6 +5,7 @@
 //! cargo run --release -p optimizer --bin sqp_bench -- scaling   # trajectory N = 25..400
 //! cargo run --release -p optimizer --bin sqp_bench -- table     # HS / MacMPEC table
 //! cargo run --release -p optimizer --bin sqp_bench -- compare   # settings comparison
+//! SQP_BENCH_VERBOSE=1 ./target/release/sqp_bench single 400     # one N, with the SQP log
 //! ```
 use std::process::Command;
 use std::time::Instant;
@@ -30,6 +31,7 @@ fn single(n: usize, hessian: HessianMode) {
     let mut st = MpccSettings::default();
     st.sqp.hessian = hessian;
     st.sqp.max_iter = 1000;
+    st.sqp.verbose = std::env::var_os("SQP_BENCH_VERBOSE").is_some();
     let t0 = Instant::now();
     let r = solve_mpcc(&t.builder, &st);
     let wall = t0.elapsed().as_secs_f64();

@@ -156,6 +156,35 @@ impl LemkeSolver {
         Ok(())
     }
 
+    /// For an LCP that ended in ray termination or a numerical failure: solves its
+    /// regularised copy `LCP(q, M + r I)`, `r = rel * max(1, max |M_ii|)` (strictly
+    /// copositive for a copositive `M`, so Lemke's method ends in a solution), then `problem`
+    /// warm-started from that solution's basis. Returns true, with `out` the solution of
+    /// `problem` itself, when that basis solves it within [`LemkeSettings::tolerance`]
+    /// (`out.pivots` counts both runs); false leaves `out` unspecified.
+    pub fn solve_regularized(
+        &mut self,
+        problem: &LcpProblem,
+        rel: f64,
+        out: &mut LcpSolution,
+    ) -> Result<bool, LcpError> {
+        let m = problem.m();
+        let d = (0..m.nrows()).fold(1.0f64, |a, i| a.max(m[(i, i)].abs()));
+        let mut mr = m.clone();
+        for i in 0..mr.nrows() {
+            mr[(i, i)] += rel * d;
+        }
+        let reg = LcpProblem::new(mr, problem.q().clone())?;
+        let mut first = LcpSolution::default();
+        self.solve_into(&reg, None, &mut first)?;
+        if first.status != LcpStatus::Solved {
+            return Ok(false);
+        }
+        self.solve_into(problem, Some(&first.basis), out)?;
+        out.pivots += first.pivots;
+        Ok(out.status == LcpStatus::Solved && out.warm_started)
+    }
+
     fn check_settings(&self, n: usize, warm: Option<&[bool]>) -> Result<(), LcpError> {
         let s = &self.settings;
         for (name, v) in [

@@ -53,6 +53,14 @@ pub struct StepperSettings {
     /// below this times `max(1, max |q|)`. Rank-deficient contact LCPs (two feet, four
     /// points, friction rows `+-Jt`) end there with errors of ~1e-8. Default 1e-6.
     pub accept_tolerance: f64,
+    /// When a step's LCP ends in ray termination or a numerical failure, it is solved once
+    /// more with `M + r I`, `r` = this times `max(1, max |M_ii|)` (strictly copositive, so
+    /// Lemke's method ends in a solution), and that solution's basis then warm-starts the
+    /// original LCP: the step is kept only when the basis solves the original LCP
+    /// exactly (within [`LemkeSettings::tolerance`]). Degenerate grasp LCPs (seven contacts on
+    /// a ball, rank 16 of 28) ray-terminate in floating point but solve this way. 0 disables
+    /// it. Default `1e-10`.
+    pub lcp_regularization: f64,
     /// Where mass matrix, forces, Jacobians and gaps are evaluated. Default
     /// [`Evaluation::Start`].
     pub evaluation: Evaluation,
@@ -98,6 +106,7 @@ impl Default for StepperSettings {
             dump_steps: vec![],
             max_speed: 1e4,
             accept_tolerance: 1e-6,
+            lcp_regularization: 1e-10,
             evaluation: Evaluation::Start,
             end_iterations: 30,
             end_anderson: 3,
@@ -124,6 +133,9 @@ pub struct StepRecord {
     pub warm_started: bool,
     /// The LCP ended in `numerical_failure` but its point met `accept_tolerance`.
     pub loose: bool,
+    /// The LCP was solved from the basis of its regularised copy
+    /// ([`StepperSettings::lcp_regularization`]).
+    pub regularized: bool,
     /// Where this step's LCP was written, if it was asked for (`dump_steps`).
     pub dump: Option<String>,
     /// [`Evaluation::End`]: fixed-point iterations used, and the last `max |v+ - v_e|`.
@@ -341,6 +353,23 @@ impl Stepper {
                 &mut self.lcp_out,
             );
             res.map_err(|e| num(format!("LCP settings: {e}")))?;
+            if matches!(
+                self.lcp_out.status,
+                LcpStatus::RayTermination | LcpStatus::NumericalFailure
+            ) && self.settings.lcp_regularization > 0.0
+            {
+                let pivots = self.lcp_out.pivots;
+                let mut out = LcpSolution::default();
+                let solved = self
+                    .lemke
+                    .solve_regularized(&problem, self.settings.lcp_regularization, &mut out)
+                    .map_err(|e| num(format!("LCP settings: {e}")))?;
+                if solved {
+                    rec.regularized = true;
+                    self.lcp_out = out;
+                }
+                self.lcp_out.pivots += pivots;
+            }
             let sol = &self.lcp_out;
             rec.lcp_status = sol.status;
             rec.pivots = sol.pivots;
