@@ -260,6 +260,10 @@ impl Scaled<'_> {
     }
 }
 
+/// The elastic QP with the largest penalty reduces the linearised violation by less than
+/// this fraction of it: the iterate counts towards a stationary point of the violation.
+const STALL_FRACTION: f64 = 1e-3;
+
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
@@ -771,7 +775,7 @@ impl<'a> SqpSolver<'a> {
                 } else {
                     lin_viol(&sol_inf.d)
                 };
-                if viol - lv_inf <= 1e-6 * viol && feas > st.tol {
+                if viol - lv_inf <= STALL_FRACTION * viol && feas > st.tol {
                     inf_count += 1;
                     if inf_count >= 3 || nu >= st.penalty_max {
                         let mut pb = p.clone();
