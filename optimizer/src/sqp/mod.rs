@@ -601,6 +601,14 @@ impl<'a> SqpSolver<'a> {
                         let near = |v: f64, b: f64| {
                             b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs())
                         };
+                        // A bound whose multiplier has the wrong sign for its side (IPOPT's
+                        // convention: lower <= 0 <= upper) is left out: rho pins what it
+                        // holds, and a bound the multipliers ask to release would creep off it
+                        // by ~1/rho per iteration (the synthetic problem at N = 400: 57
+                        // iterations with it, 15 without). Rows stay: leaving wrong-signed
+                        // rows out too cost the finger tasks iterations.
+                        let big = lam.iter().chain(&mu).fold(0.0f64, |a, v| a.max(v.abs()));
+                        let wrong = 1e-6 * (1.0 + big);
                         act_row = (0..m)
                             .map(|i| {
                                 cls[i] == cus[i]
@@ -610,7 +618,10 @@ impl<'a> SqpSolver<'a> {
                             })
                             .collect();
                         act_bnd = (0..n)
-                            .map(|j| near(p.x[j], xl[j]) || near(p.x[j], xu[j]))
+                            .map(|j| {
+                                (near(p.x[j], xl[j]) && mu[j] <= wrong)
+                                    || (near(p.x[j], xu[j]) && mu[j] >= -wrong)
+                            })
                             .collect();
                         let mut rho = if rho_last > 0.0 {
                             (rho_last / 10.0).max(1e-2)
