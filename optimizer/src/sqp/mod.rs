@@ -604,11 +604,12 @@ impl<'a> SqpSolver<'a> {
                         // A bound whose multiplier has the wrong sign for its side (IPOPT's
                         // convention: lower <= 0 <= upper) is left out: rho pins what it
                         // holds, and a bound the multipliers ask to release would creep off it
-                        // by ~1/rho per iteration (the synthetic problem at N = 400: 57
-                        // iterations with it, 15 without). Rows stay: leaving wrong-signed
-                        // rows out too cost the finger tasks iterations.
+                        // by ~1/rho per iteration. Measured: the synthetic problem at N = 400
+                        // takes 57 SQP iterations with such bounds in, 17 without (15 with a
+                        // threshold of 1e-6, which cost finger_spin 7). Rows stay: leaving
+                        // wrong-signed rows out too cost the finger tasks iterations.
                         let big = lam.iter().chain(&mu).fold(0.0f64, |a, v| a.max(v.abs()));
-                        let wrong = 1e-6 * (1.0 + big);
+                        let wrong = 1e-5 * (1.0 + big);
                         act_row = (0..m)
                             .map(|i| {
                                 cls[i] == cus[i]
