@@ -72,16 +72,13 @@ pub fn run_solve(path: &Path, regularization: f64) -> ExitCode {
         LcpStatus::RayTermination | LcpStatus::NumericalFailure
     ) && regularization > 0.0
     {
-        let mut r = simulator::lcp::LcpSolution::default();
-        match solver.solve_regularized(&problem, regularization, &mut r) {
-            Ok(true) => {
-                r.pivots += s.pivots;
-                s = r;
-                regularized = true;
-            }
-            Ok(false) => {}
+        match solver.fallback(&problem, regularization, &mut s) {
+            Ok(solved) => regularized = solved,
             Err(e) => {
-                eprintln!("ctopt lcp solve: {}: {e}", path.display());
+                eprintln!(
+                    "ctopt lcp solve: {}: --regularization {regularization}: {e}",
+                    path.display()
+                );
                 return ExitCode::from(2);
             }
         }

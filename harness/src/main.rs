@@ -62,9 +62,10 @@ enum LcpAction {
     Solve {
         /// JSON file with the matrix M (row-major, square) and the vector q.
         file: PathBuf,
-        /// When Lemke's method fails, solve LCP(q, M + r I), r = R max(1, max |M_ii|), and
-        /// warm-start the original from its basis, as the time-stepper does (0: plain Lemke).
-        #[arg(long, default_value_t = 1e-10, value_name = "R")]
+        /// When Lemke's method ends in ray termination or a numerical failure, solve
+        /// LCP(q, M + r I), r = R max(1, max |M_ii|), and try its basis on the original, as
+        /// the time-stepper does (default 1e-10; 0: plain Lemke).
+        #[arg(long, default_value = "1e-10", value_name = "R")]
         regularization: f64,
     },
 }

@@ -1243,17 +1243,19 @@ fn degenerate_grasp_lcp_is_solved_from_the_regularised_basis() {
         "the fixture no longer fails plain Lemke"
     );
     for rel in [1e-12, 1e-10, 1e-8] {
-        let mut s = LcpSolution::default();
-        assert!(
-            lemke.solve_regularized(&p, rel, &mut s).unwrap(),
-            "r = {rel}"
-        );
+        let mut s = plain.clone();
+        assert!(lemke.fallback(&p, rel, &mut s).unwrap(), "r = {rel}");
         assert_eq!(s.status, LcpStatus::Solved);
+        assert!(s.pivots > plain.pivots, "pivots of both runs counted");
         // The original LCP, recomputed here: z >= 0, w = M z + q >= 0, z'w = 0.
         let z = &s.z;
         let w = p.m() * z + p.q();
-        let scale = 1.0 + p.q().amax() + p.m().amax() * z.amax();
-        assert!(z.min() >= -1e-10 * scale, "min z {} (r = {rel})", z.min());
+        let scale = 1.0 + p.q().amax();
+        assert!(
+            z.min() >= -1e-10 * (1.0 + z.amax()),
+            "min z {} (r = {rel})",
+            z.min()
+        );
         assert!(w.min() >= -1e-10 * scale, "min w {} (r = {rel})", w.min());
         let zw = z.component_mul(&w).amax();
         assert!(
@@ -1267,10 +1269,33 @@ fn degenerate_grasp_lcp_is_solved_from_the_regularised_basis() {
 
 #[test]
 fn infeasible_lcps_stay_infeasible_through_the_regularised_fallback() {
-    // Skew M + r I is positive definite, so the regularised copy always solves; its basis
-    // cannot solve the original, which has no solution.
-    let p = prob(dmatrix![0.0, 1.0; -1.0, 0.0], dvector![-1.0, -1.0]);
-    let mut s = LcpSolution::default();
-    assert!(!solver().solve_regularized(&p, 1e-10, &mut s).unwrap());
+    let (m, q) = (dmatrix![0.0, 1.0; -1.0, 0.0], dvector![-1.0, -1.0]);
+    let p = prob(m.clone(), q.clone());
+    let mut lemke = solver();
+    let plain = lemke.solve(&p).unwrap();
+    assert_eq!(plain.status, LcpStatus::RayTermination);
+    // Skew M + r I is positive definite: the regularised copy solves...
+    let reg = prob(m + 1e-10 * DMatrix::identity(2, 2), q);
+    assert_eq!(lemke.solve(&reg).unwrap().status, LcpStatus::Solved);
+    // ...but its basis cannot solve the original, which has no solution.
+    let mut s = plain.clone();
+    assert!(!lemke.fallback(&p, 1e-10, &mut s).unwrap());
+    assert_eq!(s.status, LcpStatus::RayTermination);
+    assert!(s.pivots > plain.pivots, "the fallback's pivots are counted");
     assert!(enumerate_solutions(&p, 1e-9).is_empty());
+}
+
+#[test]
+fn a_bad_regularisation_is_a_settings_error() {
+    let p = grasp_lcp();
+    for rel in [f64::NAN, -1e-10, f64::INFINITY, 1e308] {
+        let mut s = LcpSolution::default();
+        assert!(
+            matches!(
+                solver().solve_regularized(&p, rel, &mut s),
+                Err(LcpError::Settings(_))
+            ),
+            "r = {rel}"
+        );
+    }
 }

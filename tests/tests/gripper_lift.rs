@@ -3,7 +3,7 @@
 //! (IPOPT's solution of gripper_lift.toml, a pair's smaller side at 2.2e-3: not strictly
 //! feasible); ctopt must end optimal at eps = 0 with residuals below 1e-6, and the plan must
 //! show the physics: the ball rests until the grasp, is carried by the fingers (never by the
-//! ground once it is off it), and is held at the goal. About 70 s in release mode.
+//! ground once it is off it), and is held at the goal. About 65 s in release mode.
 
 use e2e::{ctopt, temp_dir};
 use serde_json::Value;
@@ -32,9 +32,13 @@ fn the_gripper_lifts_the_ball_and_holds_it() {
         .arg(&dir)
         .output()
         .expect("run ctopt");
-    let p: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).expect("plan.json"))
-            .expect("JSON");
+    let text = std::fs::read_to_string(dir.join("plan.json")).unwrap_or_else(|e| {
+        panic!(
+            "no plan.json ({e}); ctopt said:\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    });
+    let p: Value = serde_json::from_str(&text).expect("JSON");
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -87,7 +91,7 @@ fn the_gripper_lifts_the_ball_and_holds_it() {
     let contacts = &p["contacts"];
     let ground = index(contacts, "ball_ground");
     let fingers = ["right_mid_ball", "right_tip_ball", "left_tip_ball"].map(|c| index(contacts, c));
-    // lambda[k] is the impulse of the interval ending at knot k + 1.
+    // lambda[k] is the force (N) of the interval ending at knot k + 1.
     let lam = |k: usize, c: usize| f(&p["lambda"][k][c][0]);
     for k in 0..n - 1 {
         let lifted = z[k + 1] > 0.1 + 1e-6;
@@ -105,7 +109,8 @@ fn the_gripper_lifts_the_ball_and_holds_it() {
             assert!(lam(k, c) >= -1e-9, "pulling contact {c} at {k}");
         }
     }
-    // Force closure before lifting: the three finger points press at knots 14..16.
+    // Force closure before lifting (the task's [[force]] bounds, read back from the plan):
+    // the three finger points press at knots 14..16.
     for k in 13..=15 {
         for &c in &fingers {
             assert!(

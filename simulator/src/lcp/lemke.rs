@@ -158,10 +158,12 @@ impl LemkeSolver {
 
     /// For an LCP that ended in ray termination or a numerical failure: solves its
     /// regularised copy `LCP(q, M + r I)`, `r = rel * max(1, max |M_ii|)` (strictly
-    /// copositive for a copositive `M`, so Lemke's method ends in a solution), then `problem`
-    /// warm-started from that solution's basis. Returns true, with `out` the solution of
-    /// `problem` itself, when that basis solves it within [`LemkeSettings::tolerance`]
-    /// (`out.pivots` counts both runs); false leaves `out` unspecified.
+    /// copositive for a copositive `M`, so in exact arithmetic Lemke's method ends in a
+    /// solution), then tries that solution's basis on `problem` itself, without pivoting.
+    /// Returns true, with `out` the solution of `problem` (`out.pivots` counts the
+    /// regularised run), when the basis solves it within [`LemkeSettings::tolerance`], with
+    /// `min w` measured against `max(1, max |q|)` alone; false leaves in `out` the
+    /// regularised run's pivot count and nothing else of use.
     pub fn solve_regularized(
         &mut self,
         problem: &LcpProblem,
@@ -170,6 +172,11 @@ impl LemkeSolver {
     ) -> Result<bool, LcpError> {
         let m = problem.m();
         let d = (0..m.nrows()).fold(1.0f64, |a, i| a.max(m[(i, i)].abs()));
+        if !(rel >= 0.0 && (rel * d).is_finite()) {
+            return Err(LcpError::Settings(format!(
+                "the regularisation {rel} (times max |M_ii| = {d}) is not a finite number >= 0"
+            )));
+        }
         let mut mr = m.clone();
         for i in 0..mr.nrows() {
             mr[(i, i)] += rel * d;
@@ -177,12 +184,54 @@ impl LemkeSolver {
         let reg = LcpProblem::new(mr, problem.q().clone())?;
         let mut first = LcpSolution::default();
         self.solve_into(&reg, None, &mut first)?;
+        out.pivots = first.pivots;
         if first.status != LcpStatus::Solved {
             return Ok(false);
         }
-        self.solve_into(problem, Some(&first.basis), out)?;
-        out.pivots += first.pivots;
-        Ok(out.status == LcpStatus::Solved && out.warm_started)
+        let n = problem.dim();
+        self.check_settings(n, Some(&first.basis))?;
+        self.prepare(n);
+        let q = problem.q().as_slice();
+        let run = Run {
+            pivots: 0,
+            degenerate: 0,
+            refactors: 0,
+            q_max: q.iter().fold(0.0f64, |a, v| a.max(v.abs())),
+            m_max: problem
+                .m()
+                .as_slice()
+                .iter()
+                .fold(0.0f64, |a, v| a.max(v.abs())),
+        };
+        if !self.try_warm(problem.m(), q, &first.basis, &run, out) {
+            out.pivots = first.pivots;
+            return Ok(false);
+        }
+        out.pivots = first.pivots;
+        // A basis of the regularised copy may carry z of order 1/r: the w test must not
+        // scale with it.
+        Ok(-out.residuals.min_w <= self.settings.tolerance * run.q_max.max(1.0))
+    }
+
+    /// After a solve into `out` that ended in ray termination or a numerical failure:
+    /// [`LemkeSolver::solve_regularized`]. On success `out` becomes that solution; otherwise
+    /// it keeps the failed solve. Either way `out.pivots` counts every run. Returns whether
+    /// the regularised basis solved the problem.
+    pub fn fallback(
+        &mut self,
+        problem: &LcpProblem,
+        rel: f64,
+        out: &mut LcpSolution,
+    ) -> Result<bool, LcpError> {
+        let mut reg = LcpSolution::default();
+        let solved = self.solve_regularized(problem, rel, &mut reg)?;
+        if solved {
+            reg.pivots += out.pivots;
+            std::mem::swap(out, &mut reg);
+        } else {
+            out.pivots += reg.pivots;
+        }
+        Ok(solved)
     }
 
     fn check_settings(&self, n: usize, warm: Option<&[bool]>) -> Result<(), LcpError> {

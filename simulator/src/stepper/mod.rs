@@ -53,13 +53,14 @@ pub struct StepperSettings {
     /// below this times `max(1, max |q|)`. Rank-deficient contact LCPs (two feet, four
     /// points, friction rows `+-Jt`) end there with errors of ~1e-8. Default 1e-6.
     pub accept_tolerance: f64,
-    /// When a step's LCP ends in ray termination or a numerical failure, it is solved once
-    /// more with `M + r I`, `r` = this times `max(1, max |M_ii|)` (strictly copositive, so
-    /// Lemke's method ends in a solution), and that solution's basis then warm-starts the
-    /// original LCP: the step is kept only when the basis solves the original LCP
-    /// exactly (within [`LemkeSettings::tolerance`]). Degenerate grasp LCPs (seven contacts on
-    /// a ball, rank 16 of 28) ray-terminate in floating point but solve this way. 0 disables
-    /// it. Default `1e-10`.
+    /// When a step's LCP ends in ray termination, or in a numerical failure whose point misses
+    /// `accept_tolerance`, its regularised copy `M + r I` is solved, `r` = this times
+    /// `max(1, max |M_ii|)` (strictly copositive, so in exact arithmetic Lemke's method ends in
+    /// a solution), and that solution's basis is tried on the original LCP: the step uses it
+    /// only when it solves the original within [`LemkeSettings::tolerance`]
+    /// ([`crate::lcp::LemkeSolver::fallback`]); otherwise the step fails as before. Degenerate
+    /// grasp LCPs (seven contacts on a ball, rank 16 of 28) ray-terminate in floating point
+    /// but solve this way. 0 disables it. Default `1e-10`.
     pub lcp_regularization: f64,
     /// Where mass matrix, forces, Jacobians and gaps are evaluated. Default
     /// [`Evaluation::Start`].
@@ -353,33 +354,34 @@ impl Stepper {
                 &mut self.lcp_out,
             );
             res.map_err(|e| num(format!("LCP settings: {e}")))?;
-            if matches!(
+            let scale = problem.q().iter().fold(1.0f64, |a, x| a.max(x.abs()));
+            let loose = |sol: &LcpSolution| {
+                let r = &sol.residuals;
+                sol.status == LcpStatus::NumericalFailure
+                    && [-r.min_z, -r.min_w, r.complementarity, r.linear]
+                        .iter()
+                        .all(|e| *e <= self.settings.accept_tolerance * scale)
+            };
+            let failed = matches!(
                 self.lcp_out.status,
                 LcpStatus::RayTermination | LcpStatus::NumericalFailure
-            ) && self.settings.lcp_regularization > 0.0
-            {
-                let pivots = self.lcp_out.pivots;
-                let mut out = LcpSolution::default();
-                let solved = self
+            );
+            if failed && !loose(&self.lcp_out) && self.settings.lcp_regularization > 0.0 {
+                rec.regularized = self
                     .lemke
-                    .solve_regularized(&problem, self.settings.lcp_regularization, &mut out)
+                    .fallback(
+                        &problem,
+                        self.settings.lcp_regularization,
+                        &mut self.lcp_out,
+                    )
                     .map_err(|e| num(format!("LCP settings: {e}")))?;
-                if solved {
-                    rec.regularized = true;
-                    self.lcp_out = out;
-                }
-                self.lcp_out.pivots += pivots;
             }
+            let loose = loose(&self.lcp_out);
             let sol = &self.lcp_out;
             rec.lcp_status = sol.status;
             rec.pivots = sol.pivots;
-            rec.warm_started = sol.warm_started;
-            let scale = problem.q().iter().fold(1.0f64, |a, x| a.max(x.abs()));
-            let r = &sol.residuals;
-            let loose = sol.status == LcpStatus::NumericalFailure
-                && [-r.min_z, -r.min_w, r.complementarity, r.linear]
-                    .iter()
-                    .all(|e| *e <= self.settings.accept_tolerance * scale);
+            // From the previous step's basis, not from the regularised copy's.
+            rec.warm_started = sol.warm_started && !rec.regularized;
             if loose {
                 rec.loose = true;
             }
