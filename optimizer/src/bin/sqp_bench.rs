@@ -5,6 +5,7 @@
 //! cargo run --release -p optimizer --bin sqp_bench -- scaling   # trajectory N = 25..400
 //! cargo run --release -p optimizer --bin sqp_bench -- table     # HS / MacMPEC table
 //! cargo run --release -p optimizer --bin sqp_bench -- compare   # settings comparison
+//! cargo run --release -p optimizer --bin sqp_bench -- probe     # the first 2 iterations per N
 //! SQP_BENCH_VERBOSE=1 ./target/release/sqp_bench single 400     # one N, with the SQP log
 //! ```
 use std::process::Command;
@@ -251,14 +252,17 @@ fn main() {
         Some("scaling") => scaling(a.get(2).map(|s| s.as_str()).unwrap_or("exact")),
         Some("table") => table(),
         Some("probe") => {
-            // Fixed work: the first 10 SQP iterations of the eps = 1e-2 stage at each N.
+            // Fixed work: the first 2 SQP iterations of the eps = 1e-2 stage at each N (the
+            // stage converges within 2-10 iterations depending on N, so more would not be
+            // the same work).
             let mut pts = Vec::new();
             for n in [25usize, 50, 100, 200, 400] {
                 let t = synthetic::swing_up(n);
                 let mut st = MpccSettings::default();
                 st.eps_schedule = vec![1e-2];
                 st.branch_polish = false;
-                st.sqp.max_iter = 10;
+                st.piecewise = false;
+                st.sqp.max_iter = 2;
                 let r = solve_mpcc(&t.builder, &st);
                 let per = 1e3 * r.sqp.time / r.sqp.iterations.max(1) as f64;
                 pts.push((n as f64, per));
@@ -279,7 +283,7 @@ fn main() {
             let num: f64 = pts.iter().map(|p| (p.0.ln() - mx) * (p.1.ln() - my)).sum();
             let den: f64 = pts.iter().map(|p| (p.0.ln() - mx).powi(2)).sum();
             println!(
-                "fitted exponent of ms per SQP iteration (fixed 10 iterations) vs N: {:.3}",
+                "fitted exponent of ms per SQP iteration (the first 2 iterations) vs N: {:.3}",
                 num / den
             );
         }
