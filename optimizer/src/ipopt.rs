@@ -259,6 +259,30 @@ fn guarded(ctx_time: &mut f64, f: impl FnOnce() -> bool) -> Bool {
     ok as Bool
 }
 
+/// The body of every value callback: `f` fills the `len` values at `out` from `x` (`n`
+/// values), timed; IPOPT's `FALSE` for a null pointer, a panic or a non-finite value.
+fn eval_into(
+    ud: *mut c_void,
+    x: *const Number,
+    n: Index,
+    out: *mut Number,
+    len: Index,
+    f: impl FnOnce(&dyn Nlp, &[f64], &mut [f64]),
+) -> Bool {
+    let (Some(ctx), Some(x), Some(out)) =
+        (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
+            slice_mut(out, len)
+        })
+    else {
+        return 0;
+    };
+    let nlp = ctx.nlp;
+    guarded(&mut ctx.eval_time, || {
+        f(nlp, x, out);
+        out.iter().all(|v| v.is_finite())
+    })
+}
+
 extern "C" fn eval_f(
     n: Index,
     x: *mut Number,
@@ -266,18 +290,7 @@ extern "C" fn eval_f(
     obj: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    let (Some(ctx), Some(x), Some(obj)) =
-        (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
-            slice_mut(obj, 1)
-        })
-    else {
-        return 0;
-    };
-    let nlp = ctx.nlp;
-    guarded(&mut ctx.eval_time, || {
-        obj[0] = nlp.objective(x);
-        obj[0].is_finite()
-    })
+    eval_into(ud, x, n, obj, 1, |nlp, x, o| o[0] = nlp.objective(x))
 }
 
 extern "C" fn eval_grad_f(
@@ -287,16 +300,7 @@ extern "C" fn eval_grad_f(
     g: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    let (Some(ctx), Some(x), Some(g)) = (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
-        slice_mut(g, n)
-    }) else {
-        return 0;
-    };
-    let nlp = ctx.nlp;
-    guarded(&mut ctx.eval_time, || {
-        nlp.gradient(x, g);
-        g.iter().all(|v| v.is_finite())
-    })
+    eval_into(ud, x, n, g, n, |nlp, x, g| nlp.gradient(x, g))
 }
 
 extern "C" fn eval_g(
@@ -307,16 +311,7 @@ extern "C" fn eval_g(
     g: *mut Number,
     ud: *mut c_void,
 ) -> Bool {
-    let (Some(ctx), Some(x), Some(g)) = (unsafe { context(ud) }, unsafe { slice(x, n) }, unsafe {
-        slice_mut(g, m)
-    }) else {
-        return 0;
-    };
-    let nlp = ctx.nlp;
-    guarded(&mut ctx.eval_time, || {
-        nlp.constraints(x, g);
-        g.iter().all(|v| v.is_finite())
-    })
+    eval_into(ud, x, n, g, m, |nlp, x, g| nlp.constraints(x, g))
 }
 
 /// IPOPT's first call of the Jacobian and Hessian callbacks asks for the sparsity pattern.
@@ -361,13 +356,8 @@ extern "C" fn eval_jac_g(
     if values.is_null() {
         return unsafe { fill_structure(ctx.jac, nele, irow, jcol) };
     }
-    let (Some(x), Some(v)) = (unsafe { slice(x, n) }, unsafe { slice_mut(values, nele) }) else {
-        return 0;
-    };
-    let nlp = ctx.nlp;
-    guarded(&mut ctx.eval_time, || {
-        nlp.jacobian_values(x, v);
-        v.iter().all(|v| v.is_finite())
+    eval_into(ud, x, n, values, nele, |nlp, x, v| {
+        nlp.jacobian_values(x, v)
     })
 }
 
@@ -391,17 +381,11 @@ extern "C" fn eval_h(
     if values.is_null() {
         return unsafe { fill_structure(ctx.hess, nele, irow, jcol) };
     }
-    let (Some(x), Some(lam), Some(v)) = (
-        unsafe { slice(x, n) },
-        unsafe { slice(lambda, m) },
-        unsafe { slice_mut(values, nele) },
-    ) else {
+    let Some(lam) = (unsafe { slice(lambda, m) }) else {
         return 0;
     };
-    let nlp = ctx.nlp;
-    guarded(&mut ctx.eval_time, || {
-        nlp.hessian_values(x, sigma, lam, v);
-        v.iter().all(|v| v.is_finite())
+    eval_into(ud, x, n, values, nele, |nlp, x, v| {
+        nlp.hessian_values(x, sigma, lam, v)
     })
 }
 
@@ -419,8 +403,7 @@ extern "C" fn intermediate(
     _ls: Index,
     ud: *mut c_void,
 ) -> Bool {
-    if !ud.is_null() {
-        let ctx = unsafe { &mut *(ud as *mut Ctx) };
+    if let Some(ctx) = unsafe { context(ud) } {
         ctx.iterations = iter.max(0) as usize;
     }
     1

@@ -116,6 +116,26 @@ pub fn potential_energy<T: Scalar>(model: &Model, ws: &Workspace<T>) -> T {
     e
 }
 
+/// Total mechanical energy (kinetic + gravitational + elastic) at each knot of a trajectory
+/// `(q, v)`. A clutched spring counts with `clutch[j - 1]` at knot `j`, the engagement of the
+/// interval ending there (knot 0 with the first interval's; eq. 42 puts a switching spring at
+/// rest, so the choice does not matter there); disengaged where `clutch` has no row.
+pub fn energies(model: &Model, q: &[Vec<f64>], v: &[Vec<f64>], clutch: &[Vec<f64>]) -> Vec<f64> {
+    let mut ws = Workspace::<f64>::new(model);
+    let off = vec![0.0; model.clutches.len()];
+    q.iter()
+        .zip(v)
+        .enumerate()
+        .map(|(j, (q, v))| {
+            ws.update(model, q);
+            let c = clutch.get(j.saturating_sub(1)).unwrap_or(&off);
+            kinetic_energy(model, &mut ws, v)
+                + potential_energy(model, &ws)
+                + model.elastic_energy(&ws, q, c)
+        })
+        .collect()
+}
+
 /// Forward dynamics `vdot = H^-1 (tau - C - G)` in f64 (for checks and explicit rollouts).
 /// Returns `None` if H is not positive definite.
 pub fn forward_dynamics(

@@ -73,20 +73,7 @@ impl Rollout {
     /// spring counts with the engagement of the step that ends at the knot (the first step's at
     /// knot 0).
     pub fn energies(&self, model: &Model) -> Vec<f64> {
-        let mut ws = robots::Workspace::<f64>::new(model);
-        let off = vec![0.0; model.clutches.len()];
-        self.q
-            .iter()
-            .zip(&self.v)
-            .enumerate()
-            .map(|(j, (q, v))| {
-                ws.update(model, q);
-                let clutch = self.clutch.get(j.saturating_sub(1)).unwrap_or(&off);
-                robots::dynamics::kinetic_energy(model, &mut ws, v)
-                    + robots::dynamics::potential_energy(model, &ws)
-                    + model.elastic_energy(&ws, q, clutch)
-            })
-            .collect()
+        robots::dynamics::energies(model, &self.q, &self.v, &self.clutch)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Helpers for the end-to-end tests of the `ctopt` command line (the tests are in `tests/`).
 
-use std::path::PathBuf;
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Path of the `ctopt` binary built by the same `cargo test` run.
@@ -41,4 +42,24 @@ pub fn robots_file(path: &str) -> String {
         .join("../robots")
         .join(path);
     std::fs::read_to_string(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Runs `ctopt plan TASK --no-plots --out OUT` and the `extra` arguments, asserts that it
+/// exits 0 and returns the plan.json it wrote; a failure shows the plan's message and stderr.
+pub fn plan_ok(task: &Path, out: &Path, extra: &[&OsStr]) -> serde_json::Value {
+    let o = ctopt()
+        .arg("plan")
+        .arg(task)
+        .arg("--no-plots")
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .expect("run ctopt");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    let text = std::fs::read_to_string(out.join("plan.json"))
+        .unwrap_or_else(|e| panic!("no plan.json ({e}); ctopt said:\n{stderr}"));
+    let p: serde_json::Value = serde_json::from_str(&text).expect("plan.json is JSON");
+    assert_eq!(o.status.code(), Some(0), "{}\n{stderr}", p["message"]);
+    p
 }

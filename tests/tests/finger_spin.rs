@@ -4,8 +4,9 @@
 //! change only over intervals with a contact impulse, and once the finger lets go it keeps
 //! the speed it was given, which must be the target (6 rad/s).
 
-use e2e::{ctopt, temp_dir};
+use e2e::{plan_ok, temp_dir};
 use serde_json::Value;
+use std::path::Path;
 
 fn f(v: &Value) -> f64 {
     v.as_f64().expect("number")
@@ -15,21 +16,7 @@ fn f(v: &Value) -> f64 {
 fn the_finger_spins_the_ellipse_up_to_the_target_by_contact() {
     let dir = temp_dir("finger-spin");
     let task = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/finger_spin.toml");
-    let o = ctopt()
-        .args(["plan", task, "--no-plots", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("run ctopt");
-    let p: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).expect("plan.json"))
-            .expect("JSON");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        p["message"],
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let p = plan_ok(Path::new(task), &dir, &[]);
     assert_eq!(p["status"], "optimal");
     for r in p["residuals"].as_object().unwrap().values() {
         assert!(f(r) < 1e-6, "residuals {}", p["residuals"]);

@@ -5,8 +5,9 @@
 //! show the physics: the ball rests until the grasp, is carried by the fingers (never by the
 //! ground once it is off it), and is held at the goal. About 65 s in release mode.
 
-use e2e::{ctopt, temp_dir};
+use e2e::{plan_ok, temp_dir};
 use serde_json::Value;
+use std::path::Path;
 
 fn f(v: &Value) -> f64 {
     v.as_f64().expect("number")
@@ -27,25 +28,7 @@ fn the_gripper_lifts_the_ball_and_holds_it() {
         env!("CARGO_MANIFEST_DIR"),
         "/../robots/gripper_lift_warm.toml"
     );
-    let o = ctopt()
-        .args(["plan", task, "--no-plots", "--out"])
-        .arg(&dir)
-        .output()
-        .expect("run ctopt");
-    let text = std::fs::read_to_string(dir.join("plan.json")).unwrap_or_else(|e| {
-        panic!(
-            "no plan.json ({e}); ctopt said:\n{}",
-            String::from_utf8_lossy(&o.stderr)
-        )
-    });
-    let p: Value = serde_json::from_str(&text).expect("JSON");
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}\n{}",
-        p["message"],
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let p = plan_ok(Path::new(task), &dir, &[]);
     assert_eq!(p["status"], "optimal");
     for r in p["residuals"].as_object().unwrap().values() {
         assert!(f(r) < 1e-6, "residuals {}", p["residuals"]);

@@ -1,7 +1,7 @@
 //! `ctopt run` end to end on the point-brick benchmark: plan (status optimal at eps = 0,
 //! residuals below 1e-6), physical outcome, plots, and validation in both engines.
 
-use e2e::{ctopt, robots_file, temp_dir};
+use e2e::{ctopt, plan_ok, robots_file, temp_dir};
 
 #[test]
 fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
@@ -126,24 +126,11 @@ fn a_guess_file_warm_starts_the_plan() {
     let task = dir.join("brick_pt.toml");
     std::fs::write(&task, robots_file("brick_pt.toml")).unwrap();
     let plan_in = |out: &std::path::Path, guess: Option<&std::path::Path>| {
-        let mut c = ctopt();
-        c.arg("plan")
-            .arg(&task)
-            .arg("--out")
-            .arg(out)
-            .arg("--no-plots");
-        if let Some(g) = guess {
-            c.arg("--guess").arg(g);
-        }
-        let o = c.output().unwrap();
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        let p: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("plan.json")).unwrap()).unwrap();
+        let extra: Vec<&std::ffi::OsStr> = match guess {
+            Some(g) => vec!["--guess".as_ref(), g.as_os_str()],
+            None => vec![],
+        };
+        let p = plan_ok(&task, out, &extra);
         (
             p["iterations"].as_u64().unwrap(),
             p["objective"].as_f64().unwrap(),

@@ -243,23 +243,10 @@ pub fn mode_agreement(model: &Model, p: &Trajectory, r: &Trajectory) -> ModeAgre
     }
 }
 
-/// Total mechanical energy at each knot: kinetic + gravitational + elastic, a clutched spring
-/// with the engagement of the interval ending at the knot (the first interval's at knot 0;
-/// eq. 42 puts a switching spring at rest, so the choice does not matter there).
+/// Total mechanical energy at each knot ([`robots::dynamics::energies`], a clutched spring with
+/// the engagement of the interval ending at the knot).
 pub fn energy_series(model: &Model, tr: &Trajectory) -> Vec<f64> {
-    let mut ws = Workspace::<f64>::new(model);
-    let off = vec![0.0; model.clutches.len()];
-    tr.q.iter()
-        .zip(&tr.v)
-        .enumerate()
-        .map(|(j, (q, v))| {
-            ws.update(model, q);
-            let clutch = tr.clutch.get(j.saturating_sub(1)).unwrap_or(&off);
-            robots::dynamics::kinetic_energy(model, &mut ws, v)
-                + robots::dynamics::potential_energy(model, &ws)
-                + model.elastic_energy(&ws, q, clutch)
-        })
-        .collect()
+    robots::dynamics::energies(model, &tr.q, &tr.v, &tr.clutch)
 }
 
 /// Energy, work of the inputs and cost of transport of a trajectory with knot length `h`.

@@ -364,7 +364,8 @@ pub fn plan_trajectory(
             .collect(),
         contact_modes: modes.iter().map(|m| m.contacts.clone()).collect(),
         limit_modes: modes.iter().map(|m| m.limits.clone()).collect(),
-        clutch: interval_clutch(p),
+        // Interval k runs with knot k+1's engagements, as the plan's backward Euler does.
+        clutch: p.clutch.iter().skip(1).cloned().collect(),
     };
     (tr, res)
 }
@@ -391,6 +392,7 @@ pub fn plan_max_residual(r: &PlanResiduals) -> f64 {
 fn run_engine(
     model: &Model,
     p: &Plan,
+    clutch: &[Vec<f64>],
     e: Engine,
     o: &Options,
 ) -> Result<Trajectory, (bool, String)> {
@@ -400,7 +402,7 @@ fn run_engine(
             &p.q[0],
             &p.v[0],
             &p.u,
-            &interval_clutch(p),
+            clutch,
             p.h,
             o.lcp_substeps,
             &o.stepper,
@@ -408,25 +410,13 @@ fn run_engine(
         .map(|r| r.0)
         .map_err(|m| (false, m)),
         Engine::Rapier => crate::replay::rapier::replay_clutched(
-            model,
-            &p.q[0],
-            &p.v[0],
-            &p.u,
-            &interval_clutch(p),
-            p.h,
-            &o.rapier,
+            model, &p.q[0], &p.v[0], &p.u, clutch, p.h, &o.rapier,
         )
         .map_err(|err| match err {
             RapierError::Unsupported { .. } => (true, err.to_string()),
             other => (false, format!("rapier: {other}")),
         }),
     }
-}
-
-/// The plan's clutch engagements per knot interval: interval k uses knot k+1's, as the
-/// plan's backward-Euler dynamics do (empty when the plan has none).
-fn interval_clutch(p: &Plan) -> Vec<Vec<f64>> {
-    p.clutch.iter().skip(1).cloned().collect()
 }
 
 /// Validate a plan against `model`.
@@ -488,7 +478,7 @@ pub fn validate(
     let mut replays = Vec::new();
     for &e in &o.engines {
         let t0 = std::time::Instant::now();
-        let res = run_engine(model, p, e, o);
+        let res = run_engine(model, p, &ptr.clutch, e, o);
         let wall = t0.elapsed().as_secs_f64();
         let substeps = match e {
             Engine::Lcp => o.lcp_substeps.max(1),

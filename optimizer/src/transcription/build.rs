@@ -47,6 +47,7 @@ impl Transcription {
         let (n, nu, nc, nl) = (m.dof(), m.n_inputs(), m.n_contacts(), m.n_limits());
         let big_n = t.knots;
         let ncl = m.clutches.len();
+        let clutch_spec = t.clutch.clone().unwrap_or_default();
         let limits_c = t.joint_limits.as_deref() != Some("bounds") && nl > 0;
         // Forces of the order of the robot's weight shared by its contacts are O(1) variables.
         let fscale = (m.total_mass() * m.gravity.max(1.0) / nc.max(1) as f64).max(1e-3);
@@ -109,17 +110,16 @@ impl Transcription {
             };
             let clutch = if ncl > 0 {
                 let cb = b.add_variables(&format!("clutch[{k}]"), ncl);
-                let spec = t.clutch.clone().unwrap_or_default();
                 let fixed = match k {
-                    0 => spec.initial,
-                    _ if k == big_n - 1 => spec.goal,
+                    0 => clutch_spec.initial.as_ref(),
+                    _ if k == big_n - 1 => clutch_spec.goal.as_ref(),
                     _ => None,
                 };
                 match fixed {
-                    Some(c) => b.set_bounds_vec(cb, &c, &c),
+                    Some(c) => b.set_bounds_vec(cb, c, c),
                     None => b.set_bounds(cb, 0.0, 1.0),
                 }
-                b.set_initial(cb, &vec![spec.guess.unwrap_or(0.0); ncl]);
+                b.set_initial(cb, &vec![clutch_spec.guess.unwrap_or(0.0); ncl]);
                 Some(cb)
             } else {
                 None

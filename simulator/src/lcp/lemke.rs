@@ -63,6 +63,19 @@ struct Run {
     m_max: f64,
 }
 
+impl Run {
+    fn new(problem: &LcpProblem) -> Self {
+        let amax = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        Run {
+            pivots: 0,
+            degenerate: 0,
+            refactors: 0,
+            q_max: amax(problem.q().as_slice()),
+            m_max: amax(problem.m().as_slice()),
+        }
+    }
+}
+
 impl LemkeSolver {
     /// A solver with the given settings (checked against each problem when solving).
     pub fn new(settings: LemkeSettings) -> Self {
@@ -119,13 +132,7 @@ impl LemkeSolver {
         self.prepare(n);
         let m = problem.m();
         let q = problem.q().as_slice();
-        let mut run = Run {
-            pivots: 0,
-            degenerate: 0,
-            refactors: 0,
-            q_max: q.iter().fold(0.0f64, |a, v| a.max(v.abs())),
-            m_max: m.as_slice().iter().fold(0.0f64, |a, v| a.max(v.abs())),
-        };
+        let mut run = Run::new(problem);
         out.warm_started = false;
         // z = 0 already meets the acceptance test when q >= -tol * s_w (s_w = max(1, max|q|)):
         // rounding noise of order 1e-16 in q must not start a pivot sequence.
@@ -184,33 +191,19 @@ impl LemkeSolver {
         let reg = LcpProblem::new(mr, problem.q().clone())?;
         let mut first = LcpSolution::default();
         self.solve_into(&reg, None, &mut first)?;
-        out.pivots = first.pivots;
         if first.status != LcpStatus::Solved {
+            out.pivots = first.pivots;
             return Ok(false);
         }
         let n = problem.dim();
         self.check_settings(n, Some(&first.basis))?;
         self.prepare(n);
-        let q = problem.q().as_slice();
-        let run = Run {
-            pivots: 0,
-            degenerate: 0,
-            refactors: 0,
-            q_max: q.iter().fold(0.0f64, |a, v| a.max(v.abs())),
-            m_max: problem
-                .m()
-                .as_slice()
-                .iter()
-                .fold(0.0f64, |a, v| a.max(v.abs())),
-        };
-        if !self.try_warm(problem.m(), q, &first.basis, &run, out) {
-            out.pivots = first.pivots;
-            return Ok(false);
-        }
+        let run = Run::new(problem);
+        let warm = self.try_warm(problem.m(), problem.q().as_slice(), &first.basis, &run, out);
         out.pivots = first.pivots;
         // A basis of the regularised copy may carry z of order 1/r: the w test must not
         // scale with it.
-        Ok(-out.residuals.min_w <= self.settings.tolerance * run.q_max.max(1.0))
+        Ok(warm && -out.residuals.min_w <= self.settings.tolerance * run.q_max.max(1.0))
     }
 
     /// After a solve into `out` that ended in ray termination or a numerical failure:
