@@ -133,8 +133,9 @@ fn load(q: &mut ElasticQp, d: &Data) {
     q.set_rhs(&d.x, &d.xl, &d.xu, &d.c, &d.cl, &d.cu);
 }
 
-/// Largest violation of the KKT conditions of the QP (without elastic slacks active).
-fn kkt_error(d: &Data, s: &QpSolution) -> f64 {
+/// Largest violation of stationarity `g + B d + J' lambda + mu = 0` and of the bounds, and
+/// the linearised rows `c + J d`.
+fn stationarity_and_rows(d: &Data, s: &QpSolution) -> (f64, Vec<f64>) {
     let mut r = d.g.clone();
     for &(i, j, v) in &d.hess {
         r[i] += v * s.d[j];
@@ -152,6 +153,15 @@ fn kkt_error(d: &Data, s: &QpSolution) -> f64 {
         err = err.max((r[j] + s.mu[j]).abs());
         let xj = d.x[j] + s.d[j];
         err = err.max(d.xl[j] - xj).max(xj - d.xu[j]);
+    }
+    (err, jd)
+}
+
+/// Largest violation of the KKT conditions of the QP (without elastic slacks active).
+fn kkt_error(d: &Data, s: &QpSolution) -> f64 {
+    let (mut err, jd) = stationarity_and_rows(d, s);
+    for j in 0..d.n {
+        let xj = d.x[j] + s.d[j];
         // Complementarity and sign of the bound multiplier (IPOPT convention).
         if d.xl[j] != d.xu[j] {
             err = err.max((s.mu[j].min(0.0) * (xj - d.xl[j])).abs());
@@ -249,8 +259,28 @@ fn a_changed_active_set_is_repaired_or_handed_to_clarabel() {
     assert!(kkt_error(&d, &s) < 1e-7);
 }
 
+/// Largest violation of the KKT conditions of the elastic QP: a row beyond its bounds must
+/// carry the multiplier `rho` of its slack on that side (`+rho` above `cu`, `-rho` below `cl`),
+/// and the elastic sum must be the rows' total violation.
+fn elastic_kkt_error(d: &Data, s: &QpSolution) -> f64 {
+    let (mut err, jd) = stationarity_and_rows(d, s);
+    let mut total = 0.0;
+    for i in 0..d.m {
+        let (l, below, above) = (s.lambda[i], d.cl[i] - jd[i], jd[i] - d.cu[i]);
+        err = err.max(l.abs() - d.rho);
+        if above > 1e-9 {
+            err = err.max((l - d.rho).abs());
+        }
+        if below > 1e-9 {
+            err = err.max((l + d.rho).abs());
+        }
+        total += above.max(0.0) + below.max(0.0);
+    }
+    err.max((total - s.elastic).abs())
+}
+
 #[test]
-fn active_elastic_slacks_are_left_to_clarabel() {
+fn active_elastic_slacks_are_solved_by_the_shortcut() {
     // x_8 + x_9 = 5 against x_8, x_9 <= 0.1: only the elastic slacks make the QP feasible.
     let mut d = data(3);
     d.cl[4] = 5.0;
@@ -259,12 +289,84 @@ fn active_elastic_slacks_are_left_to_clarabel() {
     d.rho = 1.0;
     let mut q = qp(&d, true);
     let s1 = q.solve();
+    assert_eq!(s1.status, QpStatus::Solved);
     assert!(s1.elastic > 1.0, "elastic {}", s1.elastic);
+    assert!(
+        elastic_kkt_error(&d, &s1) < 1e-7,
+        "{}",
+        elastic_kkt_error(&d, &s1)
+    );
+    // The next QP: new gradient, the same row elastic. One KKT solve with the row's
+    // multiplier fixed at -rho (it is below its target).
+    for v in d.g.iter_mut() {
+        *v *= 1.02;
+    }
     load(&mut q, &d);
     let s2 = q.solve();
-    assert!(matches!(
-        s2.status,
-        QpStatus::Solved | QpStatus::AlmostSolved
-    ));
-    assert_eq!(q.active_set_solves, 0);
+    assert_eq!(s2.status, QpStatus::ActiveSet);
+    assert_eq!(q.active_set_solves, 1);
+    assert!(
+        (s2.lambda[4] + d.rho).abs() < 1e-12,
+        "lambda {}",
+        s2.lambda[4]
+    );
+    let e = elastic_kkt_error(&d, &s2);
+    assert!(e < 1e-9, "KKT error {e}");
+    let reference = qp(&d, false).solve();
+    let dd =
+        s2.d.iter()
+            .zip(&reference.d)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(dd < 1e-7, "steps differ by {dd}");
+    assert!((s2.elastic - reference.elastic).abs() < 1e-7);
+    // A penalty above the row's multiplier makes it feasible again: the shortcut must not
+    // keep it elastic (its multiplier would exceed what the row needs).
+    d.cl[4] = 0.1;
+    d.cu[4] = 0.1;
+    d.rho = 1e3;
+    load(&mut q, &d);
+    let s3 = q.solve();
+    assert!(
+        s3.elastic < 1e-9,
+        "elastic {} ({:?})",
+        s3.elastic,
+        s3.status
+    );
+    assert!(kkt_error(&d, &s3) < 1e-7, "{}", kkt_error(&d, &s3));
+}
+
+#[test]
+fn large_hessian_entries_do_not_defeat_the_shortcut() {
+    // A J'J-like term 1e8 (e0 - e1)(e0 - e1)': K x cancels 1e8-sized products to O(1), so
+    // its rounding floor (~1e-8) is far above 1e-13 of the right-hand side; the refinement
+    // must judge each row against |K| |x|.
+    for seed in 1..4u64 {
+        let mut d = data(seed);
+        let big = 1e8;
+        for t in d.hess.iter_mut() {
+            match (t.0, t.1) {
+                (0, 0) | (1, 1) => t.2 += big,
+                (1, 0) => t.2 -= big,
+                _ => {}
+            }
+        }
+        let mut q = qp(&d, true);
+        assert_ne!(q.solve().status, QpStatus::Failed);
+        for v in d.g.iter_mut() {
+            *v *= 1.01;
+        }
+        load(&mut q, &d);
+        let s = q.solve();
+        assert_eq!(s.status, QpStatus::ActiveSet, "seed {seed}");
+        let e = kkt_error(&d, &s);
+        assert!(e < 1e-6, "seed {seed}: KKT error {e}");
+        // Rows of moderate entries are still solved to the rounding level.
+        let mut jd = d.c.clone();
+        for &(i, j, v) in &d.jac {
+            jd[i] += v * s.d[j];
+        }
+        for i in 0..2 {
+            assert!(jd[i].abs() < 1e-12, "seed {seed}: row {i} at {}", jd[i]);
+        }
+    }
 }

@@ -1,18 +1,21 @@
 //! Active-set shortcut for the elastic QP: one sparse KKT solve instead of an interior-point
 //! solve, accepted only when it provably is the QP's solution.
 //!
-//! Given a guess of the active set (the rows and bounds the last interior-point solution held
-//! at equality, with every elastic slack at zero), the equality-constrained QP
+//! Given a guess of the active set (the rows and bounds an interior-point solution held at
+//! equality, and the *elastic* rows whose slack was positive), the equality-constrained QP
 //! ```text
-//! [ B   J_A' ] [ d      ]   [ -g  ]
-//! [ J_A  0   ] [ lambda ] = [ r_A ]
+//! [ B   J_A' ] [ d      ]   [ -g - rho J_E' e ]
+//! [ J_A  0   ] [ lambda ] = [ r_A             ]
 //! ```
-//! is solved by a sparse `LDL'` factorisation (Clarabel's QDLDL) with iterative refinement.
+//! is solved by a sparse `LDL'` factorisation (Clarabel's QDLDL) with iterative refinement;
+//! an elastic row `i` violates its side `e_i = -1` (below the lower target) or `+1` (above
+//! the upper one) and carries the multiplier `e_i rho` of its slack.
 //! Its solution is then checked against every KKT condition of the full elastic QP: primal
-//! feasibility of the inactive rows and bounds, the signs of the active multipliers, and
-//! `|lambda_i| <= rho` (the elastic slacks' dual feasibility). `B` is positive definite (the
-//! convexified Hessian), so the QP is strictly convex and a point meeting these conditions
-//! is its unique minimiser. Any failed check hands the QP to Clarabel.
+//! feasibility of the inactive rows and bounds, the signs of the active multipliers,
+//! `|lambda_i| <= rho` (the elastic slacks' dual feasibility), and each elastic row still
+//! beyond its side. `B` is positive definite (the convexified Hessian), so the QP's `d` is
+//! unique and a point meeting these conditions is its minimiser. Any failed check hands the
+//! QP to Clarabel.
 //!
 //! The KKT matrix keeps every row and bound of the QP in a fixed sparsity pattern (an
 //! inactive row's entries are zeros and its diagonal is `-1`, which pins its multiplier at
@@ -36,6 +39,9 @@ pub(crate) struct ActiveSet {
     /// Per variable: `None` free, `Some(-1)` at its lower bound, `Some(1)` at its upper one,
     /// `Some(0)` fixed (`xl = xu`, a multiplier of either sign).
     pub bounds: Vec<Option<i8>>,
+    /// Per constraint: `0`, or the side `-1`/`+1` an elastic row violates (then `rows[i]` is
+    /// `None` and its multiplier is `elastic[i] * rho`).
+    pub elastic: Vec<i8>,
 }
 
 /// Inputs of one shortcut attempt, all in the scaled QP's units.
@@ -64,6 +70,8 @@ pub(crate) struct ActiveSetSolution {
     pub d: Vec<f64>,
     pub lambda: Vec<f64>,
     pub mu: Vec<f64>,
+    /// Sum of the elastic slacks (the elastic rows' violations of their targets).
+    pub elastic: f64,
 }
 
 /// The KKT system of the shortcut with its fixed pattern and its factorisation.
@@ -215,6 +223,11 @@ impl ActiveSetKkt {
         for (r, g) in rhs.iter_mut().zip(data.g) {
             *r = -g;
         }
+        for (t, &(i, j, _)) in self.j_map.iter().enumerate() {
+            if act.elastic[i] != 0 {
+                rhs[j] -= f64::from(act.elastic[i]) * data.rho * data.jv[t];
+            }
+        }
         for (i, a) in act.rows.iter().enumerate() {
             self.vals[self.diag[n + i]] = match *a {
                 Some(side) => {
@@ -251,35 +264,43 @@ impl ActiveSetKkt {
             )
             .collect();
         let scale = 1.0 + rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        let abs_vals: Vec<f64> = self.vals.iter().map(|v| v.abs()).collect();
         let mut x = rhs.clone();
         self.factor.as_mut()?.solve(&mut x);
-        let mut kx = vec![0.0; dim];
+        let (mut kx, mut kabs) = (vec![0.0; dim], vec![0.0; dim]);
         // Refine to the rounding level (the linearised violation of the step must be tiny, or
         // the SQP's steering sees an inconsistent linearisation), stopping on stagnation;
-        // keep the best iterate with its own residual.
+        // keep the best iterate with its own error. A row's residual counts against
+        // `1e-13 scale + 1e-14 (|K| |x|)_i`: the first term for rows of moderate entries, the
+        // second where large Hessian entries put the rounding floor of `K x` above it.
         let mut best: Option<(Vec<f64>, f64)> = None;
         for _ in 0..10 {
             kx.iter_mut().for_each(|v| *v = 0.0);
+            kabs.iter_mut().for_each(|v| *v = 0.0);
             sym_csc_matvec_add(&self.pat, &self.vals, &x, &mut kx);
+            let xabs: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+            sym_csc_matvec_add(&self.pat, &abs_vals, &xabs, &mut kabs);
             for &c in &regularised {
                 kx[c] += DELTA * x[c];
             }
             let mut res: Vec<f64> = rhs.iter().zip(&kx).map(|(b, k)| b - k).collect();
-            let rn = res.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-            if !rn.is_finite() {
+            let err = res.iter().zip(&kabs).fold(0.0f64, |a, (r, k)| {
+                a.max(r.abs() / (1e-13 * scale + 1e-14 * k))
+            });
+            if !err.is_finite() {
                 return None;
             }
             let prev = best.as_ref().map_or(f64::INFINITY, |b| b.1);
-            if rn < prev {
-                best = Some((x.clone(), rn));
+            if err < prev {
+                best = Some((x.clone(), err));
             }
-            if rn <= 1e-15 * scale || rn > 0.5 * prev {
+            if err <= 1e-2 || err > 0.5 * prev {
                 break;
             }
             self.factor.as_mut()?.solve(&mut res);
             x.iter_mut().zip(&res).for_each(|(a, b)| *a += b);
         }
-        best.and_then(|(x, rn)| (rn <= 1e-13 * scale).then_some(x))
+        best.and_then(|(x, err)| (err <= 1.0).then_some(x))
     }
 
     /// Solves the QP from the guessed active set `act`, updating it like a primal-dual
@@ -298,6 +319,13 @@ impl ActiveSetKkt {
             match self.check(act, data, x) {
                 Check::Optimal(s) => return Some(s),
                 Check::Reject => return None,
+
+                Check::Elastic(rows) => {
+                    for (i, e) in rows {
+                        act.rows[i] = None;
+                        act.elastic[i] = e;
+                    }
+                }
                 Check::Change { release, add } => {
                     for r in release {
                         r.apply(act, None);
@@ -316,7 +344,13 @@ impl ActiveSetKkt {
         let tol = data.dual_tol;
         let d = x[..n].to_vec();
         let lambda: Vec<f64> = (0..m)
-            .map(|i| if act.rows[i].is_some() { x[n + i] } else { 0.0 })
+            .map(|i| {
+                if act.rows[i].is_some() {
+                    x[n + i]
+                } else {
+                    f64::from(act.elastic[i]) * data.rho
+                }
+            })
             .collect();
         let mut mu = vec![0.0; n];
         for &(j, c, _) in &self.bound_cols {
@@ -357,11 +391,28 @@ impl ActiveSetKkt {
             }
         };
         let mut add = Vec::new();
+        let mut elastic = 0.0;
         for (i, a) in act.rows.iter().enumerate() {
-            if a.is_none() {
-                if let Some(side) = violated(jd[i], data.row_targets[i]) {
-                    add.push((Member::Row(i), side));
+            let (lo, hi) = data.row_targets[i];
+            match (a, act.elastic[i]) {
+                (None, 0) => {
+                    if let Some(side) = violated(jd[i], (lo, hi)) {
+                        add.push((Member::Row(i), side));
+                    }
                 }
+                // An elastic row back within its side is held at that side instead.
+                (None, e) => {
+                    let (target, beyond) = if e < 0 {
+                        (lo, lo - jd[i])
+                    } else {
+                        (hi, jd[i] - hi)
+                    };
+                    if beyond < -tol * (1.0 + target.abs()) {
+                        add.push((Member::Row(i), if lo == hi { 0 } else { e }));
+                    }
+                    elastic += beyond.max(0.0);
+                }
+                _ => {}
             }
         }
         for (j, a) in act.bounds.iter().enumerate() {
@@ -372,15 +423,27 @@ impl ActiveSetKkt {
             }
         }
         if release.is_empty() && add.is_empty() {
-            // Elastic slacks stay at zero only while |lambda_i| <= rho (checked last: a
-            // release can redistribute the multipliers of dependent rows).
-            if lambda
-                .iter()
-                .any(|l| l.abs() > data.rho * (1.0 + data.dual_tol))
-            {
-                return Check::Reject;
+            // A held row's slack stays at zero only while |lambda_i| <= rho; beyond, the row
+            // turns elastic (checked last: a release can redistribute the multipliers of
+            // dependent rows).
+            let to_elastic: Vec<(usize, i8)> = (0..m)
+                .filter(|&i| {
+                    act.rows[i].is_some() && lambda[i].abs() > data.rho * (1.0 + data.dual_tol)
+                })
+                .map(|i| (i, if lambda[i] > 0.0 { 1 } else { -1 }))
+                .collect();
+            if !to_elastic.is_empty() {
+                if !data.rho.is_finite() {
+                    return Check::Reject;
+                }
+                return Check::Elastic(to_elastic);
             }
-            Check::Optimal(ActiveSetSolution { d, lambda, mu })
+            Check::Optimal(ActiveSetSolution {
+                d,
+                lambda,
+                mu,
+                elastic,
+            })
         } else {
             Check::Change { release, add }
         }
@@ -397,7 +460,10 @@ enum Member {
 impl Member {
     fn apply(self, act: &mut ActiveSet, side: Option<i8>) {
         match self {
-            Member::Row(i) => act.rows[i] = side,
+            Member::Row(i) => {
+                act.rows[i] = side;
+                act.elastic[i] = 0;
+            }
             Member::Bound(j) => act.bounds[j] = side,
         }
     }
@@ -411,6 +477,9 @@ enum Check {
         release: Vec<Member>,
         add: Vec<(Member, i8)>,
     },
-    /// The elastic slacks would be active: leave the QP to the interior-point method.
+    /// Held rows whose multiplier exceeds the penalty turn elastic on the given side.
+    Elastic(Vec<(usize, i8)>),
+    /// No elastic mode (infinite penalty) and a multiplier beyond it: leave the QP to the
+    /// interior-point method.
     Reject,
 }

@@ -100,10 +100,12 @@ pub struct SqpSettings {
     /// Proximal damping `sigma I` added to the QP Hessian, adapted like a trust radius: it
     /// grows tenfold (from `proximal_init`) after a step cut below `alpha = 1/8` or a failed
     /// line search and shrinks tenfold after a full step, to zero below `proximal_init`.
-    /// Zero (off) disables it. Default `1e-2`.
+    /// Zero (off) disables it. Default `1e-3` (session 8; `1e-2` before: a full step after a
+    /// cut one carried `sigma = 1e-2`, which damps a flat direction of curvature `k` to a
+    /// fraction `k / (k + sigma)` of the Newton step; gripper_lift_warm crawled so).
     pub proximal_init: f64,
-    /// How often per solve the penalty may be lowered to twice the largest multiplier when it
-    /// exceeds a hundred times that. Default 10.
+    /// How often per solve the penalty may be lowered to ten times the largest multiplier when
+    /// it exceeds a thousand times that. Default 10.
     pub penalty_decreases: usize,
     /// Largest (unscaled) infeasibility at which the penalty may be lowered. Default `1e-3`.
     pub penalty_decrease_feas: f64,
@@ -135,7 +137,7 @@ impl Default for SqpSettings {
             verbose: false,
             qp_rebuild: false,
             active_set_qp: true,
-            proximal_init: 1e-2,
+            proximal_init: 1e-3,
             penalty_decreases: 10,
             penalty_decrease_feas: 1e-3,
         }
@@ -551,11 +553,14 @@ impl<'a> SqpSolver<'a> {
             }
             // A penalty far above the multipliers (left from an infeasible phase) makes the
             // merit see only the O(|d|^2) violation of curved constraints: steps get cut to
-            // |d| ~ g / (nu kappa). Near feasibility it is lowered to twice the largest
-            // multiplier, at most `penalty_decreases` times per solve.
+            // |d| ~ g / (nu kappa). Near feasibility it is lowered to ten times the largest
+            // multiplier, at most `penalty_decreases` times per solve (twice until session 8:
+            // the active-set shortcut's vertex multipliers of a degenerate active set can be
+            // far below the interior-point ones, and a penalty at twice them left the elastic
+            // QP binding; gripper_lift_warm crawled at nu = 33).
             if !raised && feas <= st.penalty_decrease_feas && nu_decreases < st.penalty_decreases {
                 let lam_inf = inf_norm(&lam).max(inf_norm(&mu));
-                let target = (2.0 * lam_inf).max(1.0);
+                let target = (10.0 * lam_inf).max(1.0);
                 if nu > 100.0 * target {
                     nu = target;
                     nu_decreases += 1;

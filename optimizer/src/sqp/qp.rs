@@ -401,13 +401,13 @@ impl ElasticQp {
             d: s.d,
             lambda: s.lambda,
             mu: s.mu,
-            elastic: 0.0,
+            elastic: s.elastic,
             iterations: 0,
         })
     }
 
-    /// Records which rows the interior-point solution holds at equality (`s < z`), or none
-    /// when an elastic slack is positive.
+    /// Records which rows the interior-point solution holds at equality (`s < z`) and which
+    /// are elastic (a slack with `s >= z`, off its bound).
     fn record_active_set(&mut self) {
         self.active = None;
         let Some(s) = self.solver.as_ref() else {
@@ -417,6 +417,7 @@ impl ElasticQp {
         let mut act = ActiveSet {
             rows: vec![None; self.m],
             bounds: vec![None; self.n],
+            elastic: vec![0; self.m],
         };
         for (r, src) in self.rows.iter().enumerate() {
             let on = r < self.n_eq || sol.s[r] < sol.z[r];
@@ -430,8 +431,13 @@ impl ElasticQp {
                 RowSrc::Bound(j, side) if on => {
                     act.bounds[j] = Some(if side == Side::Lower { -1 } else { 1 })
                 }
-                RowSrc::Slack(..) if !on => return,
+                RowSrc::Slack(i, k) if !on => act.elastic[i] = if k == 0 { -1 } else { 1 },
                 _ => {}
+            }
+        }
+        for i in 0..self.m {
+            if act.elastic[i] != 0 {
+                act.rows[i] = None;
             }
         }
         self.active = Some(act);
