@@ -1,4 +1,5 @@
-//! Times the NLP evaluations of a task: `cargo run --release -p optimizer --example eval_profile -- robots/hopper.toml`
+//! Times the NLP evaluations of a task: `cargo run --release -p optimizer --example eval_profile -- robots/hopper.toml [THREADS]`
+//! (THREADS: threads of the Hessian evaluation, default the program's).
 use optimizer::transcription::{Task, Transcription};
 use optimizer::{Nlp, Reformulation};
 use std::time::Instant;
@@ -7,7 +8,10 @@ fn main() {
     let lt = Task::load(std::path::Path::new(&path)).unwrap();
     let mut tr = Transcription::new(&lt).unwrap();
     tr.set_interpolated_guess(&lt).unwrap();
-    let prog = tr.builder.build(Reformulation::Slack);
+    let mut prog = tr.builder.build(Reformulation::Slack);
+    if let Some(t) = std::env::args().nth(2) {
+        prog.threads = t.parse().expect("THREADS");
+    }
     let (n, m) = (prog.n(), prog.m());
     let mut x = vec![0.0; n];
     prog.initial_point(&mut x);
@@ -38,9 +42,10 @@ fn main() {
     }
     let th = t.elapsed().as_secs_f64() / reps as f64;
     println!(
-        "n {n} m {m} jac nnz {} hess nnz {}: values {:.3} ms, gradient+jacobian {:.3} ms, hessian {:.3} ms",
+        "n {n} m {m} jac nnz {} hess nnz {}, {} Hessian threads: values {:.3} ms, gradient+jacobian {:.3} ms, hessian {:.3} ms",
         jv.len(),
         hv.len(),
+        prog.threads,
         tv * 1e3,
         tj * 1e3,
         th * 1e3

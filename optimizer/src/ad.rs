@@ -32,6 +32,13 @@ pub trait Residual: Send + Sync + 'static {
     fn is_linear(&self) -> bool {
         false
     }
+    /// Marks the inputs (of `n_in`) in which the residual is affine and which never multiply
+    /// one another, so that the Hessian block between any two of them is zero and is not
+    /// computed (a dynamics residual is linear in its forces and inputs). Default: none.
+    fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
+        let _ = n_in;
+        None
+    }
 }
 
 /// Defines a unit struct implementing [`Residual`] from a closure-like body.
@@ -144,30 +151,38 @@ fn hess_small<R: Residual, const K: usize>(r: &R, x: &[f64], w: &[f64], hess: &m
 const CH: usize = 8;
 type Hd = HyperDualVec<f64, Const<CH>, Const<CH>>;
 
-fn hess_big<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {
+/// Hessian by pairs of `CH`-wide chunks of hyper-dual seeds, over the inputs in the order
+/// `order` (original indices) whose first `n_nl` are the nonlinear ones: a pair of chunks
+/// holding only linear inputs has a zero block and is skipped.
+fn hess_big<R: Residual>(
+    r: &R,
+    x: &[f64],
+    w: &[f64],
+    hess: &mut [f64],
+    order: &[usize],
+    n_nl: usize,
+) {
     let n = x.len();
     let nch = n.div_ceil(CH);
+    let nch_nl = n_nl.div_ceil(CH);
     hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
     let mut o = vec![Hd::from_re(0.0); r.n_out()];
-    for a in 0..nch {
+    let mut xd: Vec<Hd> = x.iter().map(|&v| Hd::from_re(v)).collect();
+    for a in 0..nch_nl {
         for b in a..nch {
-            let xd: Vec<Hd> = x
-                .iter()
-                .enumerate()
-                .map(|(j, &v)| {
-                    let e1 = if j / CH == a {
-                        Derivative::derivative_generic(Const::<CH>, U1, j % CH)
-                    } else {
-                        Derivative::none()
-                    };
-                    let e2 = if j / CH == b {
-                        Derivative::derivative_generic(U1, Const::<CH>, j % CH)
-                    } else {
-                        Derivative::none()
-                    };
-                    Hd::new(v, e1, e2, Derivative::none())
-                })
-                .collect();
+            for (k, &j) in order.iter().enumerate() {
+                let e1 = if k / CH == a {
+                    Derivative::derivative_generic(Const::<CH>, U1, k % CH)
+                } else {
+                    Derivative::none()
+                };
+                let e2 = if k / CH == b {
+                    Derivative::derivative_generic(U1, Const::<CH>, k % CH)
+                } else {
+                    Derivative::none()
+                };
+                xd[j] = Hd::new(x[j], e1, e2, Derivative::none());
+            }
             r.eval(&xd, &mut o);
             for (i, oi) in o.iter().enumerate() {
                 if w[i] == 0.0 {
@@ -176,7 +191,7 @@ fn hess_big<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {
                 if let Some(h) = &oi.eps1eps2.0 {
                     for p in 0..CH.min(n - a * CH) {
                         for q in 0..CH.min(n - b * CH) {
-                            let (ga, gb) = (a * CH + p, b * CH + q);
+                            let (ga, gb) = (order[a * CH + p], order[b * CH + q]);
                             hess[ga * n + gb] += w[i] * h[(p, q)];
                             if a != b {
                                 hess[gb * n + ga] += w[i] * h[(p, q)];
@@ -220,12 +235,29 @@ impl<R: Residual> AnyResidual for Erased<R> {
             hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
             return;
         }
-        match n {
-            0 => {}
-            1..=4 => hess_small::<R, 4>(r, x, w, hess),
-            5..=8 => hess_small::<R, 8>(r, x, w, hess),
-            9..=16 => hess_small::<R, 16>(r, x, w, hess),
-            _ => hess_big(r, x, w, hess),
+        // Inputs declared linear go last, so that hyper-dual chunk pairs of linear inputs
+        // only (zero blocks) are skipped; that beats one second-order pass over all inputs
+        // above 4 of them (GammaPsi of the hopper: 11 inputs of which 6 linear).
+        let lin = r
+            .linear_inputs(n)
+            .filter(|l| l.len() == n && l.iter().any(|&b| b));
+        match (n, lin) {
+            (0, _) => {}
+            (1..=4, _) => hess_small::<R, 4>(r, x, w, hess),
+            (_, Some(lin)) => {
+                let order: Vec<usize> = (0..n)
+                    .filter(|&j| !lin[j])
+                    .chain((0..n).filter(|&j| lin[j]))
+                    .collect();
+                let n_nl = lin.iter().filter(|&&l| !l).count();
+                hess_big(r, x, w, hess, &order, n_nl)
+            }
+            (5..=8, None) => hess_small::<R, 8>(r, x, w, hess),
+            (9..=16, None) => hess_small::<R, 16>(r, x, w, hess),
+            (_, None) => {
+                let order: Vec<usize> = (0..n).collect();
+                hess_big(r, x, w, hess, &order, n)
+            }
         }
     }
 }

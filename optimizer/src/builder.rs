@@ -583,6 +583,16 @@ pub struct Program {
     linear_row: Vec<bool>,
     compl_row: Vec<bool>,
     eps: f64,
+    /// Threads the Lagrangian Hessian is evaluated on (its blocks are independent), used
+    /// from 64 blocks on. Default: the available parallelism, at most 4.
+    pub threads: usize,
+}
+
+/// A block of the Lagrangian Hessian: cost `k` or constraint block `k`.
+#[derive(Clone, Copy)]
+enum HessianTerm {
+    Cost(usize),
+    Row(usize),
 }
 
 fn push_local_hessian(vars: &[usize], hs: &mut Vec<(usize, usize)>) {
@@ -686,6 +696,7 @@ impl Program {
             linear_row,
             compl_row,
             eps: 0.0,
+            threads: std::thread::available_parallelism().map_or(1, |n| n.get().min(4)),
         }
     }
 
@@ -804,39 +815,96 @@ impl Nlp for Program {
         &self.hess_struct
     }
     fn hessian_values(&self, x: &[f64], sigma: f64, lambda: &[f64], vals: &mut [f64]) {
-        let (mut xl, mut h, mut ones) = (Vec::new(), Vec::new(), Vec::new());
-        for (k, c) in self.costs.iter().enumerate() {
-            let off = self.hess_off_cost[k];
+        // One block of `vals` per nonlinear cost and row, consecutive in this order.
+        let mut blocks: Vec<(HessianTerm, &mut [f64])> = Vec::new();
+        let mut rest: &mut [f64] = vals;
+        let mut pos = 0;
+        let terms = (self.costs.iter().enumerate())
+            .map(|(k, c)| {
+                (
+                    HessianTerm::Cost(k),
+                    self.hess_off_cost[k],
+                    c.binding.vars.len(),
+                )
+            })
+            .chain((self.rows.iter().enumerate()).map(|(k, r)| {
+                (
+                    HessianTerm::Row(k),
+                    self.hess_off_row[k],
+                    r.binding.vars.len(),
+                )
+            }));
+        for (term, off, nl) in terms {
             if off == usize::MAX {
                 continue;
             }
-            let b = &c.binding;
-            let nl = b.vars.len();
-            let out = &mut vals[off..off + nl * (nl + 1) / 2];
-            if sigma * c.weight == 0.0 {
-                out.iter_mut().for_each(|v| *v = 0.0);
-                continue;
-            }
-            ones.resize(b.n_out(), 1.0);
-            b.hessian_into(x, &ones[..b.n_out()], &mut xl, &mut h);
-            scatter_local_hessian(&b.vars, &h, sigma * c.weight, out);
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut(off - pos);
+            let (blk, tail) = tail.split_at_mut(nl * (nl + 1) / 2);
+            blocks.push((term, blk));
+            rest = tail;
+            pos = off + nl * (nl + 1) / 2;
         }
-        for (k, r) in self.rows.iter().enumerate() {
-            let off = self.hess_off_row[k];
-            if off == usize::MAX {
-                continue;
+        let fill = |group: &mut [(HessianTerm, &mut [f64])]| {
+            let (mut xl, mut h, mut ones) = (Vec::new(), Vec::new(), Vec::new());
+            for (term, out) in group.iter_mut() {
+                let (b, w, scale) = match *term {
+                    HessianTerm::Cost(k) => {
+                        let c = &self.costs[k];
+                        ones.resize(c.binding.n_out(), 1.0);
+                        (&c.binding, &ones[..c.binding.n_out()], sigma * c.weight)
+                    }
+                    HessianTerm::Row(k) => {
+                        let b = &self.rows[k].binding;
+                        (b, &lambda[self.row0[k]..self.row0[k] + b.n_out()], 1.0)
+                    }
+                };
+                if scale == 0.0 || w.iter().all(|&v| v == 0.0) {
+                    out.iter_mut().for_each(|v| *v = 0.0);
+                    continue;
+                }
+                b.hessian_into(x, w, &mut xl, &mut h);
+                scatter_local_hessian(&b.vars, &h, scale, out);
             }
-            let b = &r.binding;
-            let nl = b.vars.len();
-            let out = &mut vals[off..off + nl * (nl + 1) / 2];
-            let w = &lambda[self.row0[k]..self.row0[k] + b.n_out()];
-            if w.iter().all(|&v| v == 0.0) {
-                out.iter_mut().for_each(|v| *v = 0.0);
-                continue;
-            }
-            b.hessian_into(x, w, &mut xl, &mut h);
-            scatter_local_hessian(&b.vars, &h, 1.0, out);
+        };
+        // The blocks are independent: split them over the cores in contiguous groups of
+        // about equal size (a block's size stands for its cost).
+        let threads = if blocks.len() >= 64 { self.threads } else { 1 };
+        if threads <= 1 {
+            fill(&mut blocks);
+            return;
         }
+        let total: usize = blocks.iter().map(|b| b.1.len() + 1).sum();
+        let mut groups: Vec<&mut [(HessianTerm, &mut [f64])]> = Vec::new();
+        let mut rest = blocks.as_mut_slice();
+        for g in 1..threads {
+            let target = total * g / threads;
+            let done: usize = groups
+                .iter()
+                .flat_map(|gr| gr.iter())
+                .map(|b| b.1.len() + 1)
+                .sum();
+            let mut acc = done;
+            let mut cut = 0;
+            while cut < rest.len() && acc < target {
+                acc += rest[cut].1.len() + 1;
+                cut += 1;
+            }
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(cut);
+            groups.push(head);
+            rest = tail;
+        }
+        groups.push(rest);
+        std::thread::scope(|s| {
+            let fill = &fill;
+            let mut groups = groups.into_iter();
+            let first = groups.next();
+            for g in groups {
+                s.spawn(move || fill(g));
+            }
+            if let Some(g) = first {
+                fill(g);
+            }
+        });
     }
     fn is_linear_row(&self, i: usize) -> bool {
         self.linear_row[i]

@@ -185,3 +185,30 @@ fn large_residual_uses_chunked_derivatives() {
     let prog = b.build(Reformulation::Slack);
     check_nlp("big", &prog, &mut rng);
 }
+
+#[test]
+fn the_hessian_split_over_threads_equals_the_serial_one() {
+    // The hopper task: 40 knots, 400 Hessian blocks, over 1, 2 and 3 threads.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/hopper.toml");
+    let task = transcription::Task::load(&path).unwrap();
+    let mut tr = transcription::Transcription::new(&task).unwrap();
+    tr.set_interpolated_guess(&task).unwrap();
+    let mut prog = tr.builder.build(Reformulation::Slack);
+    let mut rng = Lcg(5);
+    let mut x = vec![0.0; prog.n()];
+    prog.initial_point(&mut x);
+    x.iter_mut().for_each(|v| *v += 0.05 * rng.next());
+    let lam: Vec<f64> = (0..prog.m()).map(|_| rng.next()).collect();
+    let nnz = prog.hessian_structure().len();
+    let mut serial = vec![f64::NAN; nnz];
+    prog.threads = 1;
+    prog.hessian_values(&x, 0.7, &lam, &mut serial);
+    assert!(serial.iter().all(|v| v.is_finite()));
+    assert!(serial.iter().filter(|v| **v != 0.0).count() > nnz / 10);
+    for threads in [2, 3] {
+        let mut par = vec![f64::NAN; nnz];
+        prog.threads = threads;
+        prog.hessian_values(&x, 0.7, &lam, &mut par);
+        assert_eq!(par, serial, "{threads} threads");
+    }
+}

@@ -158,6 +158,11 @@ impl Residual for GammaPsi {
     fn n_out(&self) -> usize {
         self.model.n_contacts()
     }
+    /// Affine in `v` (`psi = Jt(q) v`) and in gamma.
+    fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
+        let n = self.model.dof();
+        Some((0..n_in).map(|j| j >= n).collect())
+    }
     fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
         let m = &*self.model;
         let n = m.dof();
