@@ -34,7 +34,7 @@ pub trait Residual: Send + Sync + 'static {
     }
     /// Marks the inputs (of `n_in`) in which the residual is affine and which never multiply
     /// one another, so that the Hessian block between any two of them is zero and is not
-    /// computed (a dynamics residual is linear in its forces and inputs). Default: none.
+    /// computed (`gamma + psi` is affine in v and gamma). Default: none.
     fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
         let _ = n_in;
         None
@@ -237,7 +237,8 @@ impl<R: Residual> AnyResidual for Erased<R> {
         }
         // Inputs declared linear go last, so that hyper-dual chunk pairs of linear inputs
         // only (zero blocks) are skipped; that beats one second-order pass over all inputs
-        // above 4 of them (GammaPsi of the hopper: 11 inputs of which 6 linear).
+        // above 4 of them (GammaPsi of the hopper: 11 inputs of which 6 linear, 12 and 7 with
+        // the slack of the slack form).
         let lin = r
             .linear_inputs(n)
             .filter(|l| l.len() == n && l.iter().any(|&b| b));
@@ -279,6 +280,12 @@ impl<R: Residual> Residual for MinusSlack<R> {
     }
     fn is_linear(&self) -> bool {
         self.r.is_linear()
+    }
+    /// The residual's linear inputs and the slacks (which enter as `-s`).
+    fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
+        let mut lin = self.r.linear_inputs(self.ng)?;
+        lin.resize(n_in, true);
+        Some(lin)
     }
 }
 
@@ -347,4 +354,39 @@ impl Residual for Affine {
 /// Cloneable residuals are needed because complementarity stores several forms of G and H.
 pub(crate) fn erase<R: Residual>(r: R) -> std::sync::Arc<dyn AnyResidual> {
     std::sync::Arc::new(Erased(r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `x0 * x1 + x2 + x3^2`: affine in `x2` only.
+    struct Bilinear;
+    impl Residual for Bilinear {
+        fn n_out(&self) -> usize {
+            1
+        }
+        fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+            out[0] = x[0] * x[1] + x[2] + x[3] * x[3];
+        }
+        fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
+            Some((0..n_in).map(|j| j == 2).collect())
+        }
+    }
+
+    #[test]
+    fn the_slack_form_keeps_the_linear_inputs_and_adds_its_slacks() {
+        let r = MinusSlack { r: Bilinear, ng: 4 };
+        let lin = r.linear_inputs(5);
+        assert_eq!(lin, Some(vec![false, false, true, false, true]));
+        // Five inputs: the chunked path over the reordered inputs (x0, x1, x3 first), its
+        // entries written back in place.
+        let mut h = vec![f64::NAN; 25];
+        Erased(r).weighted_hessian(&[0.3, -0.2, 0.5, 0.7, 0.1], &[2.0], &mut h);
+        let mut want = vec![0.0; 25];
+        want[1] = 2.0;
+        want[5] = 2.0;
+        want[3 * 5 + 3] = 4.0;
+        assert_eq!(h, want);
+    }
 }

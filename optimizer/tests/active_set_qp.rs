@@ -336,6 +336,52 @@ fn active_elastic_slacks_are_solved_by_the_shortcut() {
 }
 
 #[test]
+fn a_held_row_whose_multiplier_passes_the_penalty_turns_elastic() {
+    // x_5 + x_6 <= 0.3 is held with a multiplier pushed up by the gradient; a penalty
+    // below that multiplier makes the row elastic (above its upper side, lambda = +rho).
+    let mut d = data(2);
+    let mut q = qp(&d, true);
+    let s1 = q.solve();
+    assert_eq!(s1.status, QpStatus::Solved);
+    let lam = s1.lambda[2];
+    assert!(lam > 1.0, "row 2 held at its upper side with lambda {lam}");
+    d.rho = 0.5 * lam;
+    load(&mut q, &d);
+    let s2 = q.solve();
+    let reference = qp(&d, false).solve();
+    assert_eq!(s2.status, QpStatus::ActiveSet);
+    assert!(
+        (s2.lambda[2] - d.rho).abs() < 1e-12,
+        "lambda {}",
+        s2.lambda[2]
+    );
+    assert!(s2.elastic > 1e-3 && (s2.elastic - reference.elastic).abs() < 1e-7);
+    let e = elastic_kkt_error(&d, &s2);
+    assert!(e < 1e-9, "KKT error {e}");
+    let dd =
+        s2.d.iter()
+            .zip(&reference.d)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+    assert!(dd < 1e-7, "steps differ by {dd}");
+    // And back: with the penalty above the multiplier again the row is held at its side.
+    d.rho = 2.0 * lam;
+    load(&mut q, &d);
+    let s3 = q.solve();
+    assert_eq!(
+        s3.status,
+        QpStatus::ActiveSet,
+        "the elastic row is held again"
+    );
+    assert!(s3.elastic < 1e-12, "elastic {}", s3.elastic);
+    assert!(
+        (s3.lambda[2] - lam).abs() < 1e-6 * lam,
+        "lambda {} vs {lam}",
+        s3.lambda[2]
+    );
+    assert!(kkt_error(&d, &s3) < 1e-9, "{}", kkt_error(&d, &s3));
+}
+
+#[test]
 fn large_hessian_entries_do_not_defeat_the_shortcut() {
     // A J'J-like term 1e8 (e0 - e1)(e0 - e1)': K x cancels 1e8-sized products to O(1), so
     // its rounding floor (~1e-8) is far above 1e-13 of the right-hand side; the refinement

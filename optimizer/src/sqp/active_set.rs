@@ -223,9 +223,12 @@ impl ActiveSetKkt {
         for (r, g) in rhs.iter_mut().zip(data.g) {
             *r = -g;
         }
+        // The elastic rows' `rho J_i' e_i` (rho up to the steering QP's 1e8) is kept out of the
+        // refinement's scale, which would otherwise loosen every row.
+        let mut elastic_rhs = vec![0.0; n];
         for (t, &(i, j, _)) in self.j_map.iter().enumerate() {
             if act.elastic[i] != 0 {
-                rhs[j] -= f64::from(act.elastic[i]) * data.rho * data.jv[t];
+                elastic_rhs[j] -= f64::from(act.elastic[i]) * data.rho * data.jv[t];
             }
         }
         for (i, a) in act.rows.iter().enumerate() {
@@ -249,6 +252,10 @@ impl ActiveSetKkt {
                 None => -1.0,
             };
         }
+        let scale = 1.0 + rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for (r, e) in rhs.iter_mut().zip(&elastic_rhs) {
+            *r += e;
+        }
         if rhs.iter().any(|v| !v.is_finite()) || !self.factorise() {
             return None;
         }
@@ -263,7 +270,6 @@ impl ActiveSetKkt {
                     .map(|b| b.1),
             )
             .collect();
-        let scale = 1.0 + rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let abs_vals: Vec<f64> = self.vals.iter().map(|v| v.abs()).collect();
         let mut x = rhs.clone();
         self.factor.as_mut()?.solve(&mut x);
@@ -284,8 +290,8 @@ impl ActiveSetKkt {
                 kx[c] += DELTA * x[c];
             }
             let mut res: Vec<f64> = rhs.iter().zip(&kx).map(|(b, k)| b - k).collect();
-            let err = res.iter().zip(&kabs).fold(0.0f64, |a, (r, k)| {
-                a.max(r.abs() / (1e-13 * scale + 1e-14 * k))
+            let err = (0..dim).fold(0.0f64, |a, i| {
+                a.max(res[i].abs() / (1e-13 * scale + 1e-14 * kabs[i]))
             });
             if !err.is_finite() {
                 return None;
@@ -358,7 +364,12 @@ impl ActiveSetKkt {
                 mu[j] = x[c];
             }
         }
-        let lam_scale = 1.0 + lambda.iter().chain(&mu).fold(0.0f64, |a, v| a.max(v.abs()));
+        // Over the held multipliers: the elastic rows' `+-rho` would loosen the sign test.
+        let held = (0..m).filter(|&i| act.rows[i].is_some()).map(|i| lambda[i]);
+        let lam_scale = 1.0
+            + held
+                .chain(mu.iter().copied())
+                .fold(0.0f64, |a, v| a.max(v.abs()));
         // Active rows and bounds whose multiplier has the wrong sign.
         let mut release = Vec::new();
         let mut consider = |mbr: Member, side: i8, y: f64| {
@@ -400,15 +411,20 @@ impl ActiveSetKkt {
                         add.push((Member::Row(i), side));
                     }
                 }
-                // An elastic row back within its side is held at that side instead.
+                // An elastic row back within its side is held at that side instead (or at the
+                // other side, if it jumped past it).
                 (None, e) => {
                     let (target, beyond) = if e < 0 {
                         (lo, lo - jd[i])
                     } else {
                         (hi, jd[i] - hi)
                     };
+                    if !target.is_finite() {
+                        return Check::Reject;
+                    }
                     if beyond < -tol * (1.0 + target.abs()) {
-                        add.push((Member::Row(i), if lo == hi { 0 } else { e }));
+                        let side = violated(jd[i], (lo, hi)).unwrap_or(e);
+                        add.push((Member::Row(i), if lo == hi { 0 } else { side }));
                     }
                     elastic += beyond.max(0.0);
                 }
@@ -479,7 +495,7 @@ enum Check {
     },
     /// Held rows whose multiplier exceeds the penalty turn elastic on the given side.
     Elastic(Vec<(usize, i8)>),
-    /// No elastic mode (infinite penalty) and a multiplier beyond it: leave the QP to the
-    /// interior-point method.
+    /// Leave the QP to the interior-point method: a multiplier beyond an infinite penalty
+    /// (no rows), or an elastic row on a side without a target.
     Reject,
 }

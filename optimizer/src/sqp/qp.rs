@@ -27,8 +27,9 @@ pub enum QpStatus {
     Solved,
     /// Solved to reduced accuracy (accepted).
     AlmostSolved,
-    /// Solved by one KKT solve on the previous active set, verified against the full QP's
-    /// KKT conditions (the `active_set` module).
+    /// Solved by KKT solves on the previous active set (at most 4, with working-set changes
+    /// between them), verified against the full QP's KKT conditions (the `active_set`
+    /// module).
     ActiveSet,
     /// Clarabel failed (infeasible/unbounded/numerical/iteration limit).
     Failed,
