@@ -66,23 +66,16 @@ pub fn run_solve(path: &Path, regularization: f64) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut regularized = false;
-    if matches!(
-        s.status,
-        LcpStatus::RayTermination | LcpStatus::NumericalFailure
-    ) && regularization > 0.0
-    {
-        match solver.fallback(&problem, regularization, &mut s) {
-            Ok(solved) => regularized = solved,
-            Err(e) => {
-                eprintln!(
-                    "ctopt lcp solve: {}: --regularization {regularization}: {e}",
-                    path.display()
-                );
-                return ExitCode::from(2);
-            }
+    let regularized = match solver.fallback(&problem, regularization, &mut s) {
+        Ok(solved) => solved,
+        Err(e) => {
+            eprintln!(
+                "ctopt lcp solve: {}: --regularization {regularization}: {e}",
+                path.display()
+            );
+            return ExitCode::from(2);
         }
-    }
+    };
     let r = &s.residuals;
     let out = Output {
         status: s.status.as_str(),

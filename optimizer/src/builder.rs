@@ -622,6 +622,16 @@ fn scatter_local_hessian(vars: &[usize], h: &[f64], w: f64, out: &mut [f64]) {
 }
 
 impl Program {
+    /// The nonlinear costs and constraint blocks, each with the offset of its lower-triangle
+    /// block in the Hessian values (consecutive, costs first) and its binding.
+    fn hessian_terms(&self) -> impl Iterator<Item = (HessianTerm, usize, &Binding)> + '_ {
+        let costs = (self.costs.iter().enumerate())
+            .map(|(k, c)| (HessianTerm::Cost(k), self.hess_off_cost[k], &c.binding));
+        let rows = (self.rows.iter().enumerate())
+            .map(|(k, r)| (HessianTerm::Row(k), self.hess_off_row[k], &r.binding));
+        costs.chain(rows).filter(|t| t.1 != usize::MAX)
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn assemble(
         xl: Vec<f64>,
@@ -818,31 +828,16 @@ impl Nlp for Program {
         // One block of `vals` per nonlinear cost and row, consecutive in this order.
         let mut blocks: Vec<(HessianTerm, &mut [f64])> = Vec::new();
         let mut rest: &mut [f64] = vals;
-        let mut pos = 0;
-        let terms = (self.costs.iter().enumerate())
-            .map(|(k, c)| {
-                (
-                    HessianTerm::Cost(k),
-                    self.hess_off_cost[k],
-                    c.binding.vars.len(),
-                )
-            })
-            .chain((self.rows.iter().enumerate()).map(|(k, r)| {
-                (
-                    HessianTerm::Row(k),
-                    self.hess_off_row[k],
-                    r.binding.vars.len(),
-                )
-            }));
-        for (term, off, nl) in terms {
-            if off == usize::MAX {
-                continue;
-            }
-            let (_, tail) = std::mem::take(&mut rest).split_at_mut(off - pos);
-            let (blk, tail) = tail.split_at_mut(nl * (nl + 1) / 2);
+        for (term, off, b) in self.hessian_terms() {
+            let nl = b.vars.len();
+            assert_eq!(
+                off + rest.len(),
+                self.hess_struct.len(),
+                "Hessian blocks are consecutive"
+            );
+            let (blk, tail) = std::mem::take(&mut rest).split_at_mut(nl * (nl + 1) / 2);
             blocks.push((term, blk));
             rest = tail;
-            pos = off + nl * (nl + 1) / 2;
         }
         let fill = |group: &mut [(HessianTerm, &mut [f64])]| {
             let (mut xl, mut h, mut ones) = (Vec::new(), Vec::new(), Vec::new());
@@ -876,16 +871,10 @@ impl Nlp for Program {
         let total: usize = blocks.iter().map(|b| b.1.len() + 1).sum();
         let mut groups: Vec<&mut [(HessianTerm, &mut [f64])]> = Vec::new();
         let mut rest = blocks.as_mut_slice();
+        let mut acc = 0;
         for g in 1..threads {
-            let target = total * g / threads;
-            let done: usize = groups
-                .iter()
-                .flat_map(|gr| gr.iter())
-                .map(|b| b.1.len() + 1)
-                .sum();
-            let mut acc = done;
             let mut cut = 0;
-            while cut < rest.len() && acc < target {
+            while cut < rest.len() && acc < total * g / threads {
                 acc += rest[cut].1.len() + 1;
                 cut += 1;
             }
@@ -893,17 +882,11 @@ impl Nlp for Program {
             groups.push(head);
             rest = tail;
         }
-        groups.push(rest);
         std::thread::scope(|s| {
-            let fill = &fill;
-            let mut groups = groups.into_iter();
-            let first = groups.next();
             for g in groups {
-                s.spawn(move || fill(g));
+                s.spawn(|| fill(g));
             }
-            if let Some(g) = first {
-                fill(g);
-            }
+            fill(rest);
         });
     }
     fn is_linear_row(&self, i: usize) -> bool {
@@ -913,23 +896,11 @@ impl Nlp for Program {
         self.compl_row[i]
     }
     fn hessian_blocks(&self) -> Vec<HessianBlock> {
-        let mut out = Vec::new();
-        for (k, c) in self.costs.iter().enumerate() {
-            if self.hess_off_cost[k] != usize::MAX {
-                out.push(HessianBlock {
-                    offset: self.hess_off_cost[k],
-                    vars: c.binding.vars.clone(),
-                });
-            }
-        }
-        for (k, r) in self.rows.iter().enumerate() {
-            if self.hess_off_row[k] != usize::MAX {
-                out.push(HessianBlock {
-                    offset: self.hess_off_row[k],
-                    vars: r.binding.vars.clone(),
-                });
-            }
-        }
-        out
+        self.hessian_terms()
+            .map(|(_, offset, b)| HessianBlock {
+                offset,
+                vars: b.vars.clone(),
+            })
+            .collect()
     }
 }

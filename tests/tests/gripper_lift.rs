@@ -13,6 +13,11 @@ fn f(v: &Value) -> f64 {
     v.as_f64().expect("number")
 }
 
+/// Entry `i` of every row of a per-knot table.
+fn column(rows: &Value, i: usize) -> Vec<f64> {
+    rows.as_array().unwrap().iter().map(|r| f(&r[i])).collect()
+}
+
 fn index(list: &Value, name: &str) -> usize {
     list.as_array()
         .unwrap()
@@ -40,18 +45,7 @@ fn the_gripper_lifts_the_ball_and_holds_it() {
     );
 
     let iz = index(&p["coordinates"], "ball_z");
-    let z: Vec<f64> = p["q"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|q| f(&q[iz]))
-        .collect();
-    let vz: Vec<f64> = p["v"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| f(&v[iz]))
-        .collect();
+    let (z, vz) = (column(&p["q"], iz), column(&p["v"], iz));
     let h = f(&p["h"]);
     let n = z.len();
     assert_eq!(n, 30);

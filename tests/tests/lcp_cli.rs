@@ -31,8 +31,13 @@ fn temp_file(tag: &str, text: &str) -> PathBuf {
 }
 
 fn solve(path: &Path) -> Output {
+    solve_with(path, &[])
+}
+
+fn solve_with(path: &Path, flags: &[&str]) -> Output {
     Command::new(ctopt())
         .args(["lcp", "solve"])
+        .args(flags)
         .arg(path)
         .output()
         .expect("run ctopt")
@@ -274,21 +279,13 @@ fn degenerate_grasp_lcp_is_solved_by_the_steppers_fallback_and_not_by_plain_lemk
     assert_eq!(v["regularized"], true);
     check_solution(&m, &q, &v);
 
-    let plain = Command::new(ctopt())
-        .args(["lcp", "solve", "--regularization", "0"])
-        .arg(path)
-        .output()
-        .expect("run ctopt");
+    let plain = solve_with(path, &["--regularization", "0"]);
     assert_eq!(plain.status.code(), Some(1));
     let v: Value = serde_json::from_slice(&plain.stdout).expect("stdout is JSON");
     assert_eq!(v["status"], "ray_termination");
     assert_eq!(v["regularized"], false);
 
-    let bad = Command::new(ctopt())
-        .args(["lcp", "solve", "--regularization", "nan"])
-        .arg(path)
-        .output()
-        .expect("run ctopt");
+    let bad = solve_with(path, &["--regularization", "nan"]);
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--regularization"));
 }

@@ -30,18 +30,26 @@ use crate::nlp::{sym_csc_matvec_add, CscPattern};
 /// `LDL'` in any order); iterative refinement removes it.
 const DELTA: f64 = 1e-9;
 
-/// A guessed active set: per QP constraint and per variable, the side held at equality.
+/// The state of one QP constraint in a guessed active set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Row {
+    /// Inactive: multiplier zero.
+    Free,
+    /// Held at its lower target (`-1`), its equality (`0`) or its upper target (`+1`).
+    Held(i8),
+    /// Beyond its lower (`-1`) or upper (`+1`) target, its elastic slack positive: the
+    /// multiplier is `side * rho`.
+    Elastic(i8),
+}
+
+/// A guessed active set: per QP constraint its state, per variable the side held.
 #[derive(Clone, Debug)]
 pub(crate) struct ActiveSet {
-    /// Per constraint: `None` inactive, `Some(side)` held at its lower bound (`-1`), its
-    /// equality (`0`) or its upper bound (`+1`).
-    pub rows: Vec<Option<i8>>,
+    /// Per constraint.
+    pub rows: Vec<Row>,
     /// Per variable: `None` free, `Some(-1)` at its lower bound, `Some(1)` at its upper one,
     /// `Some(0)` fixed (`xl = xu`, a multiplier of either sign).
     pub bounds: Vec<Option<i8>>,
-    /// Per constraint: `0`, or the side `-1`/`+1` an elastic row violates (then `rows[i]` is
-    /// `None` and its multiplier is `elastic[i] * rho`).
-    pub elastic: Vec<i8>,
 }
 
 /// Inputs of one shortcut attempt, all in the scaled QP's units.
@@ -215,7 +223,7 @@ impl ActiveSetKkt {
             self.vals[ks] += data.p_vals[ps];
         }
         for (t, &(i, _, s)) in self.j_map.iter().enumerate() {
-            if act.rows[i].is_some() {
+            if matches!(act.rows[i], Row::Held(_)) {
                 self.vals[s] += data.jv[t];
             }
         }
@@ -223,22 +231,14 @@ impl ActiveSetKkt {
         for (r, g) in rhs.iter_mut().zip(data.g) {
             *r = -g;
         }
-        // The elastic rows' `rho J_i' e_i` (rho up to the steering QP's 1e8) is kept out of the
-        // refinement's scale, which would otherwise loosen every row.
-        let mut elastic_rhs = vec![0.0; n];
-        for (t, &(i, j, _)) in self.j_map.iter().enumerate() {
-            if act.elastic[i] != 0 {
-                elastic_rhs[j] -= f64::from(act.elastic[i]) * data.rho * data.jv[t];
-            }
-        }
         for (i, a) in act.rows.iter().enumerate() {
             self.vals[self.diag[n + i]] = match *a {
-                Some(side) => {
+                Row::Held(side) => {
                     let (lo, hi) = data.row_targets[i];
                     rhs[n + i] = if side < 0 { lo } else { hi };
                     -DELTA
                 }
-                None => -1.0,
+                Row::Free | Row::Elastic(_) => -1.0,
             };
         }
         for &(j, c, unit) in &self.bound_cols {
@@ -253,15 +253,19 @@ impl ActiveSetKkt {
             };
         }
         let scale = 1.0 + rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        for (r, e) in rhs.iter_mut().zip(&elastic_rhs) {
-            *r += e;
+        // The elastic rows' `rho J_i' e_i` (rho up to the steering QP's 1e8) joins the
+        // right-hand side after the refinement's scale, which it would loosen for every row.
+        for (t, &(i, j, _)) in self.j_map.iter().enumerate() {
+            if let Row::Elastic(e) = act.rows[i] {
+                rhs[j] -= f64::from(e) * data.rho * data.jv[t];
+            }
         }
         if rhs.iter().any(|v| !v.is_finite()) || !self.factorise() {
             return None;
         }
         // Iterative refinement against the unregularised matrix (no -delta on active rows).
         let regularised: Vec<usize> = (0..self.m)
-            .filter(|&i| act.rows[i].is_some())
+            .filter(|&i| matches!(act.rows[i], Row::Held(_)))
             .map(|i| n + i)
             .chain(
                 self.bound_cols
@@ -270,10 +274,14 @@ impl ActiveSetKkt {
                     .map(|b| b.1),
             )
             .collect();
-        let abs_vals: Vec<f64> = self.vals.iter().map(|v| v.abs()).collect();
         let mut x = rhs.clone();
         self.factor.as_mut()?.solve(&mut x);
-        let (mut kx, mut kabs) = (vec![0.0; dim], vec![0.0; dim]);
+        // |K| |x| at the first solve (refinement moves x by rounding-level amounts).
+        let abs_vals: Vec<f64> = self.vals.iter().map(|v| v.abs()).collect();
+        let xabs: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+        let mut kabs = vec![0.0; dim];
+        sym_csc_matvec_add(&self.pat, &abs_vals, &xabs, &mut kabs);
+        let mut kx = vec![0.0; dim];
         // Refine to the rounding level (the linearised violation of the step must be tiny, or
         // the SQP's steering sees an inconsistent linearisation), stopping on stagnation;
         // keep the best iterate with its own error. A row's residual counts against
@@ -282,10 +290,7 @@ impl ActiveSetKkt {
         let mut best: Option<(Vec<f64>, f64)> = None;
         for _ in 0..10 {
             kx.iter_mut().for_each(|v| *v = 0.0);
-            kabs.iter_mut().for_each(|v| *v = 0.0);
             sym_csc_matvec_add(&self.pat, &self.vals, &x, &mut kx);
-            let xabs: Vec<f64> = x.iter().map(|v| v.abs()).collect();
-            sym_csc_matvec_add(&self.pat, &abs_vals, &xabs, &mut kabs);
             for &c in &regularised {
                 kx[c] += DELTA * x[c];
             }
@@ -325,11 +330,9 @@ impl ActiveSetKkt {
             match self.check(act, data, x) {
                 Check::Optimal(s) => return Some(s),
                 Check::Reject => return None,
-
                 Check::Elastic(rows) => {
                     for (i, e) in rows {
-                        act.rows[i] = None;
-                        act.elastic[i] = e;
+                        act.rows[i] = Row::Elastic(e);
                     }
                 }
                 Check::Change { release, add } => {
@@ -350,12 +353,10 @@ impl ActiveSetKkt {
         let tol = data.dual_tol;
         let d = x[..n].to_vec();
         let lambda: Vec<f64> = (0..m)
-            .map(|i| {
-                if act.rows[i].is_some() {
-                    x[n + i]
-                } else {
-                    f64::from(act.elastic[i]) * data.rho
-                }
+            .map(|i| match act.rows[i] {
+                Row::Held(_) => x[n + i],
+                Row::Elastic(e) => f64::from(e) * data.rho,
+                Row::Free => 0.0,
             })
             .collect();
         let mut mu = vec![0.0; n];
@@ -365,7 +366,9 @@ impl ActiveSetKkt {
             }
         }
         // Over the held multipliers: the elastic rows' `+-rho` would loosen the sign test.
-        let held = (0..m).filter(|&i| act.rows[i].is_some()).map(|i| lambda[i]);
+        let held = (0..m)
+            .filter(|&i| matches!(act.rows[i], Row::Held(_)))
+            .map(|i| lambda[i]);
         let lam_scale = 1.0
             + held
                 .chain(mu.iter().copied())
@@ -378,7 +381,7 @@ impl ActiveSetKkt {
             }
         };
         for (i, a) in act.rows.iter().enumerate() {
-            if let Some(side) = *a {
+            if let Row::Held(side) = *a {
                 consider(Member::Row(i), side, lambda[i]);
             }
         }
@@ -405,15 +408,15 @@ impl ActiveSetKkt {
         let mut elastic = 0.0;
         for (i, a) in act.rows.iter().enumerate() {
             let (lo, hi) = data.row_targets[i];
-            match (a, act.elastic[i]) {
-                (None, 0) => {
+            match *a {
+                Row::Free => {
                     if let Some(side) = violated(jd[i], (lo, hi)) {
                         add.push((Member::Row(i), side));
                     }
                 }
                 // An elastic row back within its side is held at that side instead (or at the
                 // other side, if it jumped past it).
-                (None, e) => {
+                Row::Elastic(e) => {
                     let (target, beyond) = if e < 0 {
                         (lo, lo - jd[i])
                     } else {
@@ -428,7 +431,7 @@ impl ActiveSetKkt {
                     }
                     elastic += beyond.max(0.0);
                 }
-                _ => {}
+                Row::Held(_) => {}
             }
         }
         for (j, a) in act.bounds.iter().enumerate() {
@@ -444,7 +447,8 @@ impl ActiveSetKkt {
             // dependent rows).
             let to_elastic: Vec<(usize, i8)> = (0..m)
                 .filter(|&i| {
-                    act.rows[i].is_some() && lambda[i].abs() > data.rho * (1.0 + data.dual_tol)
+                    matches!(act.rows[i], Row::Held(_))
+                        && lambda[i].abs() > data.rho * (1.0 + data.dual_tol)
                 })
                 .map(|i| (i, if lambda[i] > 0.0 { 1 } else { -1 }))
                 .collect();
@@ -476,10 +480,7 @@ enum Member {
 impl Member {
     fn apply(self, act: &mut ActiveSet, side: Option<i8>) {
         match self {
-            Member::Row(i) => {
-                act.rows[i] = side;
-                act.elastic[i] = 0;
-            }
+            Member::Row(i) => act.rows[i] = side.map_or(Row::Free, Row::Held),
             Member::Bound(j) => act.bounds[j] = side,
         }
     }

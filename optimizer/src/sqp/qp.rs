@@ -14,7 +14,7 @@ use std::time::Instant;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 
-use super::active_set::{ActiveSet, ActiveSetData, ActiveSetKkt};
+use super::active_set::{ActiveSet, ActiveSetData, ActiveSetKkt, Row};
 use crate::nlp::CscPattern;
 
 /// Working-set changes the active-set shortcut may make before handing over to Clarabel.
@@ -416,29 +416,26 @@ impl ElasticQp {
         };
         let sol = &s.solution;
         let mut act = ActiveSet {
-            rows: vec![None; self.m],
+            rows: vec![Row::Free; self.m],
             bounds: vec![None; self.n],
-            elastic: vec![0; self.m],
         };
+        // The slack rows come after every constraint row: a positive slack overrides `Held`.
         for (r, src) in self.rows.iter().enumerate() {
             let on = r < self.n_eq || sol.s[r] < sol.z[r];
             match *src {
-                RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Some(0),
+                RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Row::Held(0),
                 RowSrc::Con(i, _, side) if on => {
-                    act.rows[i] = Some(if side == Side::Lower { -1 } else { 1 })
+                    act.rows[i] = Row::Held(if side == Side::Lower { -1 } else { 1 })
                 }
                 // A fixed variable's multiplier has either sign.
                 RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
                 RowSrc::Bound(j, side) if on => {
                     act.bounds[j] = Some(if side == Side::Lower { -1 } else { 1 })
                 }
-                RowSrc::Slack(i, k) if !on => act.elastic[i] = if k == 0 { -1 } else { 1 },
+                RowSrc::Slack(i, k) if !on => {
+                    act.rows[i] = Row::Elastic(if k == 0 { -1 } else { 1 })
+                }
                 _ => {}
-            }
-        }
-        for i in 0..self.m {
-            if act.elastic[i] != 0 {
-                act.rows[i] = None;
             }
         }
         self.active = Some(act);

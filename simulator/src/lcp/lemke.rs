@@ -206,16 +206,23 @@ impl LemkeSolver {
         Ok(warm && -out.residuals.min_w <= self.settings.tolerance * run.q_max.max(1.0))
     }
 
-    /// After a solve into `out` that ended in ray termination or a numerical failure:
-    /// [`LemkeSolver::solve_regularized`]. On success `out` becomes that solution; otherwise
-    /// it keeps the failed solve. Either way `out.pivots` counts every run. Returns whether
-    /// the regularised basis solved the problem.
+    /// After a solve into `out`: when it ended in ray termination or a numerical failure and
+    /// `rel > 0`, [`LemkeSolver::solve_regularized`]. On success `out` becomes that solution;
+    /// otherwise it keeps the failed solve. Either way `out.pivots` counts every run. Returns
+    /// whether the regularised basis solved the problem (false when it was not tried).
     pub fn fallback(
         &mut self,
         problem: &LcpProblem,
         rel: f64,
         out: &mut LcpSolution,
     ) -> Result<bool, LcpError> {
+        let failed = matches!(
+            out.status,
+            LcpStatus::RayTermination | LcpStatus::NumericalFailure
+        );
+        if !failed || rel == 0.0 {
+            return Ok(false);
+        }
         let mut reg = LcpSolution::default();
         let solved = self.solve_regularized(problem, rel, &mut reg)?;
         if solved {

@@ -362,11 +362,7 @@ impl Stepper {
                         .iter()
                         .all(|e| *e <= self.settings.accept_tolerance * scale)
             };
-            let failed = matches!(
-                self.lcp_out.status,
-                LcpStatus::RayTermination | LcpStatus::NumericalFailure
-            );
-            if failed && !loose(&self.lcp_out) && self.settings.lcp_regularization > 0.0 {
+            if !loose(&self.lcp_out) {
                 rec.regularized = self
                     .lemke
                     .fallback(
