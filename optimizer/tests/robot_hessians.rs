@@ -1,9 +1,10 @@
 //! Hessians of the transcription's robot residuals against central differences of their AD
 //! gradients, for models with joint limits and a free step (hopper), ellipse contacts
 //! (finger), many contacts (gripper) and clutches (clutch_slider): the backward-Euler
-//! dynamics (eq. 7) and `gamma + psi` (eqs. 11-12), which declares the inputs it is affine in
-//! (`Residual::linear_inputs`: v and gamma), so that its Hessian skips their pairwise blocks;
-//! that one is also checked against the Hessian computed over every pair.
+//! dynamics (eq. 7) and `gamma + psi` (eqs. 11-12). Both declare the inputs they are affine in
+//! (`Residual::linear_inputs`: v0, u, the impulses and clutches of the dynamics; v and gamma
+//! of `gamma + psi`), so that their Hessians skip those inputs' pairwise blocks; each is also
+//! checked against the Hessian computed over every pair.
 use std::sync::Arc;
 
 use optimizer::ad::Erased;

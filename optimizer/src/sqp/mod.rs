@@ -611,16 +611,27 @@ impl<'a> SqpSolver<'a> {
                         // holds, and a bound the multipliers ask to release would creep off it
                         // by ~1/rho per iteration. Measured: the synthetic problem at N = 400
                         // takes 57 SQP iterations with such bounds in, 17 without (15 with a
-                        // threshold of 1e-6, which cost finger_spin 7). Rows stay: leaving
-                        // wrong-signed rows out too cost the finger tasks iterations.
+                        // threshold of 1e-6, which cost finger_spin 7). Rows stay, as leaving
+                        // wrong-signed rows out always cost the finger tasks iterations, except
+                        // at a point converged but for complementarity: there a wrong-signed
+                        // row is pinned by its own rho term (the objective's pull off the row
+                        // balances rho times its offset, a fixed point with d = 0; the hopper's
+                        // pieces sat at such points for 100 iterations), and rows and bounds
+                        // wrong by more than the KKT test's own tolerance are left out.
                         let big = lam.iter().chain(&mu).fold(0.0f64, |a, v| a.max(v.abs()));
-                        let wrong = 1e-5 * (1.0 + big);
+                        let pinned = stat <= st.tol && feas <= st.tol && compl > st.tol;
+                        let (wrong, row_wrong) = if pinned {
+                            let w = st.tol * dual_scale(&lam, &mu);
+                            (w, w)
+                        } else {
+                            (1e-5 * (1.0 + big), f64::INFINITY)
+                        };
                         act_row = (0..m)
                             .map(|i| {
                                 cls[i] == cus[i]
                                     || dist(p.c[i], cls[i], cus[i]) > 0.0
-                                    || near(p.c[i], cls[i])
-                                    || near(p.c[i], cus[i])
+                                    || (near(p.c[i], cls[i]) && lam[i] <= row_wrong)
+                                    || (near(p.c[i], cus[i]) && lam[i] >= -row_wrong)
                             })
                             .collect();
                         act_bnd = (0..n)
@@ -1131,6 +1142,15 @@ fn sym_quad(p: &CscPattern, vals: &[f64], d: &[f64], n: usize) -> f64 {
     s
 }
 
+/// IPOPT's `s_d`: the mean multiplier magnitude over 100, at least 1, dividing the
+/// stationarity and complementarity residuals.
+fn dual_scale(lam: &[f64], mu: &[f64]) -> f64 {
+    let smax = 100.0;
+    let lsum: f64 =
+        lam.iter().map(|v| v.abs()).sum::<f64>() + mu.iter().map(|v| v.abs()).sum::<f64>();
+    (lsum / ((lam.len() + mu.len()).max(1) as f64)).max(smax) / smax
+}
+
 /// Scaled stationarity, scaled complementarity and unscaled max violation.
 #[allow(clippy::too_many_arguments)]
 fn kkt(
@@ -1152,10 +1172,7 @@ fn kkt(
     for j in 0..n {
         r[j] += mu[j];
     }
-    let smax = 100.0;
-    let lsum: f64 =
-        lam.iter().map(|v| v.abs()).sum::<f64>() + mu.iter().map(|v| v.abs()).sum::<f64>();
-    let sd = (lsum / ((n + m).max(1) as f64)).max(smax) / smax;
+    let sd = dual_scale(lam, mu);
     let stat = inf_norm(&r) / sd;
     let side = |l: f64, v: f64, lo: f64, hi: f64| -> f64 {
         if l > 0.0 {

@@ -58,6 +58,17 @@ impl Residual for Dynamics {
     fn n_out(&self) -> usize {
         self.model.dof()
     }
+    /// Affine in `v0` (`H(q1) (v1 - v0)`), in `u`, the impulses and the clutch engagements
+    /// (each times a function of `q1`, `v1` and `h` only); `h` multiplies them, so it is not.
+    fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
+        let n = self.model.dof();
+        let h_var = usize::from(self.h.is_none());
+        Some(
+            (0..n_in)
+                .map(|j| j < n || (j >= 3 * n && j < n_in - h_var))
+                .collect(),
+        )
+    }
     fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
         let m = &*self.model;
         let (n, nu, nc) = (m.dof(), m.n_inputs(), m.n_contacts());
