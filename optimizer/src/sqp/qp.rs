@@ -18,7 +18,10 @@ use super::active_set::{ActiveSet, ActiveSetData, ActiveSetKkt, Row};
 use crate::nlp::CscPattern;
 
 /// Working-set changes the active-set shortcut may make before handing over to Clarabel.
-const ACTIVE_SET_ROUNDS: usize = 3;
+/// Measured (`task_bench`, session 9): 3 -> 12 takes finger_far's shortcut solves from 726 to
+/// 1076 of ~1650 QPs, 54 -> 40 s on the same 704 iterations, and brick_blk from 15 to 18 of
+/// 31; a KKT solve costs a few percent of a Clarabel solve.
+const ACTIVE_SET_ROUNDS: usize = 12;
 
 /// Outcome of one QP solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -27,7 +30,7 @@ pub enum QpStatus {
     Solved,
     /// Solved to reduced accuracy (accepted).
     AlmostSolved,
-    /// Solved by KKT solves on the previous active set (at most 4, with working-set changes
+    /// Solved by KKT solves on the previous active set (at most 13, with working-set changes
     /// between them), verified against the full QP's KKT conditions (the `active_set`
     /// module).
     ActiveSet,
