@@ -97,6 +97,11 @@ pub struct SqpSettings {
     /// Before each interior-point QP solve, try one KKT solve on the last QP's active set,
     /// kept only when it satisfies the full QP's KKT conditions. Default true.
     pub active_set_qp: bool,
+    /// Working-set changes the active-set shortcut may make (one KKT solve each) before the
+    /// QP goes to Clarabel. Default 12 (3 until session 9; `task_bench`: finger_far's shortcut
+    /// solves 726 -> 1076 of ~1650 QPs, 54 -> 40 s on the same 704 iterations; brick_blk 15
+    /// -> 18 of 31; a KKT solve costs a few percent of a Clarabel solve).
+    pub active_set_rounds: usize,
     /// Proximal damping `sigma I` added to the QP Hessian, adapted like a trust radius: it
     /// grows tenfold (from `proximal_init`) after a step cut below `alpha = 1/8` or a failed
     /// line search and shrinks tenfold after a full step, to zero below `proximal_init`.
@@ -137,6 +142,7 @@ impl Default for SqpSettings {
             verbose: false,
             qp_rebuild: false,
             active_set_qp: true,
+            active_set_rounds: 12,
             proximal_init: 1e-3,
             penalty_decreases: 10,
             penalty_decrease_feas: 1e-3,
@@ -409,6 +415,7 @@ impl<'a> SqpSolver<'a> {
         let mut rho_last = 0.0f64;
         qp.rebuild_each_solve = st.qp_rebuild;
         qp.use_active_set = st.active_set_qp;
+        qp.active_set_rounds = st.active_set_rounds;
         let mut conv = if exact {
             Some(Convexifier::new(&qp.p_pat, n))
         } else {

@@ -17,12 +17,6 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 use super::active_set::{ActiveSet, ActiveSetData, ActiveSetKkt, Row};
 use crate::nlp::CscPattern;
 
-/// Working-set changes the active-set shortcut may make before handing over to Clarabel.
-/// Measured (`task_bench`, session 9): 3 -> 12 takes finger_far's shortcut solves from 726 to
-/// 1076 of ~1650 QPs, 54 -> 40 s on the same 704 iterations, and brick_blk from 15 to 18 of
-/// 31; a KKT solve costs a few percent of a Clarabel solve.
-const ACTIVE_SET_ROUNDS: usize = 12;
-
 /// Outcome of one QP solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub enum QpStatus {
@@ -30,8 +24,8 @@ pub enum QpStatus {
     Solved,
     /// Solved to reduced accuracy (accepted).
     AlmostSolved,
-    /// Solved by KKT solves on the previous active set (at most 13, with working-set changes
-    /// between them), verified against the full QP's KKT conditions (the `active_set`
+    /// Solved by KKT solves on the previous active set (at most
+    /// `SqpSettings::active_set_rounds` + 1, with working-set changes between them), verified against the full QP's KKT conditions (the `active_set`
     /// module).
     ActiveSet,
     /// Clarabel failed (infeasible/unbounded/numerical/iteration limit).
@@ -98,6 +92,8 @@ pub struct ElasticQp {
     pub rebuild_each_solve: bool,
     /// Try the active-set shortcut before Clarabel. Default true.
     pub use_active_set: bool,
+    /// Working-set changes the shortcut may make before handing over to Clarabel. Default 12.
+    pub active_set_rounds: usize,
     /// QPs solved by the active-set shortcut.
     pub active_set_solves: usize,
     /// Total QP time, Clarabel and shortcut (s).
@@ -266,6 +262,7 @@ impl ElasticQp {
             settings,
             rebuild_each_solve: false,
             use_active_set: true,
+            active_set_rounds: 12,
             active_set_solves: 0,
             time: 0.0,
             jac: jac.to_vec(),
@@ -397,7 +394,7 @@ impl ElasticQp {
             dual_tol: self.tol,
             primal_tol: 1e-13,
         };
-        let s = kkt.solve(&mut act, &data, ACTIVE_SET_ROUNDS)?;
+        let s = kkt.solve(&mut act, &data, self.active_set_rounds)?;
         self.active = Some(act);
         self.active_set_solves += 1;
         Some(QpSolution {

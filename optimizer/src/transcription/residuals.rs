@@ -6,6 +6,7 @@
 use crate::ad::{Residual, Scalar};
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
 use robots::{Model, Workspace};
+use std::ops::Range;
 use std::sync::Arc;
 
 /// Kinematics of backward Euler (paper eq. 7, first line): `q_k - q_k+1 + h v_k+1 = 0`.
@@ -54,6 +55,50 @@ pub struct Dynamics {
     pub row_scale: Vec<f64>,
 }
 
+/// Where each input of [`Dynamics`] sits in its variable block (`gamma` is bound but unused).
+struct DynamicsLayout {
+    v0: Range<usize>,
+    q1: Range<usize>,
+    v1: Range<usize>,
+    u: Range<usize>,
+    lambda_z: Range<usize>,
+    lambda_xp: Range<usize>,
+    lambda_xm: Range<usize>,
+    lambda_l: Range<usize>,
+    clutch: Range<usize>,
+    /// Index of `h` when it is a variable (one past the last input otherwise).
+    h: usize,
+}
+
+impl Dynamics {
+    fn layout(&self) -> DynamicsLayout {
+        let m = &*self.model;
+        let (n, nc) = (m.dof(), m.n_contacts());
+        let mut o = 0;
+        let mut take = |len: usize| {
+            let r = o..o + len;
+            o += len;
+            r
+        };
+        let (v0, q1, v1, u) = (take(n), take(n), take(n), take(m.n_inputs()));
+        let (lambda_z, lambda_xp, lambda_xm, _gamma) = (take(nc), take(nc), take(nc), take(nc));
+        let lambda_l = take(if self.limits { m.n_limits() } else { 0 });
+        let clutch = take(if self.clutches { m.clutches.len() } else { 0 });
+        DynamicsLayout {
+            v0,
+            q1,
+            v1,
+            u,
+            lambda_z,
+            lambda_xp,
+            lambda_xm,
+            lambda_l,
+            clutch,
+            h: o,
+        }
+    }
+}
+
 impl Residual for Dynamics {
     fn n_out(&self) -> usize {
         self.model.dof()
@@ -61,55 +106,40 @@ impl Residual for Dynamics {
     /// Affine in `v0` (`H(q1) (v1 - v0)`), in `u`, the impulses and the clutch engagements
     /// (each times a function of `q1`, `v1` and `h` only); `h` multiplies them, so it is not.
     fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
-        let n = self.model.dof();
-        let h_var = usize::from(self.h.is_none());
-        Some(
-            (0..n_in)
-                .map(|j| j < n || (j >= 3 * n && j < n_in - h_var))
-                .collect(),
-        )
+        let l = self.layout();
+        let linear = |j: usize| l.v0.contains(&j) || (l.u.start..l.h).contains(&j);
+        Some((0..n_in).map(linear).collect())
     }
     fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
         let m = &*self.model;
-        let (n, nu, nc) = (m.dof(), m.n_inputs(), m.n_contacts());
-        let nl = if self.limits { m.n_limits() } else { 0 };
+        let l = self.layout();
         let s = T::from(self.fscale);
-        let mut o = 0;
-        let mut take = |len: usize| {
-            let r = o..o + len;
-            o += len;
-            r
-        };
-        let (iv0, iq1, iv1, iu) = (take(n), take(n), take(n), take(nu));
-        let (iz, ip, im, _ig) = (take(nc), take(nc), take(nc), take(nc));
-        let il = take(nl);
-        let ic = take(if self.clutches { m.clutches.len() } else { 0 });
         let h = match self.h {
             Some(h) => T::from(h),
-            None => x[o],
+            None => x[l.h],
         };
-        let ln: Vec<T> = x[iz].iter().map(|&l| l * s).collect();
-        let lt: Vec<T> = x[ip.clone()]
+        let ln: Vec<T> = x[l.lambda_z].iter().map(|&l| l * s).collect();
+        let lt: Vec<T> = x[l.lambda_xp]
             .iter()
-            .zip(&x[im])
+            .zip(&x[l.lambda_xm])
             .map(|(&a, &b)| (a - b) * s)
             .collect();
         let ll: Vec<T> = if self.limits {
-            x[il].iter().map(|&l| l * s).collect()
+            x[l.lambda_l].iter().map(|&l| l * s).collect()
         } else {
             vec![T::zero(); m.n_limits()]
         };
         let clutch: Vec<T> = if self.clutches {
-            x[ic].to_vec()
+            x[l.clutch].to_vec()
         } else {
             vec![T::zero(); m.clutches.len()]
         };
         let mut rw = ResidualWorkspace::<T>::new(m);
         let inputs = KnotInputs {
-            q1: &x[iq1],
-            v1: &x[iv1],
-            v0: &x[iv0],
-            u: &x[iu],
+            q1: &x[l.q1],
+            v1: &x[l.v1],
+            v0: &x[l.v0],
+            u: &x[l.u],
             lambda_n: &ln,
             lambda_t: &lt,
             lambda_l: &ll,
