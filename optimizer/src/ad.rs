@@ -7,6 +7,9 @@
 //! derivatives), with `K` the smallest of 4, 8, 16, 32 that covers the inputs. Larger
 //! residuals are differentiated in chunks of 32 (Jacobian) and pairs of chunks
 //! (`HyperDualVec`, Hessian), so any size works, but small per-knot residuals are fastest.
+//! A residual affine in some of its inputs can give the gradient of `w'r` in those inputs
+//! ([`Residual::linear_gradient`]); its Hessian is then one second-order pass over the other
+//! inputs plus first derivatives of that gradient for the cross blocks.
 
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual2SVec64, DualNum, DualSVec64, HyperDualVec};
@@ -38,6 +41,17 @@ pub trait Residual: Send + Sync + 'static {
     fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
         let _ = n_in;
         None
+    }
+    /// With [`Residual::linear_inputs`]: `out[k] = sum_i w_i d r_i / d x_j` for the `k`-th
+    /// linear input `j` (in increasing order of `j`), written as a function of the other
+    /// inputs (the linear ones are not read). A residual that gives it has the Hessian's
+    /// blocks between nonlinear and linear inputs computed from first derivatives of this,
+    /// and its second-order pass runs over the nonlinear inputs only (the dynamics: `H(q)` and
+    /// the contact Jacobians instead of the whole residual for every pair of input chunks).
+    /// Returns `false` when not given (the default).
+    fn linear_gradient<T: Scalar>(&self, x: &[T], w: &[f64], out: &mut [T]) -> bool {
+        let _ = (x, w, out);
+        false
     }
 }
 
@@ -124,24 +138,30 @@ fn jac_chunk<R: Residual, const K: usize>(
     }
 }
 
-fn hess_small<R: Residual, const K: usize>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64]) {
+/// Hessian by one second-order pass over the inputs `order` (at most `K`; the others are
+/// held at their values), added to `hess`.
+fn hess_small<R: Residual, const K: usize>(
+    r: &R,
+    x: &[f64],
+    w: &[f64],
+    hess: &mut [f64],
+    order: &[usize],
+) {
     let n = x.len();
-    let xd: Vec<Dual2SVec64<K>> = x
-        .iter()
-        .enumerate()
-        .map(|(j, &v)| Dual2SVec64::<K>::from_re(v).derivative(j))
-        .collect();
+    let mut xd: Vec<Dual2SVec64<K>> = x.iter().map(|&v| Dual2SVec64::<K>::from_re(v)).collect();
+    for (k, &j) in order.iter().enumerate() {
+        xd[j] = xd[j].derivative(k);
+    }
     let mut o = vec![Dual2SVec64::<K>::from_re(0.0); r.n_out()];
     r.eval(&xd, &mut o);
-    hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
     for (i, oi) in o.iter().enumerate() {
         if w[i] == 0.0 {
             continue;
         }
         if let Some(h) = &oi.v2.0 {
-            for a in 0..n {
-                for b in 0..n {
-                    hess[a * n + b] += w[i] * h[(a, b)];
+            for (a, &ga) in order.iter().enumerate() {
+                for (b, &gb) in order.iter().enumerate() {
+                    hess[ga * n + gb] += w[i] * h[(a, b)];
                 }
             }
         }
@@ -151,9 +171,10 @@ fn hess_small<R: Residual, const K: usize>(r: &R, x: &[f64], w: &[f64], hess: &m
 const CH: usize = 8;
 type Hd = HyperDualVec<f64, Const<CH>, Const<CH>>;
 
-/// Hessian by pairs of `CH`-wide chunks of hyper-dual seeds, over the inputs in the order
-/// `order` (original indices) whose first `n_nl` are the nonlinear ones: a pair of chunks
-/// holding only linear inputs has a zero block and is skipped.
+/// Hessian by pairs of `CH`-wide chunks of hyper-dual seeds over the inputs `order`
+/// (original indices; the others are held at their values), whose first `n_nl` are the
+/// nonlinear ones, added to `hess`: a pair of chunks holding only linear inputs has a zero
+/// block and is skipped.
 fn hess_big<R: Residual>(
     r: &R,
     x: &[f64],
@@ -163,9 +184,9 @@ fn hess_big<R: Residual>(
     n_nl: usize,
 ) {
     let n = x.len();
-    let nch = n.div_ceil(CH);
+    let m = order.len();
+    let nch = m.div_ceil(CH);
     let nch_nl = n_nl.div_ceil(CH);
-    hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
     let mut o = vec![Hd::from_re(0.0); r.n_out()];
     let mut xd: Vec<Hd> = x.iter().map(|&v| Hd::from_re(v)).collect();
     for a in 0..nch_nl {
@@ -189,8 +210,8 @@ fn hess_big<R: Residual>(
                     continue;
                 }
                 if let Some(h) = &oi.eps1eps2.0 {
-                    for p in 0..CH.min(n - a * CH) {
-                        for q in 0..CH.min(n - b * CH) {
+                    for p in 0..CH.min(m - a * CH) {
+                        for q in 0..CH.min(m - b * CH) {
                             let (ga, gb) = (order[a * CH + p], order[b * CH + q]);
                             hess[ga * n + gb] += w[i] * h[(p, q)];
                             if a != b {
@@ -202,6 +223,45 @@ fn hess_big<R: Residual>(
             }
         }
     }
+}
+
+/// Adds the Hessian's blocks between the nonlinear inputs `nl` and the linear ones `li`
+/// (both in increasing order) from first derivatives of [`Residual::linear_gradient`], in
+/// `CH`-wide chunks of `nl`. Returns `false` (and adds nothing) if the residual does not
+/// give that gradient.
+fn hess_cross<R: Residual>(
+    r: &R,
+    x: &[f64],
+    w: &[f64],
+    hess: &mut [f64],
+    nl: &[usize],
+    li: &[usize],
+) -> bool {
+    type D = DualSVec64<CH>;
+    let n = x.len();
+    let mut xd: Vec<D> = x.iter().map(|&v| D::from_re(v)).collect();
+    let mut o = vec![D::from_re(0.0); li.len()];
+    for c0 in (0..nl.len()).step_by(CH) {
+        for (k, &j) in nl.iter().enumerate() {
+            xd[j] = D::from_re(x[j]);
+            if (c0..c0 + CH).contains(&k) {
+                xd[j] = xd[j].derivative(k - c0);
+            }
+        }
+        if !r.linear_gradient(&xd, w, &mut o) {
+            return false;
+        }
+        for (k, ok) in o.iter().enumerate() {
+            let Some(e) = &ok.eps.0 else { continue };
+            let b = li[k];
+            for p in 0..CH.min(nl.len() - c0) {
+                let a = nl[c0 + p];
+                hess[a * n + b] += e[p];
+                hess[b * n + a] += e[p];
+            }
+        }
+    }
+    true
 }
 
 impl<R: Residual> AnyResidual for Erased<R> {
@@ -235,31 +295,45 @@ impl<R: Residual> AnyResidual for Erased<R> {
             hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
             return;
         }
-        // Inputs declared linear go last, so that hyper-dual chunk pairs of linear inputs
-        // only (zero blocks) are skipped; that beats one second-order pass over all inputs
-        // above 4 of them (GammaPsi of the hopper: 11 inputs of which 6 linear, 12 and 7 with
-        // the slack of the slack form).
+        hess[..n * n].iter_mut().for_each(|h| *h = 0.0);
+        let all: Vec<usize> = (0..n).collect();
         let lin = r
             .linear_inputs(n)
-            .filter(|l| l.len() == n && l.iter().any(|&b| b));
-        match (n, lin) {
-            (0, _) => {}
-            (1..=4, _) => hess_small::<R, 4>(r, x, w, hess),
-            (_, Some(lin)) => {
-                let order: Vec<usize> = (0..n)
-                    .filter(|&j| !lin[j])
-                    .chain((0..n).filter(|&j| lin[j]))
-                    .collect();
-                let n_nl = lin.iter().filter(|&&l| !l).count();
-                hess_big(r, x, w, hess, &order, n_nl)
-            }
-            (5..=8, None) => hess_small::<R, 8>(r, x, w, hess),
-            (9..=16, None) => hess_small::<R, 16>(r, x, w, hess),
-            (_, None) => {
-                let order: Vec<usize> = (0..n).collect();
-                hess_big(r, x, w, hess, &order, n)
-            }
+            .filter(|l| l.len() == n && l.iter().any(|&b| b) && n > 4);
+        let Some(lin) = lin else {
+            return second_order(r, x, w, hess, &all, n);
+        };
+        let nl: Vec<usize> = (0..n).filter(|&j| !lin[j]).collect();
+        let li: Vec<usize> = (0..n).filter(|&j| lin[j]).collect();
+        // The cross blocks from the residual's linear gradient when it gives one, then second
+        // order over the nonlinear inputs only; else the inputs declared linear go last, so
+        // that hyper-dual chunk pairs of linear inputs only (zero blocks) are skipped.
+        if hess_cross(r, x, w, hess, &nl, &li) {
+            second_order(r, x, w, hess, &nl, nl.len());
+        } else {
+            let order: Vec<usize> = nl.iter().chain(&li).copied().collect();
+            hess_big(r, x, w, hess, &order, nl.len());
         }
+    }
+}
+
+/// Adds the Hessian over the inputs `order`, whose first `n_nl` are nonlinear: one
+/// second-order pass up to 8 inputs when all are nonlinear, else hyper-dual chunk pairs
+/// (faster than one 16-wide pass: the hopper's dynamics, 10 nonlinear inputs, 12 against
+/// 20 ms for the whole Hessian).
+fn second_order<R: Residual>(
+    r: &R,
+    x: &[f64],
+    w: &[f64],
+    hess: &mut [f64],
+    order: &[usize],
+    n_nl: usize,
+) {
+    match order.len() {
+        0 => {}
+        1..=4 => hess_small::<R, 4>(r, x, w, hess, order),
+        5..=8 if n_nl == order.len() => hess_small::<R, 8>(r, x, w, hess, order),
+        _ => hess_big(r, x, w, hess, order, n_nl),
     }
 }
 
@@ -286,6 +360,16 @@ impl<R: Residual> Residual for MinusSlack<R> {
         let mut lin = self.r.linear_inputs(self.ng)?;
         lin.resize(n_in, true);
         Some(lin)
+    }
+    fn linear_gradient<T: Scalar>(&self, x: &[T], w: &[f64], out: &mut [T]) -> bool {
+        let k = out.len() - w.len();
+        if !self.r.linear_gradient(&x[..self.ng], w, &mut out[..k]) {
+            return false;
+        }
+        for (o, &wi) in out[k..].iter_mut().zip(w) {
+            *o = T::from(-wi);
+        }
+        true
     }
 }
 

@@ -37,10 +37,36 @@ impl Model {
         clutch: &[T],
         tau: &mut [T],
     ) {
+        let engage = |c: Option<usize>| Some(c.map_or(T::one(), |k| clutch[k]));
+        self.add_element_forces(ws, q, v, engage, tau);
+    }
+
+    /// Adds the generalized forces of clutch `k`'s elements at full engagement to `tau`:
+    /// `d tau_passive / d c_k`, since the passive forces are affine in the engagements.
+    pub fn add_clutch_forces<T: Scalar>(
+        &self,
+        ws: &Workspace<T>,
+        q: &[T],
+        v: &[T],
+        k: usize,
+        tau: &mut [T],
+    ) {
+        let engage = |c: Option<usize>| (c == Some(k)).then(T::one);
+        self.add_element_forces(ws, q, v, engage, tau);
+    }
+
+    /// Adds `engage(clutch) * force` of every element for which `engage` is `Some`.
+    fn add_element_forces<T: Scalar>(
+        &self,
+        ws: &Workspace<T>,
+        q: &[T],
+        v: &[T],
+        engage: impl Fn(Option<usize>) -> Option<T>,
+        tau: &mut [T],
+    ) {
         for el in &self.elements {
-            let engage = match el.clutch {
-                Some(k) => clutch[k],
-                None => T::one(),
+            let Some(engage) = engage(el.clutch) else {
+                continue;
             };
             match &el.kind {
                 ElementKind::Joint { joint } => {

@@ -101,6 +101,64 @@ pub fn residual<T: Scalar>(
     }
 }
 
+/// Gradient of `w' r` with respect to the inputs the residual is affine in, as a function of
+/// `q1`, `v1` and `h`: into `out`, in the order
+/// `[v0 (dof), u, lambda_n, lambda_t, lambda_l, clutch]`. Its derivatives with respect to
+/// `q1`, `v1` and `h` are the Hessian's cross blocks between those and the affine inputs,
+/// which this gives from first derivatives of `H(q1)`, the contact Jacobians and the clutched
+/// elements instead of second derivatives of the whole residual.
+pub fn affine_gradient<T: Scalar>(
+    model: &Model,
+    rw: &mut ResidualWorkspace<T>,
+    (q1, v1, h): (&[T], &[T], T),
+    w: &[f64],
+    out: &mut [T],
+) {
+    let n = model.dof();
+    let (nu, nc, nl) = (model.n_inputs(), model.n_contacts(), model.n_limits());
+    debug_assert_eq!(out.len(), n + nu + 2 * nc + nl + model.clutches.len());
+    rw.ws.update(model, q1);
+    mass_matrix(model, &mut rw.ws, &mut rw.mass);
+    let wdot = |row: &[T]| {
+        let mut s = T::zero();
+        for (i, &r) in row.iter().enumerate() {
+            s += r * T::c(w[i]);
+        }
+        s
+    };
+    // r = H (v1 - v0) + h f, f = C + G - tau_passive - B u - J' lambda - limits.
+    for j in 0..n {
+        let mut s = T::zero();
+        for i in 0..n {
+            s += rw.mass[(i, j)] * T::c(w[i]);
+        }
+        out[j] = -s;
+    }
+    let mh = -h;
+    for (k, a) in model.actuators.iter().enumerate() {
+        let wb: f64 = a.gains.iter().map(|&(i, g)| w[i] * g).sum();
+        out[n + k] = mh * T::c(wb);
+    }
+    for c in 0..nc {
+        model.contact_jacobians(&rw.ws, c, &mut rw.jn, &mut rw.jt);
+        out[n + nu + c] = mh * wdot(&rw.jn);
+        out[n + nu + nc + c] = mh * wdot(&rw.jt);
+    }
+    for (k, l) in model.limits.iter().enumerate() {
+        let s = match l.side {
+            LimitSide::Lower => 1.0,
+            LimitSide::Upper => -1.0,
+        };
+        out[n + nu + 2 * nc + k] = mh * T::c(s * w[l.joint]);
+    }
+    // f has -tau_passive, affine in each engagement.
+    for k in 0..model.clutches.len() {
+        rw.passive.iter_mut().for_each(|p| *p = T::zero());
+        model.add_clutch_forces(&rw.ws, q1, v1, k, &mut rw.passive);
+        out[n + nu + 2 * nc + nl + k] = mh * wdot(&rw.passive);
+    }
+}
+
 /// The velocity-dependent part of the residual's force term: `C(q, v) + G(q) - tau_passive`.
 pub fn velocity_terms<T: Scalar>(
     model: &Model,

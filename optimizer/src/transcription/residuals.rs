@@ -4,7 +4,7 @@
 //! Forces are decision variables scaled by `fscale` (N): `lambda = fscale * lambda~`.
 
 use crate::ad::{Residual, Scalar};
-use robots::residual::{residual, KnotInputs, ResidualWorkspace};
+use robots::residual::{affine_gradient, residual, KnotInputs, ResidualWorkspace};
 use robots::{Model, Workspace};
 use std::ops::Range;
 use std::sync::Arc;
@@ -151,6 +151,43 @@ impl Residual for Dynamics {
             *o = *o * T::from(w);
         }
     }
+    /// From `robots::residual::affine_gradient` (`H(q1)`, the contact Jacobians, the
+    /// clutched elements), mapped onto the scaled impulse variables.
+    fn linear_gradient<T: Scalar>(&self, x: &[T], w: &[f64], out: &mut [T]) -> bool {
+        let m = &*self.model;
+        let l = self.layout();
+        let (n, nu, nc, nl) = (m.dof(), m.n_inputs(), m.n_contacts(), m.n_limits());
+        let ncl = m.clutches.len();
+        let s = self.fscale;
+        let h = match self.h {
+            Some(h) => T::from(h),
+            None => x[l.h],
+        };
+        let ws: Vec<f64> = w.iter().zip(&self.row_scale).map(|(a, b)| a * b).collect();
+        let mut g = vec![T::zero(); n + nu + 2 * nc + nl + ncl];
+        let mut rw = ResidualWorkspace::<T>::new(m);
+        affine_gradient(m, &mut rw, (&x[l.q1], &x[l.v1], h), &ws, &mut g);
+        let (gn, gt) = (&g[n + nu..n + nu + nc], &g[n + nu + nc..n + nu + 2 * nc]);
+        let mut k = 0;
+        let mut put = |v: T| {
+            out[k] = v;
+            k += 1;
+        };
+        g[..n + nu].iter().for_each(|&v| put(v));
+        gn.iter().for_each(|&v| put(v * s));
+        gt.iter().for_each(|&v| put(v * s));
+        gt.iter().for_each(|&v| put(-v * s));
+        (0..nc).for_each(|_| put(T::zero()));
+        if self.limits {
+            let gl = &g[n + nu + 2 * nc..n + nu + 2 * nc + nl];
+            gl.iter().for_each(|&v| put(v * s));
+        }
+        if self.clutches {
+            g[n + nu + 2 * nc + nl..].iter().for_each(|&v| put(v));
+        }
+        debug_assert_eq!(k, out.len());
+        true
+    }
 }
 
 /// Signed distances of all contacts, `phi(q)` (eq. 8). Variables `[q]`.
@@ -218,6 +255,23 @@ impl Residual for GammaPsi {
             }
             out[c] = x[2 * n + c] + psi * T::from(self.sign);
         }
+    }
+    /// `sign * sum_c w_c Jt_c(q)` for v, `w` for gamma.
+    fn linear_gradient<T: Scalar>(&self, x: &[T], w: &[f64], out: &mut [T]) -> bool {
+        let m = &*self.model;
+        let n = m.dof();
+        let mut ws = Workspace::<T>::new(m);
+        ws.update(m, &x[..n]);
+        let (mut jn, mut jt) = (vec![T::zero(); n], vec![T::zero(); n]);
+        out[..n].iter_mut().for_each(|o| *o = T::zero());
+        for (c, &wc) in w.iter().enumerate() {
+            m.contact_jacobians(&ws, c, &mut jn, &mut jt);
+            for i in 0..n {
+                out[i] += jt[i] * (wc * self.sign);
+            }
+            out[n + c] = T::from(wc);
+        }
+        true
     }
 }
 
