@@ -3,10 +3,10 @@
 //!
 //! A residual maps the concatenation of the variable blocks it is bound to, `x: &[T]`, to
 //! `n_out` outputs. It is written once for any [`Scalar`] and instantiated for `f64`
-//! (values), `DualSVec64<K>` (first derivatives) and `Dual2SVec64<K>` (second
-//! derivatives), with `K` the smallest of 4, 8, 16, 32 that covers the inputs. Larger
-//! residuals are differentiated in chunks of 32 (Jacobian) and pairs of chunks
-//! (`HyperDualVec`, Hessian), so any size works, but small per-knot residuals are fastest.
+//! (values), `DualSVec64<K>` (first derivatives, `K` the smallest of 4, 8, 16 that covers
+//! the inputs, else chunks of 8) and `Dual2SVec64<K>` (second derivatives, up to 8 inputs;
+//! beyond, pairs of 8-wide `HyperDualVec` chunks), so any size works, but small per-knot
+//! residuals are fastest.
 //! A residual affine in some of its inputs can give the gradient of `w'r` in those inputs
 //! ([`Residual::linear_gradient`]); its Hessian is then one second-order pass over the other
 //! inputs plus first derivatives of that gradient for the cross blocks.
