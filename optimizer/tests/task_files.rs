@@ -163,3 +163,17 @@ fn a_bad_task_names_the_key() {
         assert!(e.starts_with("bad.toml"), "'{e}' does not name the file");
     }
 }
+
+/// The format reference in robots/TASKS.md (its first TOML block) uses only keys the task
+/// format has, with values of their types: it deserializes as a `Task` (unknown keys are
+/// errors), so the documentation cannot drift from the parser.
+#[test]
+fn the_documented_task_format_parses() {
+    let doc = std::fs::read_to_string(task_path("TASKS.md")).unwrap();
+    let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let block = &doc[start..start + doc[start..].find("```").unwrap()];
+    let t: Task = toml::from_str(block).unwrap_or_else(|e| panic!("TASKS.md: {e}"));
+    assert_eq!((t.model.as_str(), t.knots), ("hopper", 40));
+    assert!(t.periodic.is_some() && !t.regions.is_empty() && t.cost.transport.is_some());
+    assert_eq!(t.cost.track.len(), 1);
+}

@@ -193,4 +193,54 @@ knots = [7, 9]
     );
     assert_eq!(names.iter().filter(|n| n.starts_with("region")).count(), 3);
     assert_eq!(names.iter().filter(|n| *n == "power").count(), 14);
+
+    // Eq. 39 ties the last knot's coordinate i to the first knot's mirror image of i (left
+    // and right joints swapped), positions except base_x and every velocity: its rows vanish
+    // at a point whose last state is the mirrored first one, and only there.
+    let m = &lt.model;
+    let idx = |c: &str| m.coordinate(c).unwrap();
+    let mut mirror: Vec<usize> = (0..m.dof()).collect();
+    for j in ["hip", "knee", "ankle"] {
+        let (l, r) = (idx(&format!("left_{j}")), idx(&format!("right_{j}")));
+        mirror.swap(l, r);
+    }
+    let (first, last) = (&tr.knots[0], &tr.knots[14]);
+    let mut x: Vec<f64> = (0..tr.builder.num_vars())
+        .map(|j| 0.1 + 0.37 * ((j * 7919) % 101) as f64 / 101.0)
+        .collect();
+    for i in 0..m.dof() {
+        x[last.q.at(i).start] = x[first.q.at(mirror[i]).start];
+        x[last.v.at(i).start] = x[first.v.at(mirror[i]).start];
+    }
+    let periodic: Vec<_> = tr
+        .builder
+        .constraints
+        .iter()
+        .filter(|c| {
+            let v = &c.binding.vars;
+            // Equalities only: eq. 40's stride row pairs base_x with itself, one-sided.
+            c.binding.name == "linear"
+                && c.lb == c.ub
+                && v.len() == 2
+                && (last.q.range().contains(&v[0]) || last.v.range().contains(&v[0]))
+                && (first.q.range().contains(&v[1]) || first.v.range().contains(&v[1]))
+        })
+        .collect();
+    assert_eq!(periodic.len(), 17);
+    for c in &periodic {
+        assert!(
+            c.binding.eval(&x)[0].abs() < 1e-15,
+            "mirrored point off row {:?}",
+            c.binding.vars
+        );
+        assert_eq!(c.lb[0], 0.0);
+    }
+    // Perturb the first knot's left hip: exactly the rows of the last knot's right hip move.
+    x[first.q.at(idx("left_hip")).start] += 0.1;
+    let moved: Vec<usize> = periodic
+        .iter()
+        .filter(|c| c.binding.eval(&x)[0].abs() > 1e-3)
+        .map(|c| c.binding.vars[0])
+        .collect();
+    assert_eq!(moved, vec![last.q.at(idx("right_hip")).start]);
 }

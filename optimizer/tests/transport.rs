@@ -1,0 +1,143 @@
+//! The mechanical cost of transport (paper eq. 37) against its known optimum.
+//!
+//! The point brick (m = 1, mu = 0.5, a horizontal push `u`) slides 1 m from rest to rest over
+//! N = 30 knots of h = 0.05 s, minimising only `sum_k h |u_k v_k| / (m g d)`. Backward Euler
+//! (eq. 7) with Coulomb friction `mu m g` against a forward slide gives, for any such
+//! trajectory, `sum_k h u_k v_k = mu m g d + (m/2) sum_k (v_k - v_k-1)^2` (the sum telescopes;
+//! the stop at the last knot costs nothing, its power is `u v = 0`). So the cost of transport
+//! is at least `mu + sum (dv)^2 / (2 g d)`, and the least `sum (dv)^2` with `sum h v_k = d`
+//! and `v_0 = v_N-1 = 0` is the discrete parabola `v_k = c k (N-1-k)`. Its pushes are all
+//! positive (the deceleration `c (N - 2k)` stays below `mu g`), so no negative power is
+//! paid and the bound is attained: the optimum, recomputed here, and the exact split of
+//! `|u v|` into positive and negative power (the objective equals the cost of transport
+//! recomputed from `u` and `v`).
+
+use optimizer::transcription::{plan, settings_for, Task};
+use std::path::Path;
+
+const TASK: &str = r#"
+model = "brick_pt"
+knots = 30
+joint_limits = "bounds"
+effort_limits = false
+
+[time]
+h = 0.05
+
+[initial]
+q = [0.0, 0.0]
+v = [0.0, 0.0]
+
+[final]
+q = [1.0, 0.0]
+v = [0.0, 0.0]
+
+[cost]
+input = 0.0
+friction = 0.0
+transport = { weight = 1.0, distance = 1.0 }
+
+[guess]
+kind = "interpolate"
+velocities = "differences"
+
+[solver]
+eps_schedule = [1e-2, 1e-4, 1e-6, 0.0]
+"#;
+
+#[test]
+fn the_least_cost_of_transport_push_is_the_discrete_parabola() {
+    let (n, h, g, mu, d) = (30usize, 0.05, 9.81, 0.5, 1.0);
+    let lt = Task::parse(TASK, "brick_cot.toml", Path::new(".")).expect("task");
+    let p = plan(&lt, &settings_for(&lt), None).expect("plan");
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert!(p.residuals.dynamics < 1e-6 && p.residuals.complementarity < 1e-6);
+
+    let s: f64 = (1..n - 1).map(|k| (k * (n - 1 - k)) as f64).sum();
+    let c = d / (h * s);
+    let v: Vec<f64> = (0..n).map(|k| c * (k * (n - 1 - k)) as f64).collect();
+    let dv2: f64 = (1..n).map(|k| (v[k] - v[k - 1]).powi(2)).sum();
+    let best = mu + dv2 / (2.0 * g * d);
+    assert!(
+        c * (n - 4) as f64 <= mu * g * h,
+        "the parabola's pushes stay positive"
+    );
+    assert!(
+        (p.objective - best).abs() <= 1e-8 * best,
+        "objective {} against the analytic {best}",
+        p.objective
+    );
+    for (k, (vk, want)) in p.v.iter().map(|v| v[0]).zip(&v).enumerate() {
+        assert!((vk - want).abs() < 1e-6, "v[{k}] = {vk}, parabola {want}");
+    }
+    // The cost of transport recomputed from the trajectory (`u[k - 1]` acts over the interval
+    // ending at knot k): |u v| split exactly.
+    assert_eq!(p.u.len(), n - 1);
+    let cot: f64 = (1..n)
+        .map(|k| h * (p.u[k - 1][0] * p.v[k][0]).abs())
+        .sum::<f64>()
+        / (g * d);
+    assert!(
+        (cot - p.objective).abs() <= 1e-9,
+        "recomputed {cot} against the objective {}",
+        p.objective
+    );
+    assert!(
+        (1..n - 1).all(|k| p.u[k - 1][0] >= -1e-9),
+        "no push is negative"
+    );
+}
+
+const PERIODIC: &str = r#"
+model = "brick_pt"
+knots = 20
+joint_limits = "bounds"
+effort_limits = false
+
+[time]
+h = 0.05
+
+[initial]
+q = [0.0, 0.0]
+
+[periodic]
+free = ["x"]
+stride = { coordinate = "x", min = 0.5 }
+
+[cost]
+input = 0.0
+friction = 0.0
+transport = { weight = 1.0, distance = 0.5 }
+
+[guess]
+kind = "interpolate"
+
+[solver]
+eps_schedule = [1e-2, 1e-4, 1e-6, 0.0]
+"#;
+
+/// A periodic slide (eqs. 38 and 40: the last state equals the first but for the free x, and
+/// x advances at least 0.5 m). With `v_N-1 = v_0` the telescoped kinetic term is
+/// `(m/2) sum (dv)^2 >= 0` and the work is at least `mu m g d`: the optimum is a steady slide,
+/// `v = d / ((N-1) h)` at every knot, with cost of transport exactly `mu`.
+#[test]
+fn the_least_cost_of_transport_periodic_slide_is_steady() {
+    let (n, h, mu, d) = (20usize, 0.05, 0.5, 0.5);
+    let lt = Task::parse(PERIODIC, "brick_periodic.toml", Path::new(".")).expect("task");
+    let p = plan(&lt, &settings_for(&lt), None).expect("plan");
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert!(
+        (p.objective - mu).abs() <= 1e-8,
+        "objective {} against mu",
+        p.objective
+    );
+    let v = d / ((n - 1) as f64 * h);
+    for (k, s) in p.v.iter().enumerate() {
+        assert!((s[0] - v).abs() < 1e-6, "v[{k}] = {}, steady {v}", s[0]);
+    }
+    assert!(
+        (p.q[n - 1][0] - p.q[0][0] - d).abs() < 1e-8,
+        "the stride is the least"
+    );
+    assert!((p.q[n - 1][1] - p.q[0][1]).abs() < 1e-9 && (p.v[n - 1][1] - p.v[0][1]).abs() < 1e-9);
+}
