@@ -2,7 +2,7 @@
 //! the contact and joint-limit complementarity constraints, costs, bounds and the guess.
 
 use super::residuals::*;
-use super::task::{LoadedTask, TaskError};
+use super::task::{LoadedTask, Quantity, TaskError};
 use crate::builder::{ProgramBuilder, VarBlock};
 use std::sync::Arc;
 
@@ -369,30 +369,32 @@ impl Transcription {
             }
         }
         for (i, tr) in c.track.iter().enumerate() {
-            let j = lt.coordinate(&format!("cost.track[{i}]"), &tr.coordinate)?;
+            let what = lt.track_quantity(i)?;
             let first = if tr.final_only {
                 self.knots.len() - 1
             } else {
                 1
             };
             for k in first..self.knots.len() {
-                let blk = if tr.velocity {
-                    self.knots[k].v
-                } else {
-                    self.knots[k].q
+                let kv = &self.knots[k];
+                // Forces are variables scaled by fscale: (f s - T)^2 = s^2 (f - T / s)^2.
+                let (var, scale) = match what {
+                    Quantity::Position(j) => (kv.q.at(j), 1.0),
+                    Quantity::Velocity(j) => (kv.v.at(j), 1.0),
+                    Quantity::Input(a) => (kv.u.expect("inputs at knots 1..N-1").at(a), 1.0),
+                    Quantity::NormalForce(c) => (
+                        kv.contact.expect("forces at knots 1..N-1").at(c),
+                        self.fscale,
+                    ),
                 };
                 let r = Squares {
-                    weights: vec![1.0],
-                    targets: vec![tr.target],
+                    weights: vec![scale * scale],
+                    targets: vec![tr.target / scale],
                     times_h: false,
                     h: None,
                 };
-                self.builder.add_weighted_cost(
-                    &format!("track[{i}][{k}]"),
-                    &[blk.at(j)],
-                    r,
-                    tr.weight,
-                );
+                self.builder
+                    .add_weighted_cost(&format!("track[{i}][{k}]"), &[var], r, tr.weight);
             }
         }
         if c.time > 0.0 {
@@ -470,8 +472,16 @@ impl Transcription {
                 }
             }
         }
+        let mut input_bounds = Vec::new();
         for (i, bnd) in t.bounds.iter().enumerate() {
-            let j = lt.coordinate(&format!("bound[{i}]"), &bnd.coordinate)?;
+            let j = match lt.bound_quantity(i)? {
+                Quantity::Position(j) | Quantity::Velocity(j) => j,
+                Quantity::Input(a) => {
+                    input_bounds.push((i, a));
+                    continue;
+                }
+                Quantity::NormalForce(_) => unreachable!("bounds name no force"),
+            };
             let [a, z] = bnd.knots.unwrap_or([0, last]);
             for k in a..=z {
                 let (lo, hi) = if bnd.velocity {
@@ -527,6 +537,26 @@ impl Transcription {
             }
             self.builder.set_bounds_vec(self.knots[k].q, &ql[k], &qu[k]);
             self.builder.set_bounds_vec(self.knots[k].v, &vl[k], &vu[k]);
+        }
+        for (i, a) in input_bounds {
+            let bnd = &t.bounds[i];
+            let [k0, k1] = bnd.knots.unwrap_or([1, last]);
+            for k in k0..=k1 {
+                let blk = self.knots[k].u.expect("inputs at knots 1..N-1").at(a);
+                let (xl, xu) = self.builder.bounds();
+                let (lo, hi) = (xl[blk.start], xu[blk.start]);
+                let (lo, hi) = (
+                    lo.max(bnd.lower.unwrap_or(lo)),
+                    hi.min(bnd.upper.unwrap_or(hi)),
+                );
+                if lo > hi {
+                    return Err(lt.invalid(
+                        &format!("bound[{i}]"),
+                        format!("with the effort limit, the input bounds at knot {k} are empty"),
+                    ));
+                }
+                self.builder.set_bounds(blk, lo, hi);
+            }
         }
         for (i, f) in t.forces.iter().enumerate() {
             let c = lt.contact(&format!("force[{i}]"), &f.contact)?;

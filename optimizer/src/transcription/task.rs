@@ -84,12 +84,18 @@ pub struct TimeSpec {
     pub hold_duration_first: bool,
 }
 
-/// A quadratic tracking term on one coordinate's position or velocity.
+/// A quadratic tracking term `weight (x - target)^2` per knot on one coordinate's position
+/// or velocity, one input, or one contact's normal force (N): exactly one of `coordinate`,
+/// `input`, `force`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrackSpec {
-    pub coordinate: String,
-    /// Track the velocity instead of the position.
+    pub coordinate: Option<String>,
+    /// An actuator (knots 1..N-1).
+    pub input: Option<String>,
+    /// A contact, whose normal force is tracked (knots 1..N-1).
+    pub force: Option<String>,
+    /// Track the coordinate's velocity instead of its position.
     #[serde(default)]
     pub velocity: bool,
     pub target: f64,
@@ -186,7 +192,10 @@ impl Default for CostSpec {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundSpec {
-    pub coordinate: String,
+    /// A coordinate (its position, or its velocity with `velocity = true`), or
+    pub coordinate: Option<String>,
+    /// an actuator (knots 1..N-1; intersected with its effort limit): exactly one of the two.
+    pub input: Option<String>,
     #[serde(default)]
     pub velocity: bool,
     pub lower: Option<f64>,
@@ -342,6 +351,19 @@ pub struct LoadedTask {
     pub dir: PathBuf,
 }
 
+/// What a bound or a tracking term applies to, resolved from its names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Coordinate `i`'s position.
+    Position(usize),
+    /// Coordinate `i`'s velocity.
+    Velocity(usize),
+    /// Actuator `a`'s input (knots 1..N-1).
+    Input(usize),
+    /// Contact `c`'s normal force (knots 1..N-1).
+    NormalForce(usize),
+}
+
 impl Task {
     /// Read and check a task file.
     pub fn load(path: &Path) -> Result<LoadedTask, TaskError> {
@@ -478,6 +500,67 @@ impl LoadedTask {
         }
     }
 
+    pub(crate) fn actuator(&self, key: &str, name: &str) -> Result<usize, TaskError> {
+        let a = &self.model.actuators;
+        a.iter().position(|x| x.name == name).ok_or_else(|| {
+            let names: Vec<&str> = a.iter().map(|x| x.name.as_str()).collect();
+            let have = if names.is_empty() {
+                "none".to_string()
+            } else {
+                names.join(", ")
+            };
+            self.invalid(
+                key,
+                format!("the model has no actuator '{name}' (it has {have})"),
+            )
+        })
+    }
+
+    /// Resolves exactly one of a coordinate (with `velocity`), an input or a contact force.
+    pub(crate) fn quantity(
+        &self,
+        key: &str,
+        coordinate: Option<&str>,
+        velocity: bool,
+        input: Option<&str>,
+        force: Option<&str>,
+    ) -> Result<Quantity, TaskError> {
+        if velocity && coordinate.is_none() {
+            return Err(self.invalid(key, "'velocity' applies to a 'coordinate' only"));
+        }
+        match (coordinate, input, force) {
+            (Some(c), None, None) => {
+                let i = self.coordinate(key, c)?;
+                Ok(if velocity {
+                    Quantity::Velocity(i)
+                } else {
+                    Quantity::Position(i)
+                })
+            }
+            (None, Some(a), None) => Ok(Quantity::Input(self.actuator(key, a)?)),
+            (None, None, Some(c)) => Ok(Quantity::NormalForce(self.contact(key, c)?)),
+            _ => Err(self.invalid(key, "needs exactly one of 'coordinate', 'input', 'force'")),
+        }
+    }
+
+    /// The quantity of bound `i`.
+    pub(crate) fn bound_quantity(&self, i: usize) -> Result<Quantity, TaskError> {
+        let b = &self.task.bounds[i];
+        let (c, a) = (b.coordinate.as_deref(), b.input.as_deref());
+        self.quantity(&format!("bound[{i}]"), c, b.velocity, a, None)
+    }
+
+    /// The quantity of tracking term `i`.
+    pub(crate) fn track_quantity(&self, i: usize) -> Result<Quantity, TaskError> {
+        let t = &self.task.cost.track[i];
+        let (c, a, f) = (
+            t.coordinate.as_deref(),
+            t.input.as_deref(),
+            t.force.as_deref(),
+        );
+        self.quantity(&format!("cost.track[{i}]"), c, t.velocity, a, f)
+    }
+
     fn knot_range(&self, key: &str, r: [usize; 2]) -> Result<(), TaskError> {
         if r[0] > r[1] || r[1] >= self.task.knots {
             return Err(self.invalid(
@@ -577,9 +660,12 @@ impl LoadedTask {
         }
         for (i, b) in t.bounds.iter().enumerate() {
             let key = format!("bound[{i}]");
-            self.coordinate(&key, &b.coordinate)?;
+            let q = self.bound_quantity(i)?;
             if let Some(r) = b.knots {
                 self.knot_range(&key, r)?;
+                if matches!(q, Quantity::Input(_)) && r[0] == 0 {
+                    return Err(self.invalid(&key, "inputs exist at knots 1..N-1 only"));
+                }
             }
             if let (Some(l), Some(u)) = (b.lower, b.upper) {
                 if l > u {
@@ -628,8 +714,8 @@ impl LoadedTask {
         if t.time.per_step && t.time.duration.is_none() {
             return Err(self.invalid("time.per_step", "per-step h needs a variable duration"));
         }
-        for (i, tr) in t.cost.track.iter().enumerate() {
-            self.coordinate(&format!("cost.track[{i}]"), &tr.coordinate)?;
+        for i in 0..t.cost.track.len() {
+            self.track_quantity(i)?;
         }
         if let Some(w) = &t.cost.input_weights {
             if w.len() != self.model.n_inputs() {
