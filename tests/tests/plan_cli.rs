@@ -157,3 +157,54 @@ fn a_guess_file_warm_starts_the_plan() {
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("--guess no/such/plan.json"), "{err}");
 }
+
+/// A simulated rollout as the guess (`[guess] kind = "file"`, issue 5's "a trajectory file
+/// ... or a simulated rollout"): `ctopt simulate` pushes the point brick with a constant 8 N
+/// for the task's 1.45 s (it overshoots to 3.37 m). Its q and v become the guess knot for
+/// knot, and the plan from it reaches the benchmark's optimum all the same.
+#[test]
+fn a_simulated_rollout_is_a_guess() {
+    use optimizer::transcription::{plan, settings_for, Task, Transcription};
+    let dir = temp_dir("rollout-guess");
+    let roll = dir.join("roll.json");
+    let o = ctopt()
+        .args([
+            "simulate",
+            "brick_pt",
+            "--input",
+            "constant:8",
+            "--dt",
+            "0.05",
+        ])
+        .args(["--duration", "1.45", "--evaluation", "end", "--out"])
+        .arg(&roll)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&roll).unwrap()).unwrap();
+    let rq: Vec<Vec<f64>> = serde_json::from_value(r["q"].clone()).unwrap();
+    assert_eq!(rq.len(), 30);
+    assert!(rq[29][0] > 3.0, "the rollout overshoots the goal");
+
+    let text = robots_file("brick_pt.toml").replace(
+        "kind = \"interpolate\"",
+        &format!("kind = \"file\"\nfile = {:?}", roll.to_str().unwrap()),
+    );
+    let lt = Task::parse(&text, "brick_pt.toml", &dir).unwrap();
+    let tr = Transcription::with_guess(&lt).unwrap();
+    let x0 = tr.builder.initial_guess();
+    for (k, q) in rq.iter().enumerate() {
+        let at = tr.knots[k].q.start;
+        assert_eq!(&x0[at..at + 2], &q[..], "knot {k}");
+    }
+    let p = plan(&lt, &settings_for(&lt), None).unwrap();
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    let cold = Task::parse(&robots_file("brick_pt.toml"), "brick_pt.toml", &dir).unwrap();
+    let f0 = plan(&cold, &settings_for(&cold), None).unwrap().objective;
+    assert!(
+        (p.objective - f0).abs() <= 1e-6 * f0,
+        "{} vs {f0}",
+        p.objective
+    );
+}
