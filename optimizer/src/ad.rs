@@ -4,12 +4,12 @@
 //! A residual maps the concatenation of the variable blocks it is bound to, `x: &[T]`, to
 //! `n_out` outputs. It is written once for any [`Scalar`] and instantiated for `f64`
 //! (values), `DualSVec64<K>` (first derivatives, `K` the smallest of 4, 8, 16 that covers
-//! the inputs, else chunks of 8) and `Dual2SVec64<K>` (second derivatives, up to 8 inputs;
-//! beyond, pairs of 8-wide `HyperDualVec` chunks), so any size works, but small per-knot
-//! residuals are fastest.
-//! A residual affine in some of its inputs can give the gradient of `w'r` in those inputs
-//! ([`Residual::linear_gradient`]); its Hessian is then one second-order pass over the other
-//! inputs plus first derivatives of that gradient for the cross blocks.
+//! the inputs, else chunks of 8) and, for second derivatives, `Dual2SVec64<K>` over up to 8
+//! inputs or pairs of 8-wide `HyperDualVec` chunks beyond, so any size works, but small
+//! per-knot residuals are fastest. Inputs a residual declares linear
+//! ([`Residual::linear_inputs`]) are left out of the second-order pass when it also gives the
+//! gradient of `w'r` in them ([`Residual::linear_gradient`]), whose first derivatives are then
+//! the cross blocks; otherwise they go last and only chunk pairs of linear inputs are skipped.
 
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual2SVec64, DualNum, DualSVec64, HyperDualVec};
@@ -301,7 +301,7 @@ impl<R: Residual> AnyResidual for Erased<R> {
             .linear_inputs(n)
             .filter(|l| l.len() == n && l.iter().any(|&b| b) && n > 4);
         let Some(lin) = lin else {
-            return second_order(r, x, w, hess, &all, n);
+            return second_order(r, x, w, hess, &all);
         };
         let nl: Vec<usize> = (0..n).filter(|&j| !lin[j]).collect();
         let li: Vec<usize> = (0..n).filter(|&j| lin[j]).collect();
@@ -309,7 +309,7 @@ impl<R: Residual> AnyResidual for Erased<R> {
         // order over the nonlinear inputs only; else the inputs declared linear go last, so
         // that hyper-dual chunk pairs of linear inputs only (zero blocks) are skipped.
         if hess_cross(r, x, w, hess, &nl, &li) {
-            second_order(r, x, w, hess, &nl, nl.len());
+            second_order(r, x, w, hess, &nl);
         } else {
             let order: Vec<usize> = nl.iter().chain(&li).copied().collect();
             hess_big(r, x, w, hess, &order, nl.len());
@@ -317,23 +317,15 @@ impl<R: Residual> AnyResidual for Erased<R> {
     }
 }
 
-/// Adds the Hessian over the inputs `order`, whose first `n_nl` are nonlinear: one
-/// second-order pass up to 8 inputs when all are nonlinear, else hyper-dual chunk pairs
-/// (faster than one 16-wide pass: the hopper's dynamics, 10 nonlinear inputs, 12 against
-/// 20 ms for the whole Hessian).
-fn second_order<R: Residual>(
-    r: &R,
-    x: &[f64],
-    w: &[f64],
-    hess: &mut [f64],
-    order: &[usize],
-    n_nl: usize,
-) {
+/// Adds the Hessian over the inputs `order`, all treated as nonlinear: one second-order pass
+/// up to 8 of them, else hyper-dual chunk pairs (faster than one 16-wide pass: the hopper's
+/// dynamics, 10 nonlinear inputs, 12 against 20 ms for the whole Hessian).
+fn second_order<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64], order: &[usize]) {
     match order.len() {
         0 => {}
         1..=4 => hess_small::<R, 4>(r, x, w, hess, order),
-        5..=8 if n_nl == order.len() => hess_small::<R, 8>(r, x, w, hess, order),
-        _ => hess_big(r, x, w, hess, order, n_nl),
+        5..=8 => hess_small::<R, 8>(r, x, w, hess, order),
+        m => hess_big(r, x, w, hess, order, m),
     }
 }
 
@@ -456,6 +448,61 @@ mod tests {
         fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
             Some((0..n_in).map(|j| j == 2).collect())
         }
+    }
+
+    /// `(a0^2 b0 + sin(a1) b1 + a0 a1, a1 b0 - b1)` over `[a0, a1, b0, b1]`: affine in `b`,
+    /// with its gradient in `b` given, and the same residual without either declaration.
+    struct Mixed(bool);
+    impl Residual for Mixed {
+        fn n_out(&self) -> usize {
+            2
+        }
+        fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+            out[0] = x[0] * x[0] * x[2] + DualNum::sin(&x[1]) * x[3] + x[0] * x[1];
+            out[1] = x[1] * x[2] - x[3];
+        }
+        fn linear_inputs(&self, n_in: usize) -> Option<Vec<bool>> {
+            self.0.then(|| (0..n_in).map(|j| j >= 2).collect())
+        }
+        fn linear_gradient<T: Scalar>(&self, x: &[T], w: &[f64], out: &mut [T]) -> bool {
+            out[0] = x[0] * x[0] * w[0] + x[1] * w[1];
+            out[1] = DualNum::sin(&x[1]) * w[0] - w[1];
+            self.0
+        }
+    }
+
+    #[test]
+    fn the_slack_form_passes_the_linear_gradient_on() {
+        // Six inputs (four and two slacks): the split path, against every pair of inputs.
+        let x = [0.3, -0.7, 0.5, 1.1, 0.2, -0.4];
+        let w = [1.5, -0.8];
+        let (mut hs, mut hf) = (vec![f64::NAN; 36], vec![f64::NAN; 36]);
+        let split = MinusSlack {
+            r: Mixed(true),
+            ng: 4,
+        };
+        let mut g = vec![0.0; 4];
+        assert!(split.linear_gradient(&x, &w, &mut g));
+        assert_eq!(&g[2..], &[-1.5, 0.8], "the slacks enter as -s");
+        Erased(split).weighted_hessian(&x, &w, &mut hs);
+        Erased(MinusSlack {
+            r: Mixed(false),
+            ng: 4,
+        })
+        .weighted_hessian(&x, &w, &mut hf);
+        for k in 0..36 {
+            assert!(
+                (hs[k] - hf[k]).abs() < 1e-14,
+                "H[{}, {}]: {} vs {}",
+                k / 6,
+                k % 6,
+                hs[k],
+                hf[k]
+            );
+        }
+        // d2/da0 db0 of w0 a0^2 b0 = 2 w0 a0; d2/da1 db1 of w0 sin(a1) b1 = w0 cos(a1).
+        assert!((hs[2] - 2.0 * 1.5 * 0.3).abs() < 1e-14);
+        assert!((hs[6 + 3] - 1.5 * f64::cos(-0.7)).abs() < 1e-14);
     }
 
     #[test]

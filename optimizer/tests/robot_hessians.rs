@@ -3,8 +3,10 @@
 //! (finger), many contacts (gripper) and clutches (clutch_slider): the backward-Euler
 //! dynamics (eq. 7) and `gamma + psi` (eqs. 11-12). Both declare the inputs they are affine in
 //! (`Residual::linear_inputs`: v0, u, the impulses and clutches of the dynamics; v and gamma
-//! of `gamma + psi`), so that their Hessians skip those inputs' pairwise blocks; each is also
-//! checked against the Hessian computed over every pair.
+//! of `gamma + psi`) and give the gradient of `w'r` in them (`Residual::linear_gradient`), so
+//! that their Hessians come from a second-order pass over the other inputs and first
+//! derivatives of that gradient; each is also checked against the Hessian computed over every
+//! pair of inputs.
 use std::sync::Arc;
 
 use optimizer::ad::Erased;

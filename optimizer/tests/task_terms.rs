@@ -122,3 +122,33 @@ fn bad_bound_and_track_tables_are_errors_that_name_them() {
     let none = format!("{BRICK}[[cost.track]]\ntarget = 0.0\nweight = 1.0\n");
     assert!(parse_err(&none).contains("exactly one"));
 }
+
+/// An input bound is intersected with the model's effort limit (the finger's 2 N m), only at
+/// its knots and on its actuator; bounds that leave nothing are an error naming the table.
+#[test]
+fn input_bounds_meet_the_effort_limit() {
+    let task = |bound: &str| {
+        format!("model = \"finger\"\nknots = 6\n[time]\nh = 0.02\n[[bound]]\ninput = \"proximal\"\n{bound}knots = [2, 3]\n")
+    };
+    let lt = Task::parse(&task("lower = 0.5\n"), "terms.toml", Path::new(".")).unwrap();
+    assert!(lt.task.effort_limits.unwrap_or(true));
+    let tr = Transcription::new(&lt).unwrap();
+    let (xl, xu) = tr.builder.bounds();
+    let ub = |k: usize, a: usize| {
+        let j = tr.knots[k].u.unwrap().at(a).start;
+        (xl[j], xu[j])
+    };
+    assert_eq!(ub(2, 0), (0.5, 2.0));
+    assert_eq!(ub(3, 0), (0.5, 2.0));
+    assert_eq!(ub(1, 0), (-2.0, 2.0));
+    assert_eq!(ub(4, 0), (-2.0, 2.0));
+    assert_eq!(ub(2, 1), (-2.0, 2.0), "the distal input is not bounded");
+    let lt = Task::parse(&task("lower = 3.0\n"), "terms.toml", Path::new(".")).unwrap();
+    match Transcription::new(&lt) {
+        Err(e) => {
+            let e = e.to_string();
+            assert!(e.contains("bound[0]") && e.contains("empty"), "{e}");
+        }
+        Ok(_) => panic!("a lower bound above the effort limit must be an error"),
+    }
+}

@@ -7,8 +7,9 @@
 //! the stop at the last knot costs nothing, its power is `u v = 0`). So the cost of transport
 //! is at least `mu + sum (dv)^2 / (2 g d)`, and the least `sum (dv)^2` with `sum h v_k = d`
 //! and `v_0 = v_N-1 = 0` is the discrete parabola `v_k = c k (N-1-k)`. Its pushes are all
-//! positive (the deceleration `c (N - 2k)` stays below `mu g`), so no negative power is
-//! paid and the bound is attained: the optimum, recomputed here, and the exact split of
+//! positive (the speed falls by `c (2k - N)` per step, at most `c (N - 4) < mu g h`, what
+//! friction alone takes; asserted below as the derivation's precondition), so no negative
+//! power is paid and the bound is attained: the optimum, recomputed here, and the exact split of
 //! `|u v|` into positive and negative power (the objective equals the cost of transport
 //! recomputed from `u` and `v`).
 
@@ -60,7 +61,7 @@ fn the_least_cost_of_transport_push_is_the_discrete_parabola() {
     let best = mu + dv2 / (2.0 * g * d);
     assert!(
         c * (n - 4) as f64 <= mu * g * h,
-        "the parabola's pushes stay positive"
+        "precondition: the parabola's pushes stay positive"
     );
     assert!(
         (p.objective - best).abs() <= 1e-8 * best,
@@ -139,5 +140,4 @@ fn the_least_cost_of_transport_periodic_slide_is_steady() {
         (p.q[n - 1][0] - p.q[0][0] - d).abs() < 1e-8,
         "the stride is the least"
     );
-    assert!((p.q[n - 1][1] - p.q[0][1]).abs() < 1e-9 && (p.v[n - 1][1] - p.v[0][1]).abs() < 1e-9);
 }

@@ -552,7 +552,10 @@ impl Transcription {
                 if lo > hi {
                     return Err(lt.invalid(
                         &format!("bound[{i}]"),
-                        format!("with the effort limit, the input bounds at knot {k} are empty"),
+                        format!(
+                            "the input's bounds at knot {k} are empty (with its effort limit \
+                             and any other bound on it)"
+                        ),
                     ));
                 }
                 self.builder.set_bounds(blk, lo, hi);

@@ -188,7 +188,7 @@ impl Default for CostSpec {
     }
 }
 
-/// Bounds on one coordinate (position or velocity) over a knot range.
+/// Bounds on one coordinate (position or velocity) or one input over a knot range.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BoundSpec {
@@ -200,7 +200,7 @@ pub struct BoundSpec {
     pub velocity: bool,
     pub lower: Option<f64>,
     pub upper: Option<f64>,
-    /// Inclusive knot range `[first, last]`; default all knots.
+    /// Inclusive knot range `[first, last]`; default all knots (an input's: 1..N-1).
     pub knots: Option<[usize; 2]>,
 }
 
@@ -516,38 +516,41 @@ impl LoadedTask {
         })
     }
 
-    /// Resolves exactly one of a coordinate (with `velocity`), an input or a contact force.
+    /// Resolves exactly one of a coordinate (with `velocity`), an input or a contact force;
+    /// `keys` names the ones the table has, for the message.
     pub(crate) fn quantity(
         &self,
         key: &str,
-        coordinate: Option<&str>,
-        velocity: bool,
+        keys: &str,
+        (coordinate, velocity): (Option<&str>, bool),
         input: Option<&str>,
         force: Option<&str>,
     ) -> Result<Quantity, TaskError> {
-        if velocity && coordinate.is_none() {
-            return Err(self.invalid(key, "'velocity' applies to a 'coordinate' only"));
-        }
-        match (coordinate, input, force) {
+        let q = match (coordinate, input, force) {
             (Some(c), None, None) => {
                 let i = self.coordinate(key, c)?;
-                Ok(if velocity {
+                if velocity {
                     Quantity::Velocity(i)
                 } else {
                     Quantity::Position(i)
-                })
+                }
             }
-            (None, Some(a), None) => Ok(Quantity::Input(self.actuator(key, a)?)),
-            (None, None, Some(c)) => Ok(Quantity::NormalForce(self.contact(key, c)?)),
-            _ => Err(self.invalid(key, "needs exactly one of 'coordinate', 'input', 'force'")),
+            (None, Some(a), None) => Quantity::Input(self.actuator(key, a)?),
+            (None, None, Some(c)) => Quantity::NormalForce(self.contact(key, c)?),
+            _ => return Err(self.invalid(key, format!("needs exactly one of {keys}"))),
+        };
+        if velocity && coordinate.is_none() {
+            return Err(self.invalid(key, "'velocity' applies to a 'coordinate' only"));
         }
+        Ok(q)
     }
 
     /// The quantity of bound `i`.
     pub(crate) fn bound_quantity(&self, i: usize) -> Result<Quantity, TaskError> {
         let b = &self.task.bounds[i];
         let (c, a) = (b.coordinate.as_deref(), b.input.as_deref());
-        self.quantity(&format!("bound[{i}]"), c, b.velocity, a, None)
+        let keys = "'coordinate', 'input'";
+        self.quantity(&format!("bound[{i}]"), keys, (c, b.velocity), a, None)
     }
 
     /// The quantity of tracking term `i`.
@@ -558,7 +561,8 @@ impl LoadedTask {
             t.input.as_deref(),
             t.force.as_deref(),
         );
-        self.quantity(&format!("cost.track[{i}]"), c, t.velocity, a, f)
+        let keys = "'coordinate', 'input', 'force'";
+        self.quantity(&format!("cost.track[{i}]"), keys, (c, t.velocity), a, f)
     }
 
     fn knot_range(&self, key: &str, r: [usize; 2]) -> Result<(), TaskError> {
