@@ -1,4 +1,5 @@
-//! A free duration, with and without holding it for a first solve (`time.hold_duration_first`).
+//! A free duration, with and without holding it for a first solve (`time.hold_duration_first`),
+//! and the least duration of a bounded push (the last test).
 //!
 //! The point brick without gravity (no normal force, so no friction) moved 1 m from rest to
 //! rest, minimising `sum_k h u_k^2` over N = 30 knots with (N-1) h in [0.5, 3] s. The
@@ -77,4 +78,57 @@ fn the_least_effort_push_takes_the_longest_duration_with_or_without_the_hold() {
     // Both solves are reported: with the hold, a stage ends optimal at the held duration's
     // own optimum before the free solve; without it, no stage stops there.
     assert_eq!(reached_held, vec![true, false]);
+}
+
+/// Minimum time with a bounded push (`[[bound]] input`, `[cost] time`): without friction,
+/// rest to rest over d with |u| <= U and 2M equal steps, backward Euler reaches
+/// `q = h^2 (U/m) (sum_{k<=M} k + sum_{k<M} k) = h^2 U M^2 / m` under the bang-bang push
+/// (+U for M steps, then -U), which maximises the distance for a given h (the distance is
+/// `sum_j h u_j S_j` with `S_j` the time left, decreasing). So the least duration is
+/// `2 M h = 2 sqrt(d m / U)`, the continuous optimum exactly.
+#[test]
+fn the_minimum_time_push_is_bang_bang() {
+    let text = r#"
+model = "brick_pt"
+knots = 21
+joint_limits = "bounds"
+effort_limits = false
+gravity = 0.0
+
+[time]
+duration = [0.1, 10.0]
+duration_guess = 2.0
+
+[initial]
+q = [0.0, 0.0]
+v = [0.0, 0.0]
+
+[final]
+q = [1.0, 0.0]
+v = [0.0, 0.0]
+
+[[bound]]
+input = "push"
+lower = -2.0
+upper = 2.0
+
+[cost]
+input = 0.0
+friction = 0.0
+time = 1.0
+"#;
+    let lt = Task::parse(text, "min_time.toml", Path::new(".")).expect("task");
+    let p = plan(&lt, &settings_for(&lt), None).expect("plan");
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    let best = 2.0 * (1.0f64 / 2.0).sqrt();
+    assert!(
+        (20.0 * p.h - best).abs() < 1e-9,
+        "duration {} against {best}",
+        20.0 * p.h
+    );
+    assert!((p.objective - best).abs() < 1e-9);
+    for (k, u) in p.u.iter().enumerate() {
+        let want = if k < 10 { 2.0 } else { -2.0 };
+        assert!((u[0] - want).abs() < 1e-6, "u[{k}] = {}", u[0]);
+    }
 }
