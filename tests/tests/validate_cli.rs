@@ -271,3 +271,41 @@ fn regress_reports_infeasible_tasks_and_writes_baselines() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The cost of transport two ways: `ctopt plan` minimising eq. 37 on the point brick (its
+/// objective, from the power slacks of the transcription) and `ctopt validate`'s energetics
+/// (recomputed from u, v and the displacement by the harness): the same number, and the LCP
+/// replay of that plan passes.
+#[test]
+fn validate_recomputes_the_planned_cost_of_transport() {
+    let dir = e2e::temp_dir("validate-cot");
+    let task = e2e::robots_file("brick_pt.toml")
+        .replace(
+            "input = 1.0\nfriction = 1e-4",
+            "input = 0.0\nfriction = 0.0\ntransport = { weight = 1.0, distance = 1.0 }",
+        )
+        .replace("velocities = \"zero\"", "velocities = \"differences\"");
+    assert!(
+        task.contains("transport"),
+        "the brick task's cost table changed"
+    );
+    std::fs::write(dir.join("cot.toml"), task).unwrap();
+    let p = e2e::plan_ok(&dir.join("cot.toml"), &dir.join("p"), &[]);
+    let objective = p["objective"].as_f64().unwrap();
+    let o = run(
+        &["validate", "p/plan.json", "--engines", "lcp", "--out", "v"],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
+            .unwrap();
+    let e = &v["plan"]["energetics"];
+    assert!((e["displacement"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    let cot = e["cost_of_transport"].as_f64().unwrap();
+    assert!(
+        (cot - objective).abs() <= 1e-9 * objective,
+        "validate {cot} against the plan's {objective}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
