@@ -8,34 +8,16 @@
 //! solution of two linear equations, with cost `m^2 d^2 c_N / h^3`: decreasing in h, so the
 //! optimum is at the longest duration. The test recomputes that optimum independently.
 
-use optimizer::transcription::{plan, settings_for, Task};
-use std::path::Path;
+mod common;
+use common::{brick_pt, plan_text, ONE_METRE_ON};
 
-const TASK: &str = r#"
-model = "brick_pt"
-knots = 30
-joint_limits = "bounds"
-effort_limits = false
-gravity = 0.0
-
-[time]
-duration = [0.5, 3.0]
-duration_guess = 1.45
-hold_duration_first = HOLD
-
-[initial]
-q = [0.0, 0.0]
-v = [0.0, 0.0]
-
-[final]
-q = [1.0, 0.0]
-v = [0.0, 0.0]
-
-[cost]
-input = 1.0
-input_dt = true
-friction = 0.0
-"#;
+/// The free-duration push: no gravity, least `sum h u^2`.
+fn task(hold: bool) -> String {
+    let time =
+        format!("duration = [0.5, 3.0]\nduration_guess = 1.45\nhold_duration_first = {hold}");
+    let head = brick_pt("gravity = 0.0", 30, &time);
+    format!("{head}{ONE_METRE_ON}[cost]\ninput = 1.0\ninput_dt = true\nfriction = 0.0\n")
+}
 
 /// `min h sum u_i^2` s.t. `sum u_i = 0`, `(h^2/m) sum (N-i) u_i = d`, i = 1..N-1, by the
 /// normal equations of the 2 x (N-1) constraint matrix.
@@ -49,9 +31,7 @@ fn least_effort(n: usize, h: f64, m: f64, d: f64) -> f64 {
 }
 
 fn solve(hold: bool) -> optimizer::transcription::Plan {
-    let text = TASK.replace("HOLD", if hold { "true" } else { "false" });
-    let lt = Task::parse(&text, "free_duration.toml", Path::new(".")).expect("task");
-    plan(&lt, &settings_for(&lt), None).expect("plan")
+    plan_text(&task(hold), "free_duration.toml")
 }
 
 #[test]
@@ -88,37 +68,16 @@ fn the_least_effort_push_takes_the_longest_duration_with_or_without_the_hold() {
 /// `2 M h = 2 sqrt(d m / U)`, the continuous optimum exactly.
 #[test]
 fn the_minimum_time_push_is_bang_bang() {
-    let text = r#"
-model = "brick_pt"
-knots = 21
-joint_limits = "bounds"
-effort_limits = false
-gravity = 0.0
-
-[time]
-duration = [0.1, 10.0]
-duration_guess = 2.0
-
-[initial]
-q = [0.0, 0.0]
-v = [0.0, 0.0]
-
-[final]
-q = [1.0, 0.0]
-v = [0.0, 0.0]
-
-[[bound]]
-input = "push"
-lower = -2.0
-upper = 2.0
-
-[cost]
-input = 0.0
-friction = 0.0
-time = 1.0
-"#;
-    let lt = Task::parse(text, "min_time.toml", Path::new(".")).expect("task");
-    let p = plan(&lt, &settings_for(&lt), None).expect("plan");
+    let head = brick_pt(
+        "gravity = 0.0",
+        21,
+        "duration = [0.1, 10.0]\nduration_guess = 2.0",
+    );
+    let text = format!(
+        "{head}{ONE_METRE_ON}[[bound]]\ninput = \"push\"\nlower = -2.0\nupper = 2.0\n\
+         [cost]\ninput = 0.0\nfriction = 0.0\ntime = 1.0\n"
+    );
+    let p = plan_text(&text, "min_time.toml");
     assert_eq!(p.status, "optimal", "{}", p.message);
     let best = 2.0 * (1.0f64 / 2.0).sqrt();
     assert!(

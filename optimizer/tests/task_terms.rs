@@ -2,26 +2,18 @@
 //! `[[cost.track]] input = ...` / `force = ...`), solved where the answer is known, and the
 //! errors that name a bad table.
 
-use optimizer::transcription::{plan, settings_for, Task, TaskError, Transcription};
+mod common;
+use common::{brick_pt, plan_text, ONE_METRE_ON};
+use optimizer::transcription::{Task, TaskError, Transcription};
 use std::path::Path;
 
-const BRICK: &str = r#"
-model = "brick_pt"
-knots = 30
-joint_limits = "bounds"
-effort_limits = false
-
-[time]
-h = 0.05
-
-[initial]
-q = [0.0, 0.0]
-v = [0.0, 0.0]
-"#;
+/// The point brick, 30 knots of 0.05 s from rest at the origin; `top` at the top level.
+fn brick(top: &str) -> String {
+    brick_pt(top, 30, "h = 0.05")
+}
 
 fn solve(text: &str) -> optimizer::transcription::Plan {
-    let lt = Task::parse(text, "terms.toml", Path::new(".")).expect("task");
-    plan(&lt, &settings_for(&lt), None).expect("plan")
+    plan_text(text, "terms.toml")
 }
 
 fn parse_err(text: &str) -> String {
@@ -37,8 +29,9 @@ fn parse_err(text: &str) -> String {
 #[test]
 fn a_tracked_input_is_met_exactly() {
     let text = format!(
-        "gravity = 0.0\n{BRICK}[cost]\ninput = 0.0\nfriction = 0.0\n\
-         [[cost.track]]\ninput = \"push\"\ntarget = 1.0\nweight = 1.0\n"
+        "{}[cost]\ninput = 0.0\nfriction = 0.0\n\
+         [[cost.track]]\ninput = \"push\"\ntarget = 1.0\nweight = 1.0\n",
+        brick("gravity = 0.0")
     );
     let p = solve(&text);
     assert_eq!(p.status, "optimal", "{}", p.message);
@@ -55,13 +48,16 @@ fn a_tracked_input_is_met_exactly() {
 /// holds, binds, and costs effort.
 #[test]
 fn an_input_bound_holds_and_binds() {
-    let goal = "[final]\nq = [1.0, 0.0]\nv = [0.0, 0.0]\n[cost]\ninput = 1.0\nfriction = 1e-4\n";
-    let free = solve(&format!("{BRICK}{goal}"));
+    let goal = format!(
+        "{}{ONE_METRE_ON}[cost]\ninput = 1.0\nfriction = 1e-4\n",
+        brick("")
+    );
+    let free = solve(&goal);
     assert_eq!(free.status, "optimal", "{}", free.message);
     let peak = free.u.iter().fold(0.0f64, |a, u| a.max(u[0]));
     let cap = 0.9 * peak;
     let capped = solve(&format!(
-        "{BRICK}{goal}[[bound]]\ninput = \"push\"\nupper = {cap}\n"
+        "{goal}[[bound]]\ninput = \"push\"\nupper = {cap}\n"
     ));
     assert_eq!(capped.status, "optimal", "{}", capped.message);
     let top = capped.u.iter().fold(f64::NEG_INFINITY, |a, u| a.max(u[0]));
@@ -78,8 +74,9 @@ fn an_input_bound_holds_and_binds() {
 #[test]
 fn a_tracked_force_is_in_newtons() {
     let text = format!(
-        "{BRICK}[cost]\ninput = 0.0\nfriction = 0.0\n\
-         [[cost.track]]\nforce = \"point\"\ntarget = 7.0\nweight = 3.0\n"
+        "{}[cost]\ninput = 0.0\nfriction = 0.0\n\
+         [[cost.track]]\nforce = \"point\"\ntarget = 7.0\nweight = 3.0\n",
+        brick("")
     );
     let lt = Task::parse(&text, "terms.toml", Path::new(".")).unwrap();
     let tr = Transcription::new(&lt).unwrap();
@@ -100,26 +97,27 @@ fn a_tracked_force_is_in_newtons() {
 
 #[test]
 fn bad_bound_and_track_tables_are_errors_that_name_them() {
-    let both = format!("{BRICK}[[bound]]\ncoordinate = \"x\"\ninput = \"push\"\nupper = 1.0\n");
+    let b = brick("");
+    let both = format!("{b}[[bound]]\ncoordinate = \"x\"\ninput = \"push\"\nupper = 1.0\n");
     let e = parse_err(&both);
     assert!(e.contains("bound[0]") && e.contains("exactly one"), "{e}");
-    let unknown = format!("{BRICK}[[bound]]\ninput = \"pull\"\nupper = 1.0\n");
+    let unknown = format!("{b}[[bound]]\ninput = \"pull\"\nupper = 1.0\n");
     let e = parse_err(&unknown);
     assert!(
         e.contains("no actuator 'pull'") && e.contains("push"),
         "{e}"
     );
-    let at_zero = format!("{BRICK}[[bound]]\ninput = \"push\"\nupper = 1.0\nknots = [0, 3]\n");
+    let at_zero = format!("{b}[[bound]]\ninput = \"push\"\nupper = 1.0\nknots = [0, 3]\n");
     assert!(parse_err(&at_zero).contains("knots 1..N-1"));
     let vel = format!(
-        "{BRICK}[[cost.track]]\ninput = \"push\"\nvelocity = true\ntarget = 0.0\nweight = 1.0\n"
+        "{b}[[cost.track]]\ninput = \"push\"\nvelocity = true\ntarget = 0.0\nweight = 1.0\n"
     );
     let e = parse_err(&vel);
     assert!(
         e.contains("cost.track[0]") && e.contains("'velocity'"),
         "{e}"
     );
-    let none = format!("{BRICK}[[cost.track]]\ntarget = 0.0\nweight = 1.0\n");
+    let none = format!("{b}[[cost.track]]\ntarget = 0.0\nweight = 1.0\n");
     assert!(parse_err(&none).contains("exactly one"));
 }
 
@@ -151,4 +149,28 @@ fn input_bounds_meet_the_effort_limit() {
         }
         Ok(_) => panic!("a lower bound above the effort limit must be an error"),
     }
+}
+
+/// A foot-placement region (`[[region]]`) on the block's left corner at one knot, ahead of
+/// where the benchmark push has it: the corner, recomputed from q by hand
+/// (`x + p_x cos(theta) - p_z sin(theta)`, p = (-0.2, -0.1), benchmarks.md), lands on the
+/// region's near edge, and the detour costs effort.
+#[test]
+fn a_placement_region_moves_the_corner_into_it() {
+    let block = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_blk.toml"),
+    )
+    .unwrap();
+    let free = solve(&block);
+    let corner = |q: &[f64]| q[0] - 0.2 * q[2].cos() + 0.1 * q[2].sin();
+    assert!(
+        corner(&free.q[10]) < 0.6,
+        "the benchmark push is already there"
+    );
+    let region = "[[region]]\ncontact = \"left_corner\"\nx = [0.6, 0.7]\nknots = [10, 10]\n\n";
+    let p = solve(&block.replace("[cost]", &format!("{region}[cost]")));
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    let c = corner(&p.q[10]);
+    assert!((c - 0.6).abs() < 1e-7, "the corner at knot 10 is at {c}");
+    assert!(p.objective > free.objective + 1.0);
 }

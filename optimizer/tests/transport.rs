@@ -13,44 +13,22 @@
 //! `|u v|` into positive and negative power (the objective equals the cost of transport
 //! recomputed from `u` and `v`).
 
-use optimizer::transcription::{plan, settings_for, Task};
-use std::path::Path;
+mod common;
+use common::{brick_pt, plan_text, ONE_METRE_ON};
 
-const TASK: &str = r#"
-model = "brick_pt"
-knots = 30
-joint_limits = "bounds"
-effort_limits = false
-
-[time]
-h = 0.05
-
-[initial]
-q = [0.0, 0.0]
-v = [0.0, 0.0]
-
-[final]
-q = [1.0, 0.0]
-v = [0.0, 0.0]
-
-[cost]
-input = 0.0
-friction = 0.0
-transport = { weight = 1.0, distance = 1.0 }
-
-[guess]
-kind = "interpolate"
-velocities = "differences"
-
-[solver]
-eps_schedule = [1e-2, 1e-4, 1e-6, 0.0]
-"#;
+/// Least cost of transport, nothing else (eq. 37 with d = 1 m), from finite-difference
+/// velocities through the schedule.
+const COT: &str =
+    "[cost]\ninput = 0.0\nfriction = 0.0\ntransport = { weight = 1.0, distance = DIST }\n\n\
+                   [guess]\nkind = \"interpolate\"\nvelocities = \"differences\"\n\n\
+                   [solver]\neps_schedule = [1e-2, 1e-4, 1e-6, 0.0]\n";
 
 #[test]
 fn the_least_cost_of_transport_push_is_the_discrete_parabola() {
     let (n, h, g, mu, d) = (30usize, 0.05, 9.81, 0.5, 1.0);
-    let lt = Task::parse(TASK, "brick_cot.toml", Path::new(".")).expect("task");
-    let p = plan(&lt, &settings_for(&lt), None).expect("plan");
+    let cot = COT.replace("DIST", "1.0");
+    let text = format!("{}{ONE_METRE_ON}{cot}", brick_pt("", n, "h = 0.05"));
+    let p = plan_text(&text, "brick_cot.toml");
     assert_eq!(p.status, "optimal", "{}", p.message);
     assert!(p.residuals.dynamics < 1e-6 && p.residuals.complementarity < 1e-6);
 
@@ -89,33 +67,8 @@ fn the_least_cost_of_transport_push_is_the_discrete_parabola() {
     );
 }
 
-const PERIODIC: &str = r#"
-model = "brick_pt"
-knots = 20
-joint_limits = "bounds"
-effort_limits = false
-
-[time]
-h = 0.05
-
-[initial]
-q = [0.0, 0.0]
-
-[periodic]
-free = ["x"]
-stride = { coordinate = "x", min = 0.5 }
-
-[cost]
-input = 0.0
-friction = 0.0
-transport = { weight = 1.0, distance = 0.5 }
-
-[guess]
-kind = "interpolate"
-
-[solver]
-eps_schedule = [1e-2, 1e-4, 1e-6, 0.0]
-"#;
+/// A periodic slide: x free, x advanced at least 0.5 m, starting on the ground (v free).
+const PERIODIC: &str = "[periodic]\nfree = [\"x\"]\nstride = { coordinate = \"x\", min = 0.5 }\n\n";
 
 /// A periodic slide (eqs. 38 and 40: the last state equals the first but for the free x, and
 /// x advances at least 0.5 m). With `v_N-1 = v_0` the telescoped kinetic term is
@@ -124,8 +77,9 @@ eps_schedule = [1e-2, 1e-4, 1e-6, 0.0]
 #[test]
 fn the_least_cost_of_transport_periodic_slide_is_steady() {
     let (n, h, mu, d) = (20usize, 0.05, 0.5, 0.5);
-    let lt = Task::parse(PERIODIC, "brick_periodic.toml", Path::new(".")).expect("task");
-    let p = plan(&lt, &settings_for(&lt), None).expect("plan");
+    let head = brick_pt("", n, "h = 0.05").replace("v = [0.0, 0.0]\n", "");
+    let text = format!("{head}{PERIODIC}{}", COT.replace("DIST", "0.5"));
+    let p = plan_text(&text, "brick_periodic.toml");
     assert_eq!(p.status, "optimal", "{}", p.message);
     assert!(
         (p.objective - mu).abs() <= 1e-8,
