@@ -144,6 +144,17 @@ pub enum LimitSide {
     Upper,
 }
 
+impl LimitSide {
+    /// The direction its impulse pushes the joint: `+1` away from a lower stop, `-1` from an
+    /// upper one.
+    pub fn sign(self) -> f64 {
+        match self {
+            LimitSide::Lower => 1.0,
+            LimitSide::Upper => -1.0,
+        }
+    }
+}
+
 /// A unilateral joint limit, paper eqs. 17-19: `phi = q - lower >= 0` or `upper - q >= 0`.
 #[derive(Clone, Copy, Debug)]
 pub struct JointLimit {

@@ -7,7 +7,7 @@
 
 use crate::dynamics::{bias, mass_matrix};
 use crate::kinematics::Workspace;
-use crate::model::{LimitSide, Model};
+use crate::model::Model;
 use crate::scalar::Scalar;
 use nalgebra::DMatrix;
 use num_dual::DualSVec64;
@@ -86,11 +86,7 @@ pub fn residual<T: Scalar>(
         }
     }
     for (k, l) in model.limits.iter().enumerate() {
-        let s = match l.side {
-            LimitSide::Lower => T::one(),
-            LimitSide::Upper => -T::one(),
-        };
-        out[l.joint] -= s * x.lambda_l[k];
+        out[l.joint] -= x.lambda_l[k] * T::c(l.side.sign());
     }
     for i in 0..n {
         let mut hdv = T::zero();
@@ -128,11 +124,8 @@ pub fn affine_gradient<T: Scalar>(
     };
     // r = H (v1 - v0) + h f, f = C + G - tau_passive - B u - J' lambda - limits.
     for j in 0..n {
-        let mut s = T::zero();
-        for i in 0..n {
-            s += rw.mass[(i, j)] * T::c(w[i]);
-        }
-        out[j] = -s;
+        // H is symmetric: column j is row j.
+        out[j] = -wdot(rw.mass.column(j).as_slice());
     }
     let mh = -h;
     for (k, a) in model.actuators.iter().enumerate() {
@@ -145,11 +138,7 @@ pub fn affine_gradient<T: Scalar>(
         out[n + nu + nc + c] = mh * wdot(&rw.jt);
     }
     for (k, l) in model.limits.iter().enumerate() {
-        let s = match l.side {
-            LimitSide::Lower => 1.0,
-            LimitSide::Upper => -1.0,
-        };
-        out[n + nu + 2 * nc + k] = mh * T::c(s * w[l.joint]);
+        out[n + nu + 2 * nc + k] = mh * T::c(l.side.sign() * w[l.joint]);
     }
     // f has -tau_passive, affine in each engagement.
     for k in 0..model.clutches.len() {
@@ -372,10 +361,7 @@ impl<const W: usize> KnotJacobian<W> {
         }
         out.d_lambda_l.fill(0.0);
         for (k, l) in model.limits.iter().enumerate() {
-            out.d_lambda_l[(l.joint, k)] = match l.side {
-                LimitSide::Lower => -x.h,
-                LimitSide::Upper => x.h,
-            };
+            out.d_lambda_l[(l.joint, k)] = -x.h * l.side.sign();
         }
     }
 }

@@ -25,8 +25,8 @@ pub enum QpStatus {
     /// Solved to reduced accuracy (accepted).
     AlmostSolved,
     /// Solved by KKT solves on the previous active set (at most
-    /// `SqpSettings::active_set_rounds` + 1, with working-set changes between them), verified against the full QP's KKT conditions (the `active_set`
-    /// module).
+    /// `SqpSettings::active_set_rounds` + 1, with working-set changes between them), verified
+    /// against the full QP's KKT conditions (the `active_set` module).
     ActiveSet,
     /// Clarabel failed (infeasible/unbounded/numerical/iteration limit).
     Failed,

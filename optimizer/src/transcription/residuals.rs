@@ -99,6 +99,13 @@ impl Dynamics {
     }
 }
 
+impl Dynamics {
+    /// The step: fixed, or the input at `l.h`.
+    fn step<T: Scalar>(&self, x: &[T], l: &DynamicsLayout) -> T {
+        self.h.map_or_else(|| x[l.h], T::from)
+    }
+}
+
 impl Residual for Dynamics {
     fn n_out(&self) -> usize {
         self.model.dof()
@@ -114,10 +121,7 @@ impl Residual for Dynamics {
         let m = &*self.model;
         let l = self.layout();
         let s = T::from(self.fscale);
-        let h = match self.h {
-            Some(h) => T::from(h),
-            None => x[l.h],
-        };
+        let h = self.step(x, &l);
         let ln: Vec<T> = x[l.lambda_z].iter().map(|&l| l * s).collect();
         let lt: Vec<T> = x[l.lambda_xp]
             .iter()
@@ -159,10 +163,7 @@ impl Residual for Dynamics {
         let (n, nu, nc, nl) = (m.dof(), m.n_inputs(), m.n_contacts(), m.n_limits());
         let ncl = m.clutches.len();
         let s = self.fscale;
-        let h = match self.h {
-            Some(h) => T::from(h),
-            None => x[l.h],
-        };
+        let h = self.step(x, &l);
         let ws: Vec<f64> = w.iter().zip(&self.row_scale).map(|(a, b)| a * b).collect();
         let mut g = vec![T::zero(); n + nu + 2 * nc + nl + ncl];
         let mut rw = ResidualWorkspace::<T>::new(m);
