@@ -67,3 +67,99 @@ fn a_plan_file_sets_forces_and_warm_starts_the_same_task() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// A point-brick task with `time` replacing its fixed step and its guess read from `file`.
+fn brick_pt_from_file(file: &Path, time: &str) -> optimizer::transcription::LoadedTask {
+    let text = std::fs::read_to_string(robots().join("brick_pt.toml"))
+        .unwrap()
+        .replace("[time]\nh = 0.05", time)
+        .replace(
+            "kind = \"interpolate\"",
+            &format!("kind = \"file\"\nfile = {:?}", file.display().to_string()),
+        );
+    Task::parse(&text, "brick_pt_file.toml", &robots()).unwrap()
+}
+
+/// A guess file sampled at `t` of the path x(t) = t^2 / 2 (v = t), u = 1 per step.
+fn write_guess(dir: &Path, name: &str, t: &[f64]) -> std::path::PathBuf {
+    let q: Vec<[f64; 2]> = t.iter().map(|t| [0.5 * t * t, 0.0]).collect();
+    let v: Vec<[f64; 2]> = t.iter().map(|t| [*t, 0.0]).collect();
+    let u: Vec<[f64; 1]> = t[1..].iter().map(|t| [1.0 + t]).collect();
+    let json = serde_json::json!({ "t": t, "q": q, "v": v, "u": u });
+    let file = dir.join(name);
+    std::fs::write(&file, json.to_string()).unwrap();
+    file
+}
+
+#[test]
+fn a_trajectory_guess_is_resampled_in_time_not_by_index() {
+    let dir = std::env::temp_dir().join(format!("ctopt-guess-time-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // Seven samples over 1.45 s, bunched at the start: by index, knot 15 of 30 would be
+    // sample 3 (t = 0.2); in time it is t = 0.75.
+    let t = [0.0, 0.05, 0.1, 0.2, 0.5, 1.0, 1.45];
+    let file = write_guess(&dir, "bunched.json", &t);
+    let lt = brick_pt_from_file(&file, "[time]\nh = 0.05");
+    let tr = Transcription::with_guess(&lt).unwrap();
+    let x0 = tr.builder.initial_guess();
+    // Linear interpolation of the samples at t_k = 0.05 k, recomputed here.
+    let lerp = |f: &dyn Fn(f64) -> f64, at: &[f64], s: f64| -> f64 {
+        let b = at.iter().position(|&x| x >= s - 1e-12).unwrap();
+        if b == 0 || (at[b] - s).abs() <= 1e-12 {
+            return f(at[b]);
+        }
+        let w = (s - at[b - 1]) / (at[b] - at[b - 1]);
+        f(at[b - 1]) + w * (f(at[b]) - f(at[b - 1]))
+    };
+    let mut worst: f64 = 0.0;
+    for k in 0..tr.knots.len() {
+        let tk = 0.05 * k as f64;
+        let q = x0[tr.knots[k].q.start];
+        let v = x0[tr.knots[k].v.start];
+        worst = worst
+            .max((q - lerp(&|t| 0.5 * t * t, &t, tk)).abs())
+            .max((v - lerp(&|t| t, &t, tk)).abs());
+        if k >= 1 {
+            let u = x0[tr.knots[k].u.unwrap().start];
+            worst = worst.max((u - lerp(&|t| 1.0 + t, &t[1..], tk)).abs());
+        }
+    }
+    assert!(
+        worst <= 1e-12,
+        "the guess differs from the samples by {worst:e}"
+    );
+    // At knot 15 (t = 0.75): halfway between samples 4 and 5 of x = t^2 / 2.
+    let q15 = x0[tr.knots[15].q.start];
+    assert!((q15 - 0.5 * (0.125 + 0.5)).abs() <= 1e-12, "{q15}");
+
+    // A free duration without a duration guess starts at the file's (within the bounds)...
+    let lt = brick_pt_from_file(&file, "[time]\nduration = [0.5, 3.0]");
+    let tr = Transcription::with_guess(&lt).unwrap();
+    let h = tr.h_at(tr.builder.initial_guess(), 0);
+    assert!(
+        (h * 29.0 - 1.45).abs() <= 1e-12,
+        "duration guess {}",
+        h * 29.0
+    );
+    // ...and with a duration guess of twice the file's, the path is stretched in time: the
+    // last knot keeps the file's last q, and v halves so that it stays dq/dt.
+    let lt = brick_pt_from_file(&file, "[time]\nduration = [0.5, 3.0]\nduration_guess = 2.9");
+    let tr = Transcription::with_guess(&lt).unwrap();
+    let x0 = tr.builder.initial_guess();
+    let last = &tr.knots[29];
+    assert!((x0[last.q.start] - 0.5 * 1.45 * 1.45).abs() <= 1e-12);
+    assert!(
+        (x0[last.v.start] - 0.5 * 1.45).abs() <= 1e-12,
+        "{}",
+        x0[last.v.start]
+    );
+
+    // Times that do not increase are an error naming the key.
+    let bad = write_guess(&dir, "bad.json", &[0.0, 0.1, 0.1, 0.3]);
+    let e = Transcription::with_guess(&brick_pt_from_file(&bad, "[time]\nh = 0.05"))
+        .err()
+        .expect("a guess with repeated times must be rejected")
+        .to_string();
+    assert!(e.contains("guess.file") && e.contains("t[2]"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}

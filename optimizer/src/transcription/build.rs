@@ -712,41 +712,59 @@ impl Transcription {
         Ok(())
     }
 
-    /// Set the guess from a trajectory (q, v per knot and optionally u per knot 1..N-1).
+    /// Set the guess from a trajectory: q and v per sample, u optionally per step (the input
+    /// of the step ending at sample i + 1), and the sample times `t` if known. The file's time
+    /// span is mapped onto the task's knot times (those of the current step guess) and every
+    /// row is interpolated linearly in time; without `t` the samples are taken as uniform.
+    /// When the two spans differ, v is scaled by their ratio so that it stays the time
+    /// derivative of the stretched path.
     pub fn set_trajectory_guess(
         &mut self,
         q: &[Vec<f64>],
         v: &[Vec<f64>],
         u: Option<&[Vec<f64>]>,
+        t: Option<&[f64]>,
     ) -> Result<(), String> {
         let n = self.model.dof();
         let nk = self.knots.len();
-        let resample = |src: &[Vec<f64>], k: usize, count: usize| -> Vec<f64> {
-            if src.len() == count {
-                return src[k].clone();
-            }
-            let s = k as f64 * (src.len() - 1) as f64 / (count - 1).max(1) as f64;
-            let (a, frac) = (s.floor() as usize, s - s.floor());
-            let b = (a + 1).min(src.len() - 1);
-            src[a]
-                .iter()
-                .zip(&src[b])
-                .map(|(x, y)| x + frac * (y - x))
-                .collect()
-        };
         if q.is_empty() || q.len() != v.len() || q.iter().chain(v).any(|r| r.len() != n) {
             return Err(format!(
                 "the guess needs q and v of equal length with {n} values each"
             ));
         }
+        let src_times = match t {
+            Some(t) => sample_times(t, q.len())?,
+            None => uniform(q.len()),
+        };
+        let x0 = self.builder.initial_guess().to_vec();
+        let steps: Vec<f64> = (0..nk - 1).map(|k| self.h_at(&x0, k)).collect();
+        let task_span: f64 = steps.iter().sum();
+        let mut knot_times = vec![0.0; nk];
+        for k in 1..nk {
+            knot_times[k] = knot_times[k - 1] + steps[k - 1] / task_span;
+        }
+        // Velocities of a path stretched from the file's span to the task's.
+        let v_scale = match t {
+            Some(t) if t.len() >= 2 && task_span > 0.0 => (t[t.len() - 1] - t[0]) / task_span,
+            _ => 1.0,
+        };
         for k in 0..nk {
-            let qk = resample(q, k, nk);
-            let vk = resample(v, k, nk);
+            let qk = interpolate(q, &src_times, knot_times[k]);
+            let vk: Vec<f64> = interpolate(v, &src_times, knot_times[k])
+                .iter()
+                .map(|x| x * v_scale)
+                .collect();
             self.builder.set_initial(self.knots[k].q, &qk);
             self.builder.set_initial(self.knots[k].v, &vk);
             if let (Some(us), Some(ub)) = (u, self.knots[k].u) {
                 if k >= 1 && !us.is_empty() {
-                    let uk = resample(us, k - 1, nk - 1);
+                    // Row i is the input of the step that ends at sample i + 1.
+                    let u_times = if us.len() + 1 == q.len() {
+                        src_times[1..].to_vec()
+                    } else {
+                        uniform(us.len())
+                    };
+                    let uk = interpolate(us, &u_times, knot_times[k]);
                     if uk.len() == ub.len {
                         self.builder.set_initial(ub, &uk);
                     }
@@ -755,6 +773,52 @@ impl Transcription {
         }
         Ok(())
     }
+}
+
+/// `count` times spread evenly over [0, 1].
+fn uniform(count: usize) -> Vec<f64> {
+    (0..count)
+        .map(|i| i as f64 / (count - 1).max(1) as f64)
+        .collect()
+}
+
+/// The sample times `t` mapped onto [0, 1]: one per sample, finite and increasing.
+fn sample_times(t: &[f64], count: usize) -> Result<Vec<f64>, String> {
+    if t.len() != count {
+        return Err(format!(
+            "'t' has {} times for {count} samples of q",
+            t.len()
+        ));
+    }
+    if let Some(i) = (0..t.len()).find(|&i| !t[i].is_finite() || (i > 0 && t[i] <= t[i - 1])) {
+        return Err(format!(
+            "'t' must be finite and increasing; t[{i}] = {} is not",
+            t[i]
+        ));
+    }
+    let (t0, span) = (t[0], t[count - 1] - t[0]);
+    Ok(t.iter()
+        .map(|x| if span > 0.0 { (x - t0) / span } else { 0.0 })
+        .collect())
+}
+
+/// The rows `src` at the times `at` (increasing, in [0, 1]), linearly interpolated at `s`;
+/// a sample within 1e-12 of `s` is returned exactly.
+fn interpolate(src: &[Vec<f64>], at: &[f64], s: f64) -> Vec<f64> {
+    let b = at.partition_point(|&x| x < s).min(src.len() - 1);
+    if (at[b] - s).abs() <= 1e-12 || b == 0 {
+        return src[b].clone();
+    }
+    let a = b - 1;
+    if (s - at[a]).abs() <= 1e-12 {
+        return src[a].clone();
+    }
+    let frac = ((s - at[a]) / (at[b] - at[a])).clamp(0.0, 1.0);
+    src[a]
+        .iter()
+        .zip(&src[b])
+        .map(|(x, y)| x + frac * (y - x))
+        .collect()
 }
 
 /// `max(1, 1 / H_ii(q))` per coordinate: rows of light coordinates are scaled up to velocity

@@ -373,6 +373,20 @@ impl Transcription {
         }
     }
 
+    /// With a free duration and no `time.duration_guess`, a guess file's duration (clamped to
+    /// `time.duration`) is the guess, spread evenly over the steps.
+    fn set_duration_guess_from(&mut self, lt: &LoadedTask, span: f64) {
+        let (Some(hv), Some([lo, hi])) = (self.h_var, lt.task.time.duration) else {
+            return;
+        };
+        if lt.task.time.duration_guess.is_some() || !(span.is_finite() && span > 0.0) {
+            return;
+        }
+        let steps = (self.knots.len() - 1) as f64;
+        let h = span.clamp(lo, hi) / steps;
+        self.builder.set_initial(hv, &vec![h; hv.len]);
+    }
+
     /// The task transcribed, with the initial guess its `[guess]` table asks for.
     pub fn with_guess(lt: &LoadedTask) -> Result<Transcription, TaskError> {
         let mut tr = Transcription::new(lt)?;
@@ -380,8 +394,18 @@ impl Transcription {
             "file" => {
                 let path = lt.dir.join(lt.task.guess.file.as_ref().expect("checked"));
                 let (q, v, u, json) = read_guess(&path).map_err(|m| lt.invalid("guess.file", m))?;
-                tr.set_trajectory_guess(&q, &v, u.as_deref())
-                    .map_err(|m| lt.invalid("guess.file", m))?;
+                let t: Option<Vec<f64>> = json
+                    .get("t")
+                    .map(|t| serde_json::from_value(t.clone()))
+                    .transpose()
+                    .map_err(|e| {
+                        lt.invalid("guess.file", format!("{}: 't': {e}", path.display()))
+                    })?;
+                if let Some(t) = t.as_deref().filter(|t| t.len() >= 2) {
+                    tr.set_duration_guess_from(lt, t[t.len() - 1] - t[0]);
+                }
+                tr.set_trajectory_guess(&q, &v, u.as_deref(), t.as_deref())
+                    .map_err(|m| lt.invalid("guess.file", format!("{}: {m}", path.display())))?;
                 // A plan file with as many knots also gives forces, step and clutches.
                 let plan: Option<Plan> = serde_json::from_value(json).ok();
                 if let Some(p) = plan.filter(|p| p.q.len() == tr.knots.len()) {
