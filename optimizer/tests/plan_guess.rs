@@ -163,3 +163,33 @@ fn a_trajectory_guess_is_resampled_in_time_not_by_index() {
     assert!(e.contains("guess.file") && e.contains("t[2]"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_plan_guess_keeps_its_own_step_and_velocities_under_another_duration_guess() {
+    let dir = std::env::temp_dir().join(format!("ctopt-plan-step-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let free = "[time]\nduration = [0.5, 3.0]\nduration_guess = 1.0";
+    let text = std::fs::read_to_string(robots().join("brick_pt.toml"))
+        .unwrap()
+        .replace("[time]\nh = 0.05", free);
+    let lt = Task::parse(&text, "brick_pt_free.toml", &robots()).unwrap();
+    let first = plan(&lt, &settings_for(&lt), None).unwrap();
+    assert_eq!(first.status, "optimal", "{}", first.message);
+    assert!(
+        (first.h - 1.0 / 29.0).abs() > 1e-3,
+        "the step moved off its guess"
+    );
+    let file = dir.join("plan.json");
+    std::fs::write(&file, serde_json::to_string(&first).unwrap()).unwrap();
+    // The task's own duration guess (1 s) differs from the plan's: the plan's step wins and
+    // its path is copied as it is, velocities unscaled.
+    let lt2 = brick_pt_from_file(&file, free);
+    let tr = Transcription::with_guess(&lt2).unwrap();
+    let x0 = tr.builder.initial_guess();
+    assert!((tr.h_at(x0, 0) - first.h).abs() <= 1e-15);
+    for k in 0..tr.knots.len() {
+        let at = tr.knots[k].v.start;
+        assert_eq!(&x0[at..at + 2], &first.v[k][..], "v at knot {k}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -404,13 +404,14 @@ impl Transcription {
                 if let Some(t) = t.as_deref().filter(|t| t.len() >= 2) {
                     tr.set_duration_guess_from(lt, t[t.len() - 1] - t[0]);
                 }
-                tr.set_trajectory_guess(&q, &v, u.as_deref(), t.as_deref())
-                    .map_err(|m| lt.invalid("guess.file", format!("{}: {m}", path.display())))?;
-                // A plan file with as many knots also gives forces, step and clutches.
+                // A plan file with as many knots also gives forces, step and clutches; its
+                // step first, so that its path is resampled onto its own knot times.
                 let plan: Option<Plan> = serde_json::from_value(json).ok();
                 if let Some(p) = plan.filter(|p| p.q.len() == tr.knots.len()) {
                     tr.set_plan_guess(&p);
                 }
+                tr.set_trajectory_guess(&q, &v, u.as_deref(), t.as_deref())
+                    .map_err(|m| lt.invalid("guess.file", format!("{}: {m}", path.display())))?;
             }
             _ => tr.set_interpolated_guess(lt)?,
         }
