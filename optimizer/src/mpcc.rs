@@ -126,6 +126,8 @@ pub struct StageSummary {
     pub qp_iterations: u64,
     /// QP solves done by the active-set shortcut (no interior-point iterations).
     pub active_set_solves: usize,
+    /// The stage's QP dimensions and KKT fill.
+    pub qp_size: crate::sqp::qp::QpSize,
 }
 
 /// Result of [`solve_mpcc`].
@@ -290,6 +292,7 @@ fn run_stage(
         qp_solves: res.qp_solves,
         qp_iterations: res.qp_iterations as u64,
         active_set_solves: res.active_set_solves,
+        qp_size: res.qp_size,
     };
     (res, summary)
 }

@@ -40,8 +40,15 @@ fn single(n: usize, hessian: HessianMode) {
     // how many interior-point iterations one SQP iteration needs.
     let (qp_time, ipm) = (r.qp_time(), r.qp_iterations().max(1));
     let iters = r.iterations.max(1);
+    // The largest QP of the solve (a relaxed stage's; the pieces' are smaller).
+    let size = r
+        .stages
+        .iter()
+        .map(|s| s.qp_size)
+        .max_by_key(|q| q.factor_nonzeros)
+        .unwrap_or_default();
     println!(
-        "RESULT n={} vars={} status={:?} iters={} time={:.4} per_iter_ms={:.4} per_ipm_ms={:.4} ipm_per_iter={:.2} qp_share={:.3} eval_share={:.3} hwm_kb={} base_kb={} f={:.6} compl={:.2e} as_share={:.3}",
+        "RESULT n={} vars={} status={:?} iters={} time={:.4} per_iter_ms={:.4} per_ipm_ms={:.4} ipm_per_iter={:.2} qp_share={:.3} eval_share={:.3} hwm_kb={} base_kb={} f={:.6} compl={:.2e} as_share={:.3} kkt_dim={} kkt_nnz={} factor_nnz={}",
         n,
         t.builder.num_vars(),
         r.status(),
@@ -56,7 +63,10 @@ fn single(n: usize, hessian: HessianMode) {
         base,
         r.objective,
         r.complementarity,
-        r.active_set_solves() as f64 / r.qp_solves().max(1) as f64
+        r.active_set_solves() as f64 / r.qp_solves().max(1) as f64,
+        size.variables + size.rows,
+        size.kkt_nonzeros,
+        size.factor_nonzeros
     );
 }
 
@@ -70,7 +80,7 @@ fn parse(line: &str, key: &str) -> f64 {
 fn scaling(hessian: &str) {
     println!("Trajectory swing-up (pendulum + contact mass), per-knot blocks, Hessian = {hessian}");
     println!(
-        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>12} {:>10} {:>8} {:>8} {:>10} {:>8}",
+        "{:>5} {:>7} {:>18} {:>6} {:>9} {:>12} {:>12} {:>10} {:>8} {:>8} {:>10} {:>8} {:>8} {:>9} {:>10}",
         "N",
         "vars",
         "status",
@@ -82,10 +92,14 @@ fn scaling(hessian: &str) {
         "qp%",
         "eval%",
         "VmHWM[MB]",
-        "AS-QPs"
+        "AS-QPs",
+        "KKT dim",
+        "KKT nnz",
+        "LDL' nnz"
     );
     let exe = std::env::current_exe().unwrap();
     let mut pts = Vec::new();
+    let mut fill = Vec::new();
     for n in [25usize, 50, 100, 200, 400] {
         let out = Command::new(&exe)
             .args(["single", &n.to_string(), hessian])
@@ -104,7 +118,7 @@ fn scaling(hessian: &str) {
         let per = parse(line, "per_iter_ms");
         let hwm = parse(line, "hwm_kb") / 1024.0;
         println!(
-            "{:>5} {:>7} {:>18} {:>6} {:>9.3} {:>12.3} {:>12.4} {:>10.1} {:>7.1}% {:>7.1}% {:>10.1} {:>7.1}%",
+            "{:>5} {:>7} {:>18} {:>6} {:>9.3} {:>12.3} {:>12.4} {:>10.1} {:>7.1}% {:>7.1}% {:>10.1} {:>7.1}% {:>8} {:>9} {:>10}",
             n,
             parse(line, "vars"),
             status,
@@ -116,9 +130,13 @@ fn scaling(hessian: &str) {
             100.0 * parse(line, "qp_share"),
             100.0 * parse(line, "eval_share"),
             hwm,
-            100.0 * parse(line, "as_share")
+            100.0 * parse(line, "as_share"),
+            parse(line, "kkt_dim"),
+            parse(line, "kkt_nnz"),
+            parse(line, "factor_nnz")
         );
         pts.push((n as f64, per, hwm, parse(line, "per_ipm_ms")));
+        fill.push((n as f64, parse(line, "factor_nnz")));
     }
     let fit = |ys: Vec<(f64, f64)>| {
         let k = ys.len() as f64;
@@ -142,6 +160,10 @@ fn scaling(hessian: &str) {
         println!(
             "fitted exponent of peak memory (VmHWM) vs N:   {:.3}",
             fit(pts.iter().map(|p| (p.0, p.2)).collect())
+        );
+        println!(
+            "fitted exponent of the KKT factor's nonzeros vs N: {:.3}",
+            fit(fill)
         );
     }
 }

@@ -212,6 +212,9 @@ pub struct SqpResult {
     pub qp_time: f64,
     /// Time in function/derivative evaluation (s).
     pub eval_time: f64,
+    /// Dimensions of the QP subproblem and the fill of its KKT factor (zero if the solve
+    /// stopped before setting it up).
+    pub qp_size: qp::QpSize,
     /// The iteration log.
     pub log: Vec<IterationRecord>,
 }
@@ -349,6 +352,7 @@ impl<'a> SqpSolver<'a> {
             time: t0.elapsed().as_secs_f64(),
             qp_time: 0.0,
             eval_time: sc.eval_time,
+            qp_size: qp::QpSize::default(),
             log,
         };
         if !p.f.is_finite() || !finite(&p.c) || !finite(&p.g) || !finite(&p.jv) {
@@ -1118,6 +1122,7 @@ impl<'a> SqpSolver<'a> {
             time: t0.elapsed().as_secs_f64(),
             qp_time: qp.time,
             eval_time: sc.eval_time,
+            qp_size: qp.size(),
             log,
         }
     }

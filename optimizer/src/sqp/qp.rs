@@ -106,6 +106,20 @@ pub struct ElasticQp {
     active: Option<ActiveSet>,
 }
 
+/// Dimensions of the elastic QP and of the KKT system each interior-point iteration factors.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct QpSize {
+    /// QP variables (the step and the elastic slacks).
+    pub variables: usize,
+    /// QP rows (equalities, one-sided rows, bounds, slack signs).
+    pub rows: usize,
+    /// Nonzeros of the upper triangle of the KKT matrix `[P A'; A -W]`, diagonal included.
+    pub kkt_nonzeros: usize,
+    /// Nonzeros of its Cholesky-pattern factor under an approximate minimum degree ordering
+    /// (faer's symbolic analysis, simplicial): the fill each factorisation works on.
+    pub factor_nonzeros: usize,
+}
+
 /// Solution of one QP.
 #[derive(Clone, Debug)]
 pub struct QpSolution {
@@ -282,6 +296,48 @@ impl ElasticQp {
     pub fn n_rows(&self) -> usize {
         self.rows.len()
     }
+    /// The QP's dimensions and its KKT system's fill (one symbolic analysis).
+    pub fn size(&self) -> QpSize {
+        use faer::sparse::linalg::cholesky::{
+            factorize_symbolic_cholesky, CholeskySymbolicParams, SymmetricOrdering,
+        };
+        use faer::sparse::linalg::SupernodalThreshold;
+        let (nz, nr) = (self.nz, self.rows.len());
+        let dim = nz + nr;
+        let mut trip: Vec<(usize, usize)> = (0..dim).map(|j| (j, j)).collect();
+        for c in 0..nz {
+            for k in self.p_pat.colptr[c]..self.p_pat.colptr[c + 1] {
+                trip.push((self.p_pat.rowval[k], c));
+            }
+            // A(r, c) sits above the diagonal at (c, nz + r).
+            for k in self.a_pat.colptr[c]..self.a_pat.colptr[c + 1] {
+                trip.push((c, nz + self.a_pat.rowval[k]));
+            }
+        }
+        let kkt = CscPattern::from_triplets(dim, dim, &trip);
+        let sym = faer::sparse::SymbolicSparseColMatRef::new_checked(
+            dim,
+            dim,
+            &kkt.colptr,
+            None,
+            &kkt.rowval,
+        );
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+            ..Default::default()
+        };
+        let factor_nonzeros =
+            factorize_symbolic_cholesky(sym, faer::Side::Upper, SymmetricOrdering::Amd, params)
+                .map(|f| f.len_val())
+                .unwrap_or(0);
+        QpSize {
+            variables: nz,
+            rows: nr,
+            kkt_nonzeros: kkt.nnz(),
+            factor_nonzeros,
+        }
+    }
+
     /// Nonzeros of `P` and `A`.
     pub fn nnz(&self) -> (usize, usize) {
         (self.p_pat.nnz(), self.a_pat.nnz())
