@@ -71,6 +71,12 @@ enum LcpAction {
 }
 
 fn main() -> ExitCode {
+    // Output piped into `head` ends like any Unix tool's, not with a panic on the closed pipe.
+    #[cfg(unix)]
+    // SAFETY: restoring the default SIGPIPE action before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match cli.command {
         Command::Model {

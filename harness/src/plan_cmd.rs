@@ -45,6 +45,20 @@ pub fn solve_task(
         lt.task.guess.kind = "file".into();
         lt.task.guess.file = Some(file);
     }
+    // The output folder is checked before the solve, which may take minutes.
+    if out.exists() && !out.is_dir() {
+        return Err(format!(
+            "--out {}: is a file, not a directory",
+            out.display()
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
+    if out.join("plan.json").is_dir() {
+        return Err(format!(
+            "--out {}: plan.json there is a directory",
+            out.display()
+        ));
+    }
     let mut settings = settings_for(&lt);
     settings.sqp.verbose = verbose;
     let tty = std::io::stderr().is_terminal();
@@ -69,7 +83,6 @@ pub fn solve_task(
     if tty {
         eprintln!();
     }
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     write_json(&out.join("plan.json"), &p)?;
     if plots {
         crate::plots::plan_plots(&lt.model, &p, out)?;

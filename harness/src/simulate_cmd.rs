@@ -56,7 +56,10 @@ fn parse_list(s: &str, what: &str, n: usize) -> Result<Vec<f64>, String> {
         ));
     }
     if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(format!("--{what}: value {i} is not finite"));
+        return Err(format!(
+            "--{what}: the value at position {i} ({}) is not finite",
+            v[i]
+        ));
     }
     Ok(v)
 }
@@ -101,6 +104,9 @@ fn inputs(spec: &str, nu: usize) -> Result<InputSchedule, String> {
     Ok(InputSchedule::PerStep(us))
 }
 
+/// The most steps one rollout may take (its trajectory is kept in memory).
+const MAX_STEPS: usize = 10_000_000;
+
 pub fn run(a: &SimulateArgs) -> ExitCode {
     match run_inner(a) {
         Ok(()) => ExitCode::SUCCESS,
@@ -144,7 +150,14 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
             a.dt, a.duration
         ));
     }
-    let steps = (a.duration / a.dt).round().max(1.0) as usize;
+    let steps = (a.duration / a.dt).round().max(1.0);
+    if steps > MAX_STEPS as f64 {
+        return Err(format!(
+            "--duration {:e} / --dt {:e} is {steps:.3e} steps; at most {MAX_STEPS} are supported",
+            a.duration, a.dt
+        ));
+    }
+    let steps = steps as usize;
     // A penetrating start is legal, but the stepper's phi/h term then pushes the robot out
     // within one step (a large, non-physical velocity): say so.
     let mut ws = robots::Workspace::<f64>::new(&model);

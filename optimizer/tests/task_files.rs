@@ -1,7 +1,8 @@
 //! The shipped task files: they load, name valid coordinates and contacts, and their states
-//! are physically consistent with the models (nothing penetrates; the grasp touches).
+//! are physically consistent with the models (nothing penetrates; the grasp touches); bad
+//! values and conflicting states are errors naming the key.
 
-use optimizer::transcription::{Task, Transcription};
+use optimizer::transcription::{settings_for, Task, Transcription};
 use std::path::Path;
 
 fn task_path(name: &str) -> std::path::PathBuf {
@@ -176,4 +177,108 @@ fn the_documented_task_format_parses() {
     assert_eq!((t.model.as_str(), t.knots), ("hopper", 40));
     assert!(t.periodic.is_some() && !t.regions.is_empty() && t.cost.transport.is_some());
     assert_eq!(t.cost.track.len(), 1);
+}
+
+#[test]
+fn bad_numbers_and_conflicting_states_name_the_key() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
+    let good = std::fs::read_to_string(task_path("brick_pt.toml")).unwrap();
+    let with = |from: &str, to: &str| {
+        assert!(good.contains(from), "brick_pt.toml has no '{from}'");
+        good.replacen(from, to, 1)
+    };
+    let plus = |table: &str| format!("{good}\n{table}\n");
+    let cases = [
+        (
+            with("input = 1.0", "input = nan"),
+            "cost.input: NaN is not a finite weight",
+        ),
+        (
+            with("friction = 1e-4", "friction = -1.0"),
+            "cost.friction: -1",
+        ),
+        (
+            with("[solver]", "[solver]\ntolerance = inf"),
+            "solver.tolerance: inf",
+        ),
+        (
+            with("[solver]", "[solver]\ntime_limit = nan"),
+            "solver.time_limit: NaN",
+        ),
+        (
+            with("h = 0.05", "duration = [0.5, 3.0]\nduration_guess = 4.0"),
+            "time.duration_guess: 4 is not within",
+        ),
+        (
+            with("velocities = \"zero\"", "velocities = \"foo\""),
+            "guess.velocities: 'foo'",
+        ),
+        (
+            with(
+                "kind = \"interpolate\"",
+                "kind = \"interpolate\"\nfile = \"x.json\"",
+            ),
+            "guess.file: a file is given",
+        ),
+        (
+            with("knots = 30", "knots = 1000000"),
+            "knots: 1000000 knots; at most",
+        ),
+        (
+            plus("[[waypoint]]\nknot = 0\nq = { x = 0.1 }"),
+            "waypoint[0].q: 'x' = 0.1 at knot 0 is outside [0, 0]",
+        ),
+        (
+            plus(
+                "[[waypoint]]\nknot = 3\nq = { x = 0.1 }\n[[waypoint]]\nknot = 3\nq = { x = 0.2 }",
+            ),
+            "waypoint[1].q: 'x' = 0.2 at knot 3 is outside [0.1, 0.1]",
+        ),
+        (
+            plus("[[bound]]\ncoordinate = \"x\"\nlower = 0.5\nupper = 1.0\nknots = [0, 0]"),
+            "initial.q: 'x' = 0 at knot 0 is outside [0.5, 1]",
+        ),
+        (
+            with("knots = 30", "knots = 30\ngravity = 0.0").replace(
+                "input = 1.0",
+                "input = 1.0\ntransport = { weight = 1.0, distance = 1.0 }",
+            ),
+            "cost.transport: the cost of transport divides by m g d",
+        ),
+        (
+            plus("[[force]]\ncontact = \"point\"\nmin = 2.0\nmax = 1.0\nknots = [1, 5]"),
+            "force[0]: min 2 > max 1",
+        ),
+        (
+            plus("[[cost.track]]\ncoordinate = \"x\"\ntarget = 0.5\nweight = -1.0"),
+            "cost.track[0].weight: -1",
+        ),
+    ];
+    for (text, want) in cases {
+        let e = Task::parse(&text, "bad.toml", &dir)
+            .and_then(|lt| Transcription::new(&lt).map(|_| ()))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(want), "'{e}' does not say '{want}'");
+        assert!(e.starts_with("bad.toml"), "'{e}' does not name the file");
+    }
+}
+
+/// Without `initial.q` the start is free, but not inside the ground: knot 0 has no impulses,
+/// so its `phi >= 0` is a constraint of its own (without it the brick started 8.6 cm deep
+/// and the first step pushed it out).
+#[test]
+fn a_free_start_stays_outside_the_surfaces() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
+    let text = "model = \"brick_pt\"\nknots = 8\njoint_limits = \"bounds\"\n\
+                effort_limits = false\n[time]\nh = 0.05\n";
+    let lt = Task::parse(text, "free_start.toml", &dir).unwrap();
+    let p = optimizer::transcription::plan(&lt, &settings_for(&lt), None).unwrap();
+    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert!(p.q[0][1] >= -1e-9, "the start is {} m deep", -p.q[0][1]);
+    assert!(
+        p.residuals.penetration <= 1e-6,
+        "{}",
+        p.residuals.penetration
+    );
 }

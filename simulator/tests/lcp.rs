@@ -1285,6 +1285,24 @@ fn infeasible_lcps_stay_infeasible_through_the_regularised_fallback() {
     assert!(enumerate_solutions(&p, 1e-9).is_empty());
 }
 
+/// `w = 1e-320 z - 1 >= 0` needs z >= 1e320, past f64's range: whatever the regularised
+/// copy's basis gives (z = inf), it solves nothing, and the LCP stays unsolved.
+#[test]
+fn an_overflowing_basis_is_not_a_solution() {
+    for (m, q) in [
+        (dmatrix![1e-320], dvector![-1.0]),
+        (dmatrix![-1e-320], dvector![-1.0]),
+        (dmatrix![1e-320, 0.0; 0.0, 1e-320], dvector![-1.0, -1.0]),
+    ] {
+        let p = prob(m, q);
+        let mut lemke = solver();
+        let mut s = lemke.solve(&p).unwrap();
+        assert_ne!(s.status, LcpStatus::Solved, "{:?}", s.z);
+        assert!(!lemke.fallback(&p, 1e-10, &mut s).unwrap(), "z = {:?}", s.z);
+        assert_ne!(s.status, LcpStatus::Solved);
+    }
+}
+
 #[test]
 fn a_bad_regularisation_is_a_settings_error() {
     let p = grasp_lcp();

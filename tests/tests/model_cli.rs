@@ -86,6 +86,22 @@ fn a_model_file_path_works_and_a_broken_one_is_a_clear_error() {
         "{err}"
     );
     assert!(!err.contains("panicked"), "{err}");
+    // Two actuators of one name: a task's `input = "push"` could not tell them apart.
+    let first = toml
+        .find("[[actuator]]")
+        .expect("the brick has an actuator");
+    let end = toml[first + 1..]
+        .find("\n[")
+        .map(|i| first + 1 + i)
+        .unwrap_or(toml.len());
+    let twice = format!("{toml}\n{}\n", &toml[first..end]);
+    std::fs::write(dir.join("twice.toml"), twice).unwrap();
+    let (code, _, err) = inspect(dir.join("twice.toml").to_str().unwrap());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("twice.toml") && err.contains("is given to two actuators"),
+        "{err}"
+    );
     let (code, _, err) = inspect("no_such_model");
     assert_eq!(code, 2);
     assert!(

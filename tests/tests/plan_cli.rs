@@ -117,6 +117,29 @@ fn a_time_limit_bounds_the_whole_solve_and_the_best_point_is_written() {
     );
 }
 
+/// An output path that is a file is refused before the solve, not after it.
+#[test]
+fn an_unusable_out_path_is_refused_before_solving() {
+    let dir = temp_dir("plan-out-file");
+    let file = dir.join("afile");
+    std::fs::write(&file, "x").unwrap();
+    let t0 = std::time::Instant::now();
+    let run = ctopt()
+        .args(["plan", "--no-plots", "--out"])
+        .arg(&file)
+        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/gripper_lift.toml"))
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("afile: is a file, not a directory"), "{err}");
+    assert!(
+        t0.elapsed().as_secs_f64() < 20.0,
+        "the gripper was solved first"
+    );
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "x");
+}
+
 /// `ctopt plan --guess PLAN`: a plan of the same task is a warm start (its forces too), so
 /// re-planning from it takes fewer iterations to the same optimum; a missing file is an error
 /// that names the flag.

@@ -81,6 +81,15 @@ fn bad_simulate_arguments_are_clear_errors() {
             vec!["simulate", "brick", "--evaluation", "middle"],
             "--evaluation: 'middle' is neither 'start' nor 'end'",
         ),
+        // A rollout is kept in memory: a duration of 1e300 s is refused, not attempted.
+        (
+            vec!["simulate", "brick", "--duration", "1e300"],
+            "steps; at most 10000000 are supported",
+        ),
+        (
+            vec!["simulate", "brick", "--q0", "0,nan,0"],
+            "--q0: the value at position 1 (NaN) is not finite",
+        ),
     ] {
         let out = ctopt()
             .args(&args)

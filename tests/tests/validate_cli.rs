@@ -210,6 +210,46 @@ fn validate_bad_input_exits_2_naming_the_file() {
         "{}",
         text(&o)
     );
+    // Steps: each positive, and uniform (both engines step uniformly; a per-step-h plan
+    // replayed at one h would be checked at the wrong times); times increasing; a null
+    // (a failed solve's NaN) named by its line.
+    let h = v["h"].as_f64().unwrap();
+    let n = v["q"].as_array().unwrap().len();
+    let steps = |f: &dyn Fn(usize) -> f64| Value::from((0..n - 1).map(f).collect::<Vec<f64>>());
+    let p0: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+    let cases: [(&str, Box<dyn Fn(&mut Value)>, &str); 4] = [
+        (
+            "negative.json",
+            Box::new(|v: &mut Value| v["dt"] = steps(&|k| if k == 3 { -h } else { h })),
+            "dt[3] = -0.",
+        ),
+        (
+            "per_step.json",
+            Box::new(|v: &mut Value| {
+                v["dt"] = steps(&|k| if k % 2 == 0 { 0.5 * h } else { 1.5 * h })
+            }),
+            "cannot be replayed",
+        ),
+        (
+            "t_back.json",
+            Box::new(|v: &mut Value| v["t"][2] = Value::from(-1.0)),
+            "t[2] = -1 does not increase",
+        ),
+        (
+            "null_h.json",
+            Box::new(|v: &mut Value| v["h"] = Value::Null),
+            "(at `\"h\": null",
+        ),
+    ];
+    for (name, edit, want) in cases {
+        let mut v = p0.clone();
+        edit(&mut v);
+        std::fs::write(dir.join(name), serde_json::to_string_pretty(&v).unwrap()).unwrap();
+        let o = run(&["validate", name], &dir);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", text(&o));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(name) && err.contains(want), "{name}: {err}");
+    }
     let o = run(&["validate", "plan.json", "--engines", "bullet"], &dir);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));

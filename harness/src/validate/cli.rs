@@ -92,6 +92,11 @@ impl ValidateFlags {
             if k == 0 {
                 return Err("--substeps must be at least 1".into());
             }
+            if k > 10_000 {
+                return Err(format!(
+                    "--substeps {k}: at most 10000 per step are supported"
+                ));
+            }
             o.lcp_substeps = k;
             o.rapier.substeps = k;
         }

@@ -234,9 +234,18 @@ pub fn load_plan(path: &Path) -> Result<(Plan, serde_json::Value), BadInput> {
         .map_err(|e| BadInput(format!("{}: cannot read: {e}", path.display())))?;
     let raw: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| BadInput(format!("{}: not JSON: {e}", path.display())))?;
-    let plan: Plan = serde_json::from_value(raw.clone()).map_err(|e| {
+    let plan: Plan = serde_json::from_str(&text).map_err(|e| {
+        // The line of a pretty-printed plan names the field (e.g. `"h": null` of a failed
+        // solve, which cannot be replayed).
+        let at = text
+            .lines()
+            .nth(e.line().saturating_sub(1))
+            .map(|l| l.trim().chars().take(60).collect::<String>())
+            .filter(|l| !l.is_empty())
+            .map(|l| format!(" (at `{l}`)"))
+            .unwrap_or_default();
         BadInput(format!(
-            "{}: not a plan (as written by `ctopt plan`): {e}",
+            "{}: not a plan (as written by `ctopt plan`): {e}{at}",
             path.display()
         ))
     })?;
@@ -273,6 +282,26 @@ pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
         return Err("the plan has no knot (q is empty)".into());
     }
     let nk = p.q.len();
+    if !p.dt.is_empty() {
+        if p.dt.len() != nk - 1 {
+            return Err(format!("dt has {} steps, expected {}", p.dt.len(), nk - 1));
+        }
+        if let Some(k) = p.dt.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
+            return Err(format!("dt[{k}] = {} is not a positive step", p.dt[k]));
+        }
+        // Both engines step uniformly: a plan with per-step h would be replayed at the wrong
+        // times.
+        if let Some(k) = p.dt.iter().position(|d| (d - p.h).abs() > 1e-9 * p.h) {
+            return Err(format!(
+                "dt[{k}] = {} differs from h = {}: plans with per-step h (eq. 35) cannot be \
+                 replayed (the engines take uniform steps)",
+                p.dt[k], p.h
+            ));
+        }
+    }
+    if let Some(k) = (1..p.t.len()).find(|&k| !(p.t[k] > p.t[k - 1])) {
+        return Err(format!("t[{k}] = {} does not increase", p.t[k]));
+    }
     let rows = |name: &str, a: &[Vec<f64>], len: usize, width: usize| -> Result<(), String> {
         if a.len() != len {
             return Err(format!("{name} has {} rows, expected {len}", a.len()));
@@ -582,21 +611,31 @@ pub fn write_outputs(
 
 /// One line per engine, e.g.
 /// `lcp: PASS drift max 1.2e-3 (rms 4.0e-4), final 1.1e-3, first > 0.05 never; modes 100.0% (edit 0); penetration 0.0e0; 3.1 ms`.
+/// `x` with `digits` decimals, or in scientific notation when that would print more than a
+/// dozen digits before the point.
+fn fixed_or_sci(x: f64, digits: usize) -> String {
+    if x.is_finite() && x.abs() >= 1e12 {
+        format!("{x:.digits$e}")
+    } else {
+        format!("{x:.digits$}")
+    }
+}
+
 pub fn summary_lines(r: &Report) -> Vec<String> {
     let mut out = Vec::new();
     let pr = &r.plan.residuals;
     out.push(format!(
-        "plan: status {}; objective {:.6}; residuals dynamics {:.1e}, complementarity {:.1e}, penetration {:.1e}, friction cone {:.1e}, limits {:.1e}; energy {:.4} -> {:.4} J, work {:.4} J{}",
+        "plan: status {}; objective {}; residuals dynamics {:.1e}, complementarity {:.1e}, penetration {:.1e}, friction cone {:.1e}, limits {:.1e}; energy {} -> {} J, work {} J{}",
         r.plan.status,
-        r.plan.objective,
+        fixed_or_sci(r.plan.objective, 6),
         pr.dynamics,
         pr.complementarity,
         pr.penetration,
         pr.friction_cone,
         pr.joint_limits,
-        r.plan.energetics.initial,
-        r.plan.energetics.last,
-        r.plan.energetics.work,
+        fixed_or_sci(r.plan.energetics.initial, 4),
+        fixed_or_sci(r.plan.energetics.last, 4),
+        fixed_or_sci(r.plan.energetics.work, 4),
         r.plan.energetics.cost_of_transport.map(|c| format!(", CoT {c:.3}")).unwrap_or_default()
     ));
     for e in &r.engines {

@@ -296,6 +296,40 @@ impl Transcription {
                 );
             }
         }
+        // Knot 0 has no impulses; when `initial.q` leaves a coordinate free, its start must
+        // still be outside every surface and within the joint limits.
+        if lt
+            .resolve_state("initial.q", &t.initial.q)?
+            .iter()
+            .any(|q| q.is_none())
+        {
+            if nc > 0 {
+                let r = Phi {
+                    model: model.clone(),
+                    contacts: vec![],
+                    scale: 1.0,
+                };
+                b.add_named_constraint(
+                    "contact[0] phi",
+                    &[knots[0].q],
+                    r,
+                    &vec![0.0; nc],
+                    &vec![f64::INFINITY; nc],
+                );
+            }
+            if limits_c {
+                let r = LimitPhi {
+                    model: model.clone(),
+                };
+                b.add_named_constraint(
+                    "limits[0] phi",
+                    &[knots[0].q],
+                    r,
+                    &vec![0.0; nl],
+                    &vec![f64::INFINITY; nl],
+                );
+            }
+        }
         // Power split for the cost of transport (eq. 37).
         for kv in knots.iter().skip(1) {
             if let Some(p) = kv.power {
@@ -497,34 +531,51 @@ impl Transcription {
                 }
             }
         }
-        let mut fix = |k: usize, q: Vec<Option<f64>>, v: Vec<Option<f64>>| {
-            for i in 0..n {
-                if let Some(x) = q[i] {
-                    ql[k][i] = x;
-                    qu[k][i] = x;
-                }
-                if let Some(x) = v[i] {
-                    vl[k][i] = x;
-                    vu[k][i] = x;
+        // A state given at a knot must lie within what the joint limits, the bounds and the
+        // states given there before allow: a conflict is an error, not an override.
+        let mut fix = |key: &str, k: usize, q: Vec<Option<f64>>, v: Vec<Option<f64>>| {
+            for (what, vals, lo, hi) in [
+                ("q", q, &mut ql[k], &mut qu[k]),
+                ("v", v, &mut vl[k], &mut vu[k]),
+            ] {
+                for i in 0..n {
+                    let Some(x) = vals[i] else { continue };
+                    let slack = 1e-12 * (1.0 + x.abs());
+                    if x < lo[i] - slack || x > hi[i] + slack {
+                        return Err(lt.invalid(
+                            &format!("{key}.{what}"),
+                            format!(
+                                "'{}' = {x} at knot {k} is outside [{}, {}], which the joint \
+                                 limits, the bounds or a state given before allow there",
+                                m.joints[i].name, lo[i], hi[i]
+                            ),
+                        ));
+                    }
+                    lo[i] = x;
+                    hi[i] = x;
                 }
             }
+            Ok(())
         };
         fix(
+            "initial",
             0,
             lt.resolve_state("initial.q", &t.initial.q)?,
             lt.resolve_state("initial.v", &t.initial.v)?,
-        );
+        )?;
         fix(
+            "final",
             last,
             lt.resolve_state("final.q", &t.goal.q)?,
             lt.resolve_state("final.v", &t.goal.v)?,
-        );
+        )?;
         for (i, w) in t.waypoints.iter().enumerate().filter(|(_, w)| w.constrain) {
             fix(
+                &format!("waypoint[{i}]"),
                 w.knot,
                 lt.resolve_state(&format!("waypoint[{i}].q"), &w.q)?,
                 lt.resolve_state(&format!("waypoint[{i}].v"), &w.v)?,
-            );
+            )?;
         }
         for k in 0..=last {
             for i in 0..n {
@@ -727,10 +778,29 @@ impl Transcription {
     ) -> Result<(), String> {
         let n = self.model.dof();
         let nk = self.knots.len();
-        if q.is_empty() || q.len() != v.len() || q.iter().chain(v).any(|r| r.len() != n) {
+        if q.is_empty() || q.len() != v.len() {
             return Err(format!(
-                "the guess needs q and v of equal length with {n} values each"
+                "the guess needs q and v with as many rows ({} and {})",
+                q.len(),
+                v.len()
             ));
+        }
+        for (key, rows) in [("q", q), ("v", v)] {
+            if let Some(k) = rows.iter().position(|r| r.len() != n) {
+                return Err(format!(
+                    "'{key}'[{k}] has {} values; the model has {n} coordinates",
+                    rows[k].len()
+                ));
+            }
+        }
+        if let Some(us) = u {
+            let nu = self.model.n_inputs();
+            if let Some(k) = us.iter().position(|r| r.len() != nu) {
+                return Err(format!(
+                    "'u'[{k}] has {} values; the model has {nu} inputs",
+                    us[k].len()
+                ));
+            }
         }
         let src_times = match t {
             Some(t) => sample_times(t, q.len())?,

@@ -305,10 +305,13 @@ fn read_guess(path: &std::path::Path) -> Result<GuessFile, String> {
             .and_then(|x| x.as_array())
             .ok_or_else(|| format!("{}: no '{key}' array", path.display()))?;
         a.iter()
-            .map(|r| {
+            .enumerate()
+            .map(|(k, r)| {
                 r.as_array()
-                    .map(|r| r.iter().filter_map(|x| x.as_f64()).collect())
-                    .ok_or_else(|| format!("{}: '{key}' is not a list of lists", path.display()))
+                    .and_then(|r| r.iter().map(|x| x.as_f64()).collect::<Option<Vec<f64>>>())
+                    .ok_or_else(|| {
+                        format!("{}: '{key}'[{k}] is not a list of numbers", path.display())
+                    })
             })
             .collect()
     };

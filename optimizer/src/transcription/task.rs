@@ -63,6 +63,9 @@ fn yes() -> bool {
     true
 }
 
+/// The most knots a task may have (a guard against a typo allocating terabytes).
+pub const MAX_KNOTS: usize = 100_000;
+
 /// Time discretisation: a fixed step `h`, or a variable step bounded by the total duration.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -387,6 +390,12 @@ impl Task {
         })?;
         let mut model = match robots::builtin(&task.model) {
             Ok(m) => m,
+            // A bare name that is no file is a misspelt built-in: say so, as `simulate` does.
+            Err(e @ robots::ModelError::UnknownBuiltin(_))
+                if !dir.join(&task.model).exists() && !task.model.ends_with(".toml") =>
+            {
+                return Err(TaskError::Model(e, file.into()))
+            }
             Err(robots::ModelError::UnknownBuiltin(_)) => {
                 robots::load_model(&dir.join(&task.model))
                     .map_err(|e| TaskError::Model(e, file.into()))?
@@ -616,12 +625,131 @@ impl LoadedTask {
         Ok(())
     }
 
+    /// Weights, targets and limits: finite where a number is meant, non-negative where a
+    /// weight is meant (a NaN would otherwise reach the solver as a silent zero or a failure).
+    fn check_numbers(&self) -> Result<(), TaskError> {
+        let t = &self.task;
+        let weight = |key: &str, w: f64| -> Result<(), TaskError> {
+            if w >= 0.0 && w.is_finite() {
+                Ok(())
+            } else {
+                Err(self.invalid(key, format!("{w} is not a finite weight >= 0")))
+            }
+        };
+        let finite = |key: &str, x: f64| -> Result<(), TaskError> {
+            if x.is_finite() {
+                Ok(())
+            } else {
+                Err(self.invalid(key, format!("{x} is not a finite number")))
+            }
+        };
+        let c = &t.cost;
+        weight("cost.input", c.input)?;
+        weight("cost.friction", c.friction)?;
+        weight("cost.time", c.time)?;
+        for (i, w) in c.input_weights.iter().flatten().enumerate() {
+            weight(&format!("cost.input_weights[{i}]"), *w)?;
+        }
+        for (i, tr) in c.track.iter().enumerate() {
+            weight(&format!("cost.track[{i}].weight"), tr.weight)?;
+            finite(&format!("cost.track[{i}].target"), tr.target)?;
+        }
+        if let Some(tp) = &c.transport {
+            weight("cost.transport.weight", tp.weight)?;
+            finite("cost.transport.distance", tp.distance)?;
+            if !(self.model.total_mass() * self.model.gravity > 0.0) {
+                return Err(self.invalid(
+                    "cost.transport",
+                    "the cost of transport divides by m g d: it needs gravity > 0",
+                ));
+            }
+        }
+        for (i, b) in t.bounds.iter().enumerate() {
+            for (side, v) in [("lower", b.lower), ("upper", b.upper)] {
+                if v.is_some_and(f64::is_nan) {
+                    return Err(self.invalid(&format!("bound[{i}].{side}"), "is NaN"));
+                }
+            }
+        }
+        for (i, cl) in t.clearances.iter().enumerate() {
+            finite(&format!("clearance[{i}].min"), cl.min)?;
+        }
+        for (i, f) in t.forces.iter().enumerate() {
+            for (side, v) in [("min", f.min), ("max", f.max)] {
+                if let Some(v) = v {
+                    finite(&format!("force[{i}].{side}"), v)?;
+                }
+            }
+            if let (Some(lo), Some(hi)) = (f.min, f.max) {
+                if lo > hi {
+                    return Err(
+                        self.invalid(&format!("force[{i}]"), format!("min {lo} > max {hi}"))
+                    );
+                }
+            }
+        }
+        for (i, r) in t.regions.iter().enumerate() {
+            for x in r.x {
+                finite(&format!("region[{i}].x"), x)?;
+            }
+        }
+        if let Some(s) = t.periodic.as_ref().and_then(|p| p.stride.as_ref()) {
+            finite("periodic.stride.min", s.min)?;
+        }
+        if let Some(g) = t.time.duration_guess {
+            match t.time.duration {
+                Some([lo, hi]) if (lo..=hi).contains(&g) => {}
+                Some(d) => {
+                    return Err(self.invalid(
+                        "time.duration_guess",
+                        format!("{g} is not within time.duration {d:?}"),
+                    ))
+                }
+                None => {
+                    return Err(self.invalid(
+                        "time.duration_guess",
+                        "a duration guess needs a variable duration (time.duration)",
+                    ))
+                }
+            }
+        }
+        if let Some(s) = &t.solver {
+            if let Some(tol) = s.tolerance {
+                if !(tol > 0.0 && tol.is_finite()) {
+                    return Err(self.invalid(
+                        "solver.tolerance",
+                        format!("{tol} is not a positive finite number"),
+                    ));
+                }
+            }
+            if let Some(l) = s.time_limit {
+                if !(l > 0.0) {
+                    return Err(self.invalid(
+                        "solver.time_limit",
+                        format!("{l} is not a positive number of seconds"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn check(&self) -> Result<(), TaskError> {
         self.check_clutch()?;
         let t = &self.task;
         if t.knots < 3 {
             return Err(self.invalid("knots", format!("{} knots; at least 3 are needed", t.knots)));
         }
+        if t.knots > MAX_KNOTS {
+            return Err(self.invalid(
+                "knots",
+                format!("{} knots; at most {MAX_KNOTS} are supported", t.knots),
+            ));
+        }
+        if self.model.dof() == 0 {
+            return Err(self.invalid("model", "the model has no coordinates to plan"));
+        }
+        self.check_numbers()?;
         match (t.time.h, t.time.duration) {
             (Some(h), None) if h > 0.0 && h.is_finite() => {}
             (None, Some([a, b])) if a > 0.0 && b >= a && b.is_finite() => {}
@@ -729,7 +857,22 @@ impl LoadedTask {
                 ));
             }
         }
+        if !matches!(t.guess.velocities.as_str(), "zero" | "differences") {
+            return Err(self.invalid(
+                "guess.velocities",
+                format!(
+                    "'{}' is neither 'zero' nor 'differences'",
+                    t.guess.velocities
+                ),
+            ));
+        }
         match t.guess.kind.as_str() {
+            "interpolate" if t.guess.file.is_some() => {
+                return Err(self.invalid(
+                    "guess.file",
+                    "a file is given but guess.kind is 'interpolate' (set kind = \"file\")",
+                ))
+            }
             "interpolate" => {}
             "file" if t.guess.file.is_some() => {}
             "file" => return Err(self.invalid("guess.file", "a file guess needs 'file'")),

@@ -154,6 +154,31 @@ impl Companion {
             let el = element(&ctx, model, e)?;
             model.elements.push(el);
         }
+        // Tasks name actuators, contacts and elements: each name must pick out one.
+        let names: [(&str, Vec<&str>); 3] = [
+            (
+                "actuator",
+                model.actuators.iter().map(|a| a.name.as_str()).collect(),
+            ),
+            (
+                "contact",
+                model.contacts.iter().map(|c| c.name.as_str()).collect(),
+            ),
+            (
+                "element",
+                model.elements.iter().map(|e| e.name.as_str()).collect(),
+            ),
+        ];
+        for (what, list) in names {
+            for (i, n) in list.iter().enumerate() {
+                if list[..i].contains(n) {
+                    return Err(ctx.invalid(
+                        &format!("{what} '{n}'"),
+                        format!("the name '{n}' is given to two {what}s"),
+                    ));
+                }
+            }
+        }
         Ok(())
     }
 }

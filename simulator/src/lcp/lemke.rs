@@ -580,6 +580,10 @@ impl LemkeSolver {
 
     /// Whether `out` passes the solution test of [`LemkeSettings::tolerance`].
     fn accept(&self, run: &Run, out: &LcpSolution) -> bool {
+        // An overflowed basis (z of order 1/M_ii past f64's range) solves nothing.
+        if !out.z.iter().chain(out.w.iter()).all(|v| v.is_finite()) {
+            return false;
+        }
         let zmax = out.z.iter().fold(0.0f64, |a, v| a.max(v.abs()));
         let tol = self.settings.tolerance;
         let tol_z = tol * zmax.max(1.0);

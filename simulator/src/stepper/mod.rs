@@ -415,7 +415,7 @@ impl Stepper {
             .position(|x| !x.is_finite() || x.abs() > self.settings.max_speed)
         {
             return Err(num(format!(
-                "blow-up: v[{i}] = {} ({})",
+                "blow-up: v[{i}] = {:.3e} ({})",
                 v[i], self.model.joints[i].name
             )));
         }
