@@ -11,3 +11,14 @@ hs_tests!(
     hs035, hs039, hs040, hs042, hs043, hs048, hs049, hs050, hs051, hs052, hs053, hs060, hs071,
     hs076, hs077, hs078, hs079, hs080, hs100,
 );
+
+/// The non-monotone merit test (`SqpSettings::nonmonotone`) lets the merit rise for a few
+/// iterations: every problem must still reach its published optimum from its start.
+#[test]
+fn every_problem_converges_with_the_nonmonotone_merit_test() {
+    let mut st = optimizer::MpccSettings::default();
+    st.sqp.nonmonotone = 4;
+    for p in hs::all() {
+        common::check_with(p, &st);
+    }
+}

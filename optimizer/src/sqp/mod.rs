@@ -109,6 +109,14 @@ pub struct SqpSettings {
     /// cut one carried `sigma = 1e-2`, which damps a flat direction of curvature `k` to a
     /// fraction `k / (k + sigma)` of the Newton step; gripper_lift_warm crawled so).
     pub proximal_init: f64,
+    /// How many recent merit values the Armijo test compares against: a step must lower the
+    /// largest of the last `nonmonotone` values of `f + nu ||viol||_1` (recomputed at the
+    /// current penalty; Grippo, Lampariello & Lucidi), so the merit may rise for a few
+    /// iterations, a watchdog against the Maratos effect beside the second-order correction.
+    /// Default 1: the monotone test (measured in session 11 with 4: finger_spin certified at
+    /// 2.7912 in 33 iterations, the periodic slide 15 against 27, but finger_nogravity 86
+    /// against 27 and gripper_lift from its interpolation still crawling).
+    pub nonmonotone: usize,
     /// How often per solve the penalty may be lowered to ten times the largest multiplier when
     /// it exceeds a thousand times that. Default 10.
     pub penalty_decreases: usize,
@@ -144,6 +152,7 @@ impl Default for SqpSettings {
             active_set_qp: true,
             active_set_rounds: 12,
             proximal_init: 1e-3,
+            nonmonotone: 1,
             penalty_decreases: 10,
             penalty_decrease_feas: 1e-3,
         }
@@ -461,6 +470,9 @@ impl<'a> SqpSolver<'a> {
         let mut jcsc = vec![0.0; jpat.nnz()];
         let mut rho_used;
         let mut feas_hist: Vec<f64> = Vec::new();
+        // (f, l1 violation) of the last accepted points, for the non-monotone merit test.
+        let mut merit_hist: std::collections::VecDeque<(f64, f64)> =
+            std::collections::VecDeque::new();
         let mut act_row: Vec<bool> = vec![false; m];
         let mut act_bnd: Vec<bool> = vec![false; n];
         // Every exit: status, message, the point returned and its residuals.
@@ -886,7 +898,14 @@ impl<'a> SqpSolver<'a> {
                 }
             }
             let pred = predicted_reduction(gd, d_bd, nu, viol, lv).max(0.0);
-            let phi0 = p.f + nu * viol;
+            merit_hist.push_back((p.f, viol));
+            while merit_hist.len() > st.nonmonotone.max(1) {
+                merit_hist.pop_front();
+            }
+            // Armijo against the largest merit of the last points, at today's penalty.
+            let phi0 = merit_hist
+                .iter()
+                .fold(f64::NEG_INFINITY, |a, &(f, v)| a.max(f + nu * v));
             qp.set_penalty(nu);
             let mut trial = Point {
                 x: vec![0.0; n],

@@ -138,6 +138,9 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         if sp.strategy.as_deref() == Some("schedule") {
             s.piecewise = false;
         }
+        if let Some(k) = sp.nonmonotone {
+            s.sqp.nonmonotone = k;
+        }
         if let Some(k) = sp.identify_iterations {
             s.identify_max_iter = k;
         }

@@ -296,6 +296,8 @@ pub struct SolverSpec {
     pub strategy: Option<String>,
     /// Iteration cap of the identifying eps stages of the piecewise strategy (default 10).
     pub identify_iterations: Option<usize>,
+    /// Merit values of the non-monotone Armijo test (`SqpSettings::nonmonotone`, default 1).
+    pub nonmonotone: Option<usize>,
     /// Row scaling of the dynamics (eq. 7): "none" (default) or "inertia" (each row of a
     /// coordinate with `H_ii < 1` divided by `H_ii` at the initial configuration, so that it
     /// reads as a velocity change; measured to help light mechanisms such as the finger's
@@ -922,6 +924,9 @@ impl LoadedTask {
                         format!("'{d}' is neither 'none' nor 'inertia'"),
                     ));
                 }
+            }
+            if s.nonmonotone == Some(0) {
+                return Err(self.invalid("solver.nonmonotone", "must be at least 1"));
             }
             if s.identify_iterations == Some(0) {
                 return Err(self.invalid("solver.identify_iterations", "must be at least 1"));
