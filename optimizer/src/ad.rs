@@ -4,7 +4,7 @@
 //! A residual maps the concatenation of the variable blocks it is bound to, `x: &[T]`, to
 //! `n_out` outputs. It is written once for any [`Scalar`] and instantiated for `f64`
 //! (values), `DualSVec64<K>` (first derivatives, `K` the smallest of 4, 8, 16 that covers
-//! the inputs, else chunks of 8) and, for second derivatives, `Dual2SVec64<K>` over up to 8
+//! the inputs, else chunks of 8) and, for second derivatives, `Dual2SVec64<K>` over up to 12
 //! inputs or pairs of 8-wide `HyperDualVec` chunks beyond, so any size works, but small
 //! per-knot residuals are fastest. Inputs a residual declares linear
 //! ([`Residual::linear_inputs`]) are left out of the second-order pass when it also gives the
@@ -318,13 +318,17 @@ impl<R: Residual> AnyResidual for Erased<R> {
 }
 
 /// Adds the Hessian over the inputs `order`, all treated as nonlinear: one second-order pass
-/// up to 8 of them, else hyper-dual chunk pairs (faster than one 16-wide pass: the hopper's
-/// dynamics, 10 nonlinear inputs, 12 against 20 ms for the whole Hessian).
+/// up to 12 of them, else hyper-dual chunk pairs (faster than one 16-wide pass: the hopper's
+/// dynamics, 10 nonlinear inputs, 12 against 20 ms for the whole Hessian; a 10-wide pass,
+/// 111 numbers per value against three pairs of 81, took the hopper's evaluation share from
+/// 31% to 25% of its solve, task_bench, session 12).
 fn second_order<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64], order: &[usize]) {
     match order.len() {
         0 => {}
         1..=4 => hess_small::<R, 4>(r, x, w, hess, order),
         5..=8 => hess_small::<R, 8>(r, x, w, hess, order),
+        9..=10 => hess_small::<R, 10>(r, x, w, hess, order),
+        11..=12 => hess_small::<R, 12>(r, x, w, hess, order),
         m => hess_big(r, x, w, hess, order, m),
     }
 }
@@ -468,6 +472,69 @@ mod tests {
             out[0] = x[0] * x[0] * w[0] + x[1] * w[1];
             out[1] = DualNum::sin(&x[1]) * w[0] - w[1];
             self.0
+        }
+    }
+
+    /// `((a'x)^3 + sum_i x_i^2 x_{i+1 mod n}, sin(x_0 x_{n-1}))`, `a_i = 1 + i/10`: every
+    /// input couples with every other, so each pass and chunk pair of the Hessian is read.
+    struct Coupled(usize);
+    impl Residual for Coupled {
+        fn n_out(&self) -> usize {
+            2
+        }
+        fn eval<T: Scalar>(&self, x: &[T], out: &mut [T]) {
+            let n = self.0;
+            let mut ax = T::zero();
+            for (i, &xi) in x.iter().enumerate() {
+                ax += xi * (1.0 + i as f64 / 10.0);
+            }
+            out[0] = ax * ax * ax;
+            for i in 0..n {
+                out[0] += x[i] * x[i] * x[(i + 1) % n];
+            }
+            out[1] = DualNum::sin(&(x[0] * x[n - 1]));
+        }
+    }
+
+    #[test]
+    fn the_hessian_is_exact_at_every_pass_width() {
+        // 4 / 8 / 10 / 12: one second-order pass of that width; 3, 9, 11: the next wider one;
+        // 13 and 17: hyper-dual chunk pairs (two and three chunks).
+        for n in [3usize, 4, 8, 9, 10, 11, 12, 13, 17] {
+            let x: Vec<f64> = (0..n).map(|i| 0.3 - 0.07 * i as f64).collect();
+            let w = [0.7, -1.3];
+            let a: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 / 10.0).collect();
+            let ax: f64 = a.iter().zip(&x).map(|(a, x)| a * x).sum();
+            let mut want = vec![0.0; n * n];
+            for i in 0..n {
+                for j in 0..n {
+                    want[i * n + j] += w[0] * 6.0 * ax * a[i] * a[j];
+                }
+                let k = (i + 1) % n;
+                want[i * n + i] += w[0] * 2.0 * x[k];
+                want[i * n + k] += w[0] * 2.0 * x[i];
+                want[k * n + i] += w[0] * 2.0 * x[i];
+            }
+            // d2 sin(x0 xl) = -sin(p) (xl, x0)(xl, x0)' + cos(p) [[0, 1], [1, 0]], p = x0 xl.
+            let (l, p) = (n - 1, x[0] * x[n - 1]);
+            let (x0, xl) = (x[0], x[l]);
+            want[0] += -w[1] * p.sin() * xl * xl;
+            want[l * n + l] += -w[1] * p.sin() * x0 * x0;
+            want[l] += w[1] * (-p.sin() * x0 * xl + p.cos());
+            want[l * n] += w[1] * (-p.sin() * x0 * xl + p.cos());
+            let mut h = vec![f64::NAN; n * n];
+            Erased(Coupled(n)).weighted_hessian(&x, &w, &mut h);
+            for k in 0..n * n {
+                let tol = 1e-12 * (1.0 + want[k].abs());
+                assert!(
+                    (h[k] - want[k]).abs() < tol,
+                    "n = {n}, H[{}, {}]: {} vs {}",
+                    k / n,
+                    k % n,
+                    h[k],
+                    want[k]
+                );
+            }
         }
     }
 
