@@ -416,3 +416,45 @@ fn large_hessian_entries_do_not_defeat_the_shortcut() {
         }
     }
 }
+
+/// The active set a warm start suggests (the signs of an earlier solution's multipliers, the
+/// bounds it holds) lets the very first solve go to the shortcut, with Clarabel's step; a
+/// guess of nothing held is repaired by the shortcut's rounds or handed to Clarabel, never
+/// returned wrong.
+#[test]
+fn a_seeded_active_set_solves_the_first_qp() {
+    let sign = |v: f64| {
+        if v < -1e-8 {
+            Some(-1)
+        } else if v > 1e-8 {
+            Some(1)
+        } else {
+            None
+        }
+    };
+    for seed in 1..6u64 {
+        let d = data(seed);
+        let reference = qp(&d, false).solve();
+        assert_eq!(reference.status, QpStatus::Solved, "seed {seed}");
+        let rows: Vec<Option<i8>> = reference.lambda.iter().map(|&l| sign(l)).collect();
+        let bounds: Vec<Option<i8>> = reference.mu.iter().map(|&m| sign(m)).collect();
+        let none = (vec![None; d.m], vec![None; d.n]);
+        for (guess, exact) in [((rows, bounds), true), (none, false)] {
+            let mut fast = qp(&d, true);
+            fast.seed_active_set(&guess.0, &guess.1);
+            let s = fast.solve();
+            if exact {
+                assert_eq!(s.status, QpStatus::ActiveSet, "seed {seed}");
+                assert_eq!(fast.active_set_solves, 1);
+            }
+            assert_ne!(s.status, QpStatus::Failed, "seed {seed}");
+            let dd =
+                s.d.iter()
+                    .zip(&reference.d)
+                    .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            assert!(dd < 1e-7, "seed {seed} exact {exact}: steps differ by {dd}");
+            let e = kkt_error(&d, &s);
+            assert!(e < 1e-7, "seed {seed} exact {exact}: KKT error {e}");
+        }
+    }
+}

@@ -140,3 +140,45 @@ fn the_worst_violations_are_named_and_ordered() {
     assert!(b.worst_violations(&[0.0, 1.0], 10).is_empty());
     assert_eq!(b.worst_violations(&[1.25, 1.0], 1).len(), 1);
 }
+
+residual!(Obj3, 1, |x, o| {
+    o[0] = (x[0] - 1.0) * (x[0] - 1.0) + (x[1] - 2.0) * (x[1] - 2.0) + (x[2] + 1.0) * (x[2] + 1.0);
+});
+residual!(linear Sum2, 1, |x, o| { o[0] = x[0] + x[1]; });
+
+/// min (x-1)^2 + (y-2)^2 + (z+1)^2 s.t. x + y <= 2, z >= 0: optimum (1/2, 3/2, 0) with the
+/// row's multiplier 1 and the bound's -2. A warm start on the active set but off the optimum,
+/// (0.6, 1.4, 0) with lambda = 1 (as after an eps change), seeds the shortcut's first active
+/// set: every QP of the solve is then solved by it, where without the seed the first QP is
+/// Clarabel's. Both reach the optimum.
+#[test]
+fn a_warm_start_seeds_the_first_qp_active_set() {
+    let mut b = ProgramBuilder::new();
+    let x = b.add_variables("x", 3);
+    b.set_bounds(x.at(2), 0.0, f64::INFINITY);
+    b.add_cost(&[x], Obj3);
+    b.add_constraint(&[x.at(0), x.at(1)], Sum2, &[-f64::INFINITY], &[2.0]);
+    let prog = b.build(Reformulation::Slack);
+    for seed in [true, false] {
+        let mut st = SqpSettings::default();
+        st.seed_active_set = seed;
+        let r = SqpSolver::new(st).solve_from(&prog, &[0.6, 1.4, 0.0], Some(&[1.0]));
+        assert_eq!(r.status, SqpStatus::Optimal, "seed {seed}: {}", r.message);
+        let err = (r.x[0] - 0.5).abs() + (r.x[1] - 1.5).abs() + r.x[2].abs();
+        assert!(err < 1e-8, "seed {seed}: x = {:?}", r.x);
+        assert!(
+            (r.lambda[0] - 1.0).abs() < 1e-6,
+            "seed {seed}: {:?}",
+            r.lambda
+        );
+        assert!(r.qp_solves >= 1);
+        if seed {
+            assert_eq!(r.active_set_solves, r.qp_solves, "every QP by the shortcut");
+        } else {
+            assert!(
+                r.active_set_solves < r.qp_solves,
+                "the first QP is Clarabel's"
+            );
+        }
+    }
+}

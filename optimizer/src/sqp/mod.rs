@@ -102,6 +102,10 @@ pub struct SqpSettings {
     /// solves 726 -> 1076 of ~1650 QPs, 54 -> 40 s on the same 704 iterations; brick_blk 15
     /// -> 18 of 31; a KKT solve costs a few percent of a Clarabel solve).
     pub active_set_rounds: usize,
+    /// In a warm-started solve (multipliers given), seed the shortcut's first active set from
+    /// the starting point: the rows whose multiplier's sign holds them at (or pushes them
+    /// beyond) a side and the bounds the point sits on. Default true.
+    pub seed_active_set: bool,
     /// Proximal damping `sigma I` added to the QP Hessian, adapted like a trust radius: it
     /// grows tenfold (from `proximal_init`) after a step cut below `alpha = 1/8` or a failed
     /// line search and shrinks tenfold after a full step, to zero below `proximal_init`.
@@ -151,6 +155,7 @@ impl Default for SqpSettings {
             qp_rebuild: false,
             active_set_qp: true,
             active_set_rounds: 12,
+            seed_active_set: true,
             proximal_init: 1e-3,
             nonmonotone: 1,
             penalty_decreases: 10,
@@ -283,6 +288,45 @@ impl Scaled<'_> {
 /// The elastic QP with the largest penalty reduces the linearised violation by less than
 /// this fraction of it: the iterate counts towards a stationary point of the violation.
 const STALL_FRACTION: f64 = 1e-3;
+
+/// The active set a warm start suggests: a row is held at the side its multiplier's sign
+/// points to (IPOPT's convention: lower `< 0 <` upper) when it sits on or beyond that side, a
+/// variable at a bound it sits on (the shortcut releases the wrong-signed ones).
+fn warm_active_set(
+    p: &Point,
+    lam: &[f64],
+    xl: &[f64],
+    xu: &[f64],
+    cl: &[f64],
+    cu: &[f64],
+) -> (Vec<Option<i8>>, Vec<Option<i8>>) {
+    let tiny = 1e-9 * (1.0 + inf_norm(lam));
+    let on = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs());
+    let rows = (0..lam.len())
+        .map(|i| {
+            let c = p.c[i];
+            if lam[i] < -tiny && (c <= cl[i] || on(c, cl[i])) {
+                Some(-1)
+            } else if lam[i] > tiny && (c >= cu[i] || on(c, cu[i])) {
+                Some(1)
+            } else {
+                None
+            }
+        })
+        .collect();
+    let bounds = (0..p.x.len())
+        .map(|j| {
+            if on(p.x[j], xl[j]) {
+                Some(-1)
+            } else if on(p.x[j], xu[j]) {
+                Some(1)
+            } else {
+                None
+            }
+        })
+        .collect();
+    (rows, bounds)
+}
 
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
@@ -779,6 +823,13 @@ impl<'a> SqpSolver<'a> {
                     qp_its += s.iterations;
                     s
                 }};
+            }
+            if iter == 0 && lambda0.is_some() && st.seed_active_set {
+                // A warm start (the next eps stage, a flipped piece) usually keeps most of its
+                // predecessor's active set: guess it from the multipliers' signs and the bounds
+                // at the start, so the first QP can go to the shortcut, not to Clarabel.
+                let (rows, bounds) = warm_active_set(&p, &lam, &xl, &xu, &cls, &cus);
+                qp.seed_active_set(&rows, &bounds);
             }
             let mut sol = solve_qp!();
             if sol.status == QpStatus::Failed {

@@ -422,6 +422,55 @@ impl ElasticQp {
         (rt, bt)
     }
 
+    /// Seeds the shortcut's active set before the first QP of a warm-started solve, when no
+    /// interior-point solve has recorded one: per constraint the side held (`Some(-1)` lower,
+    /// `Some(1)` upper; equalities are always held), per variable the bound held. Fixed
+    /// variables are held whatever is given. An earlier recorded set is kept.
+    pub fn seed_active_set(&mut self, rows: &[Option<i8>], bounds: &[Option<i8>]) {
+        if self.active.is_some() || !self.use_active_set {
+            return;
+        }
+        let mut act = ActiveSet {
+            rows: rows
+                .iter()
+                .map(|s| s.map_or(Row::Free, Row::Held))
+                .collect(),
+            bounds: bounds.to_vec(),
+        };
+        for src in &self.rows {
+            match *src {
+                RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Row::Held(0),
+                RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
+                _ => {}
+            }
+        }
+        // A side the QP does not have (an infinite bound) cannot be held.
+        let (mut row_has, mut bound_has) = (vec![[false; 2]; self.m], vec![[false; 2]; self.n]);
+        for src in &self.rows {
+            let k = |side: Side| usize::from(side != Side::Lower);
+            match *src {
+                RowSrc::Con(i, _, side) if side != Side::Eq => row_has[i][k(side)] = true,
+                RowSrc::Bound(j, side) => bound_has[j][k(side)] = true,
+                _ => {}
+            }
+        }
+        for (i, r) in act.rows.iter_mut().enumerate() {
+            if let Row::Held(s) = *r {
+                if s != 0 && !row_has[i][usize::from(s > 0)] {
+                    *r = Row::Free;
+                }
+            }
+        }
+        for (j, b) in act.bounds.iter_mut().enumerate() {
+            if let Some(s) = *b {
+                if s != 0 && !bound_has[j][usize::from(s > 0)] {
+                    *b = None;
+                }
+            }
+        }
+        self.active = Some(act);
+    }
+
     /// The active-set shortcut on the last active set, if it verifies.
     fn try_active_set(&mut self) -> Option<QpSolution> {
         let mut act = self.active.clone()?;
