@@ -653,7 +653,7 @@ fn solve_pieces(
         }
         let mut flips = Vec::new();
         strong = if optimal {
-            crate::stationarity::certify(builder, &res.x[..builder.num_vars()], 1e-6).strong
+            crate::stationarity::strong_residual(builder, &res.x[..builder.num_vars()], 1e-6)
         } else {
             f64::INFINITY
         };

@@ -47,6 +47,17 @@ enum Sign {
 /// Check MPCC stationarity of `builder`'s problem at its original variables `x`, treating
 /// constraints within `act_tol` of a bound as active.
 pub fn certify(builder: &ProgramBuilder, x: &[f64], act_tol: f64) -> Stationarity {
+    check(builder, x, act_tol, true)
+}
+
+/// [`certify`]'s strong-stationarity residual alone (one QP, not two: the piece solves ask
+/// only whether a flip is needed).
+pub fn strong_residual(builder: &ProgramBuilder, x: &[f64], act_tol: f64) -> f64 {
+    check(builder, x, act_tol, false).strong
+}
+
+/// [`certify`], with the weak residual left at NaN unless `weak`.
+fn check(builder: &ProgramBuilder, x: &[f64], act_tol: f64, weak: bool) -> Stationarity {
     let n = builder.num_vars();
     let mut grad = vec![0.0; n];
     for c in &builder.costs {
@@ -124,7 +135,9 @@ pub fn certify(builder: &ProgramBuilder, x: &[f64], act_tol: f64) -> Stationarit
     }
     let scale = grad.iter().fold(1.0f64, |a, g| a.max(g.abs()));
     let strong = residual(&grad, &terms, true) / scale;
-    let weak = if biactive > 0 {
+    let weak = if !weak {
+        f64::NAN
+    } else if biactive > 0 {
         residual(&grad, &terms, false) / scale
     } else {
         strong

@@ -39,6 +39,9 @@ fn the_biactive_origin_is_weakly_but_not_strongly_stationary() {
         (s.strong - 1.0).abs() < 1e-6,
         "the best sign-constrained multipliers leave |r| = 2 of |grad f| = 2: {s:?}"
     );
+    // The one-QP residual the piece solves use is the same number.
+    let alone = optimizer::stationarity::strong_residual(&problem(), &[0.0, 0.0], 1e-9);
+    assert!((alone - 1.0).abs() < 1e-6, "{alone}");
 }
 
 #[test]
