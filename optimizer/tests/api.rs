@@ -182,3 +182,31 @@ fn a_warm_start_seeds_the_first_qp_active_set() {
         }
     }
 }
+
+/// Finite but far bounds (`|x - bound|` of 1e9 and more) are constraints the QP must carry
+/// without losing its accuracy: they used to make Clarabel fail (the point brick with
+/// `base_x` in `[-1e9, 1e9]` ended in a numerical failure after 2 iterations), where 1e8 solved.
+#[test]
+fn far_finite_bounds_do_not_break_the_qp() {
+    for far in [1e9, 1e12, 1e15] {
+        let mut b = ProgramBuilder::new();
+        let x = b.add_variables("x", 2);
+        b.set_initial(x, &[5.0, -3.0]);
+        b.set_bounds(x, -far, far);
+        b.add_cost(&[x], Obj);
+        b.add_constraint(&[x], Sum, &[-far], &[2.0]);
+        let prog = b.build(Reformulation::Slack);
+        let r = SqpSolver::new(SqpSettings::default()).solve(&prog);
+        assert_eq!(
+            r.status,
+            SqpStatus::Optimal,
+            "bounds {far:e}: {}",
+            r.message
+        );
+        assert!(
+            (r.x[0] - 0.5).abs() < 1e-7 && (r.x[1] - 1.5).abs() < 1e-7,
+            "bounds {far:e}: {:?}",
+            r.x
+        );
+    }
+}

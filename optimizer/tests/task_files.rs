@@ -154,6 +154,15 @@ fn a_bad_task_names_the_key() {
             good.replace("[solver]", "[solver]\nhessian = \"magic\""),
             "solver.hessian: 'magic'",
         ),
+        // toml alone would read the first two values of a longer array and drop the rest.
+        (
+            good.replace("knots = [18, 22]", "knots = [18, 22, 30]"),
+            "expected an array of 2 values, found 3",
+        ),
+        (
+            good.replace("h = 0.05", "duration = [1.0, 2.0, 9.0]"),
+            "expected an array of 2 values, found 3",
+        ),
     ];
     for (text, want) in cases {
         let e = Task::parse(&text, "bad.toml", &dir)

@@ -188,6 +188,15 @@ fn malformed_companion_files_are_named_in_the_error() {
             "terrain: points[1] has x = 0",
         ),
         ("urdf = 3".to_string(), "malformed companion file"),
+        // toml alone would read the first two values of a longer array and drop the rest.
+        (
+            GOOD_TOML.replace("point = [0, -1]", "point = [0, -1, 0.5]"),
+            "expected an array of 2 values, found 3",
+        ),
+        (
+            format!("{GOOD_TOML}[terrain]\ntype = \"profile\"\npoints = [[0, 0], [1, 0, 2]]\n"),
+            "expected an array of 2 values, found 3",
+        ),
     ];
     for (toml, want) in cases {
         let e = err(&toml, GOOD_URDF);

@@ -54,6 +54,11 @@ enum RowSrc {
     Slack(usize, usize),
 }
 
+/// Largest distance of a QP inequality from its bound (scaled units). Far bounds are
+/// constraints of the problem (not infinite), but the QP needs none of them farther than
+/// this: the point brick with `base_x` in `[-1e9, 1e9]` failed its QPs, with `1e8` it solved.
+const FAR: f64 = 1e7;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Side {
     Eq,
@@ -374,12 +379,14 @@ impl ElasticQp {
         cu: &[f64],
     ) {
         for (r, src) in self.rows.iter().enumerate() {
+            // An inequality's distance is capped at FAR: a step of that length is never
+            // taken, and slacks of 1e9 and more cost the interior point its accuracy.
             self.b[r] = match *src {
                 RowSrc::Con(i, _, Side::Eq) => cl[i] - c[i],
-                RowSrc::Con(i, _, Side::Lower) => c[i] - cl[i],
-                RowSrc::Con(i, _, Side::Upper) => cu[i] - c[i],
-                RowSrc::Bound(j, Side::Lower) => x[j] - xl[j],
-                RowSrc::Bound(j, _) => xu[j] - x[j],
+                RowSrc::Con(i, _, Side::Lower) => (c[i] - cl[i]).min(FAR),
+                RowSrc::Con(i, _, Side::Upper) => (cu[i] - c[i]).min(FAR),
+                RowSrc::Bound(j, Side::Lower) => (x[j] - xl[j]).min(FAR),
+                RowSrc::Bound(j, _) => (xu[j] - x[j]).min(FAR),
                 RowSrc::Slack(..) => 0.0,
             };
         }

@@ -73,6 +73,7 @@ pub struct TimeSpec {
     /// Fixed step (s).
     pub h: Option<f64>,
     /// Total duration bounds `[min, max]` (s) for a variable step.
+    #[serde(default, deserialize_with = "robots::loader::exact::option")]
     pub duration: Option<[f64; 2]>,
     /// Initial guess of the duration (default: the midpoint of `duration`).
     pub duration_guess: Option<f64>,
@@ -166,7 +167,9 @@ pub struct StrideSpec {
 #[serde(deny_unknown_fields)]
 pub struct RegionSpec {
     pub contact: String,
+    #[serde(deserialize_with = "robots::loader::exact::array")]
     pub x: [f64; 2],
+    #[serde(deserialize_with = "robots::loader::exact::array")]
     pub knots: [usize; 2],
 }
 
@@ -204,6 +207,7 @@ pub struct BoundSpec {
     pub lower: Option<f64>,
     pub upper: Option<f64>,
     /// Inclusive knot range `[first, last]`; default all knots (an input's: 1..N-1).
+    #[serde(default, deserialize_with = "robots::loader::exact::option")]
     pub knots: Option<[usize; 2]>,
 }
 
@@ -213,6 +217,7 @@ pub struct BoundSpec {
 pub struct ClearanceSpec {
     pub contact: String,
     pub min: f64,
+    #[serde(deserialize_with = "robots::loader::exact::array")]
     pub knots: [usize; 2],
 }
 
@@ -223,6 +228,7 @@ pub struct ForceSpec {
     pub contact: String,
     pub min: Option<f64>,
     pub max: Option<f64>,
+    #[serde(deserialize_with = "robots::loader::exact::array")]
     pub knots: [usize; 2],
 }
 

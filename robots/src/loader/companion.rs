@@ -37,6 +37,7 @@ pub struct TerrainSpec {
     #[serde(rename = "type")]
     pub kind: String,
     pub height: Option<f64>,
+    #[serde(default, deserialize_with = "super::exact::option_vec")]
     pub points: Option<Vec<[f64; 2]>>,
 }
 
@@ -56,6 +57,7 @@ pub struct ContactSpec {
     pub name: String,
     pub link: String,
     /// Point in the link frame, (x, z).
+    #[serde(deserialize_with = "super::exact::array")]
     pub point: [f64; 2],
     #[serde(default)]
     pub radius: f64,
@@ -71,11 +73,12 @@ pub struct SurfaceSpec {
     pub kind: String,
     /// Link carrying the surface ("world" for a fixed one).
     pub link: Option<String>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::exact::array")]
     pub center: [f64; 2],
     pub radius: Option<f64>,
     #[serde(default)]
     pub angle: f64,
+    #[serde(default, deserialize_with = "super::exact::option")]
     pub semi_axes: Option<[f64; 2]>,
 }
 
@@ -83,7 +86,7 @@ pub struct SurfaceSpec {
 #[serde(deny_unknown_fields)]
 pub struct AttachSpec {
     pub link: String,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "super::exact::array")]
     pub point: [f64; 2],
 }
 

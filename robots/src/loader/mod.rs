@@ -3,6 +3,7 @@
 //! the planar base, the terrain). The format is documented in `robots/MODELS.md`.
 
 mod companion;
+pub mod exact;
 mod tree;
 
 pub use companion::Companion;
