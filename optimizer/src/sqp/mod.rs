@@ -289,6 +289,12 @@ impl Scaled<'_> {
 /// this fraction of it: the iterate counts towards a stationary point of the violation.
 const STALL_FRACTION: f64 = 1e-3;
 
+/// Whether `v` sits on the finite bound `b` (to `1e-7` relative): the active test of the
+/// `J'J` convexification and of a warm start's guessed active set.
+fn on_bound(v: f64, b: f64) -> bool {
+    b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs())
+}
+
 /// The active set a warm start suggests: a row is held at the side its multiplier's sign
 /// points to (IPOPT's convention: lower `< 0 <` upper) when it sits on or beyond that side, a
 /// variable at a bound it sits on (the shortcut releases the wrong-signed ones).
@@ -301,13 +307,12 @@ fn warm_active_set(
     cu: &[f64],
 ) -> (Vec<Option<i8>>, Vec<Option<i8>>) {
     let tiny = 1e-9 * (1.0 + inf_norm(lam));
-    let on = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs());
     let rows = (0..lam.len())
         .map(|i| {
             let c = p.c[i];
-            if lam[i] < -tiny && (c <= cl[i] || on(c, cl[i])) {
+            if lam[i] < -tiny && (c <= cl[i] || on_bound(c, cl[i])) {
                 Some(-1)
-            } else if lam[i] > tiny && (c >= cu[i] || on(c, cu[i])) {
+            } else if lam[i] > tiny && (c >= cu[i] || on_bound(c, cu[i])) {
                 Some(1)
             } else {
                 None
@@ -316,9 +321,9 @@ fn warm_active_set(
         .collect();
     let bounds = (0..p.x.len())
         .map(|j| {
-            if on(p.x[j], xl[j]) {
+            if on_bound(p.x[j], xl[j]) {
                 Some(-1)
-            } else if on(p.x[j], xu[j]) {
+            } else if on_bound(p.x[j], xu[j]) {
                 Some(1)
             } else {
                 None
@@ -670,9 +675,6 @@ impl<'a> SqpSolver<'a> {
                         // Augmented-Lagrangian convexification: H + rho (J_A'J_A + I_bounds)
                         // leaves the QP step on the active set unchanged and is positive
                         // definite for large rho iff the reduced Hessian is.
-                        let near = |v: f64, b: f64| {
-                            b.is_finite() && (v - b).abs() <= 1e-7 * (1.0 + b.abs())
-                        };
                         // A bound whose multiplier has the wrong sign for its side (IPOPT's
                         // convention: lower <= 0 <= upper) is left out: rho pins what it
                         // holds, and a bound the multipliers ask to release would creep off it
@@ -697,14 +699,14 @@ impl<'a> SqpSolver<'a> {
                             .map(|i| {
                                 cls[i] == cus[i]
                                     || dist(p.c[i], cls[i], cus[i]) > 0.0
-                                    || (near(p.c[i], cls[i]) && lam[i] <= row_wrong)
-                                    || (near(p.c[i], cus[i]) && lam[i] >= -row_wrong)
+                                    || (on_bound(p.c[i], cls[i]) && lam[i] <= row_wrong)
+                                    || (on_bound(p.c[i], cus[i]) && lam[i] >= -row_wrong)
                             })
                             .collect();
                         act_bnd = (0..n)
                             .map(|j| {
-                                (near(p.x[j], xl[j]) && mu[j] <= wrong)
-                                    || (near(p.x[j], xu[j]) && mu[j] >= -wrong)
+                                (on_bound(p.x[j], xl[j]) && mu[j] <= wrong)
+                                    || (on_bound(p.x[j], xu[j]) && mu[j] >= -wrong)
                             })
                             .collect();
                         let mut rho = if rho_last > 0.0 {

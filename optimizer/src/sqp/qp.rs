@@ -66,6 +66,17 @@ enum Side {
     Upper,
 }
 
+impl Side {
+    /// The active set's side: `-1` lower, `1` upper, `0` equality.
+    fn sign(self) -> i8 {
+        match self {
+            Side::Eq => 0,
+            Side::Lower => -1,
+            Side::Upper => 1,
+        }
+    }
+}
+
 /// Elastic QP subproblem with a fixed sparsity structure.
 pub struct ElasticQp {
     n: usize,
@@ -438,41 +449,21 @@ impl ElasticQp {
             return;
         }
         let mut act = ActiveSet {
-            rows: rows
-                .iter()
-                .map(|s| s.map_or(Row::Free, Row::Held))
-                .collect(),
-            bounds: bounds.to_vec(),
+            rows: vec![Row::Free; self.m],
+            bounds: vec![None; self.n],
         };
+        // Only sides the QP has (finite bounds) can be held.
         for src in &self.rows {
             match *src {
                 RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Row::Held(0),
+                RowSrc::Con(i, _, side) if rows[i] == Some(side.sign()) => {
+                    act.rows[i] = Row::Held(side.sign())
+                }
                 RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
-                _ => {}
-            }
-        }
-        // A side the QP does not have (an infinite bound) cannot be held.
-        let (mut row_has, mut bound_has) = (vec![[false; 2]; self.m], vec![[false; 2]; self.n]);
-        for src in &self.rows {
-            let k = |side: Side| usize::from(side != Side::Lower);
-            match *src {
-                RowSrc::Con(i, _, side) if side != Side::Eq => row_has[i][k(side)] = true,
-                RowSrc::Bound(j, side) => bound_has[j][k(side)] = true,
-                _ => {}
-            }
-        }
-        for (i, r) in act.rows.iter_mut().enumerate() {
-            if let Row::Held(s) = *r {
-                if s != 0 && !row_has[i][usize::from(s > 0)] {
-                    *r = Row::Free;
+                RowSrc::Bound(j, side) if bounds[j] == Some(side.sign()) => {
+                    act.bounds[j] = Some(side.sign())
                 }
-            }
-        }
-        for (j, b) in act.bounds.iter_mut().enumerate() {
-            if let Some(s) = *b {
-                if s != 0 && !bound_has[j][usize::from(s > 0)] {
-                    *b = None;
-                }
+                _ => {}
             }
         }
         self.active = Some(act);
@@ -536,14 +527,10 @@ impl ElasticQp {
             let on = r < self.n_eq || sol.s[r] < sol.z[r];
             match *src {
                 RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Row::Held(0),
-                RowSrc::Con(i, _, side) if on => {
-                    act.rows[i] = Row::Held(if side == Side::Lower { -1 } else { 1 })
-                }
+                RowSrc::Con(i, _, side) if on => act.rows[i] = Row::Held(side.sign()),
                 // A fixed variable's multiplier has either sign.
                 RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
-                RowSrc::Bound(j, side) if on => {
-                    act.bounds[j] = Some(if side == Side::Lower { -1 } else { 1 })
-                }
+                RowSrc::Bound(j, side) if on => act.bounds[j] = Some(side.sign()),
                 RowSrc::Slack(i, k) if !on => {
                     act.rows[i] = Row::Elastic(if k == 0 { -1 } else { 1 })
                 }
