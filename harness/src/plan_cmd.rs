@@ -10,7 +10,7 @@ use std::process::ExitCode;
 /// Arguments of `ctopt plan`.
 #[derive(clap::Args, Debug)]
 pub struct PlanArgs {
-    /// The task file (TOML; see robots/TASKS.md).
+    /// The task file (TOML; see docs/tasks.md).
     pub task: PathBuf,
     /// Output folder for plan.json and the SVG plots (and, for `ctopt run`, validation.json
     /// and validation.mcap).

@@ -488,7 +488,7 @@ fn run_length_and_edit_distance_on_hand_made_sequences() {
 fn quick_suite_loads_with_its_tasks_and_thresholds() {
     use harness::regress::{normalize, Suite};
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let suite = Suite::load(&root.join("robots/suites/quick.toml")).unwrap();
+    let suite = Suite::load(&root.join("robots/tasks/suites/quick.toml")).unwrap();
     let names: Vec<&str> = suite.tasks.iter().map(|t| t.0.as_str()).collect();
     assert_eq!(
         names,
@@ -517,8 +517,8 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
         );
     }
     assert_eq!(
-        normalize(std::path::Path::new("robots/suites/../hopper.toml")),
-        std::path::PathBuf::from("robots/hopper.toml")
+        normalize(std::path::Path::new("robots/tasks/suites/../hopper.toml")),
+        std::path::PathBuf::from("robots/tasks/hopper.toml")
     );
     assert_eq!(
         normalize(std::path::Path::new("../a/./b")),
@@ -565,7 +565,7 @@ fn a_plan_is_replayed_with_the_gravity_it_was_made_with() {
     assert!(e.contains("gravity"), "{e}");
 }
 
-/// A plan with clutch variables (robots/clutch_bounce.toml: a cart bounced by a clutched
+/// A plan with clutch variables (robots/tasks/clutch_bounce.toml: a cart bounced by a clutched
 /// spring for half a period, planned here) replays in the LCP stepper, the plan's own
 /// discretisation, to round-off with its clutch schedule, and far off without it; the spring's
 /// energy is counted while it is engaged (at the turn the cart is at rest and the energy is all
@@ -574,7 +574,7 @@ fn a_plan_is_replayed_with_the_gravity_it_was_made_with() {
 fn clutch_plan_replays_with_its_schedule() {
     use optimizer::transcription::{plan, settings_for, Task};
     let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/clutch_bounce.toml");
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/clutch_bounce.toml");
     let lt = Task::load(&path).unwrap();
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
     assert_eq!(p.status, "optimal", "{}", p.message);

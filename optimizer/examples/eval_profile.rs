@@ -1,4 +1,4 @@
-//! Times the NLP evaluations of a task: `cargo run --release -p optimizer --example eval_profile -- robots/hopper.toml [THREADS]`
+//! Times the NLP evaluations of a task: `cargo run --release -p optimizer --example eval_profile -- robots/tasks/hopper.toml [THREADS]`
 //! (THREADS: threads of the Hessian evaluation, default the program's).
 use optimizer::transcription::{Task, Transcription};
 use optimizer::{Nlp, Reformulation};

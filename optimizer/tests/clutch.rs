@@ -1,4 +1,4 @@
-//! Clutch variables (paper eqs. 41-42) on `robots/clutch_bounce.toml`: a 1 kg cart with a
+//! Clutch variables (paper eqs. 41-42) on `robots/tasks/clutch_bounce.toml`: a 1 kg cart with a
 //! spring of k = pi^2 N/m to x = 0 behind a clutch passes x = 0 at 1 m/s and must be back at
 //! x = -0.5 going -1 m/s 1.5 s later. The guess leaves the clutch undecided (c = 0.5); the
 //! optimizer has to engage it for the half period and release it where the spring is at
@@ -12,7 +12,7 @@ use std::path::Path;
 const K: f64 = 9.869604401089358;
 
 fn task_path() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/clutch_bounce.toml")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/clutch_bounce.toml")
 }
 
 /// `min sum u_i^2` for the free double integrator (m = 1) under backward Euler,

@@ -189,7 +189,7 @@ fn large_residual_uses_chunked_derivatives() {
 #[test]
 fn the_hessian_split_over_threads_equals_the_serial_one() {
     // The hopper task: 40 knots, 400 Hessian blocks, over 1, 2 and 3 threads.
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/hopper.toml");
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/hopper.toml");
     let task = transcription::Task::load(&path).unwrap();
     let mut tr = transcription::Transcription::new(&task).unwrap();
     tr.set_interpolated_guess(&task).unwrap();

@@ -7,11 +7,11 @@ use std::path::Path;
 
 fn task_path(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../robots")
+        .join("../robots/tasks")
         .join(name)
 }
 
-/// Every task file in robots/ (sorted).
+/// Every task file in robots/tasks/ (sorted).
 fn shipped_tasks() -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(task_path(""))
         .unwrap()
@@ -123,7 +123,7 @@ fn the_gripper_grasp_and_final_state_touch_the_ball_with_three_fingers() {
 
 #[test]
 fn a_bad_task_names_the_key() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks");
     let good = std::fs::read_to_string(task_path("hopper.toml")).unwrap();
     let cases = [
         (
@@ -174,12 +174,12 @@ fn a_bad_task_names_the_key() {
     }
 }
 
-/// The format reference in robots/TASKS.md (its first TOML block) uses only keys the task
+/// The format reference in docs/tasks.md (its first TOML block) uses only keys the task
 /// format has, with values of their types: it deserializes as a `Task` (unknown keys are
 /// errors), so the documentation cannot drift from the parser.
 #[test]
 fn the_documented_task_format_parses() {
-    let doc = std::fs::read_to_string(task_path("TASKS.md")).unwrap();
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/tasks.md")).unwrap();
     let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
     let block = &doc[start..start + doc[start..].find("```").unwrap()];
     let t: Task = toml::from_str(block).unwrap_or_else(|e| panic!("TASKS.md: {e}"));
@@ -190,7 +190,7 @@ fn the_documented_task_format_parses() {
 
 #[test]
 fn bad_numbers_and_conflicting_states_name_the_key() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks");
     let good = std::fs::read_to_string(task_path("brick_pt.toml")).unwrap();
     let with = |from: &str, to: &str| {
         assert!(good.contains(from), "brick_pt.toml has no '{from}'");
@@ -278,7 +278,7 @@ fn bad_numbers_and_conflicting_states_name_the_key() {
 /// and the first step pushed it out).
 #[test]
 fn a_free_start_stays_outside_the_surfaces() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots");
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks");
     let text = "model = \"brick_pt\"\nknots = 8\njoint_limits = \"bounds\"\n\
                 effort_limits = false\n[time]\nh = 0.05\n";
     let lt = Task::parse(text, "free_start.toml", &dir).unwrap();

@@ -158,7 +158,7 @@ fn input_bounds_meet_the_effort_limit() {
 #[test]
 fn a_placement_region_moves_the_corner_into_it() {
     let block = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_blk.toml"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/brick_blk.toml"),
     )
     .unwrap();
     let free = solve(&block);

@@ -1,4 +1,4 @@
-//! `ctopt plan robots/finger_spin.toml` (paper section 4.1 with gravity): status optimal at
+//! `ctopt plan robots/tasks/finger_spin.toml` (paper section 4.1 with gravity): status optimal at
 //! eps = 0, residuals below 1e-6, and the physical outcome. The spinner is pinned at its
 //! centre of mass and undamped, so gravity exerts no torque on it: its angular velocity may
 //! change only over intervals with a contact impulse, and once the finger lets go it keeps
@@ -15,7 +15,7 @@ fn f(v: &Value) -> f64 {
 #[test]
 fn the_finger_spins_the_ellipse_up_to_the_target_by_contact() {
     let dir = temp_dir("finger-spin");
-    let task = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/finger_spin.toml");
+    let task = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/tasks/finger_spin.toml");
     let p = plan_ok(Path::new(task), &dir, &[]);
     assert_eq!(p["status"], "optimal");
     for r in p["residuals"].as_object().unwrap().values() {

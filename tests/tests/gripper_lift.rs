@@ -1,4 +1,4 @@
-//! `ctopt plan robots/gripper_lift_warm.toml` (paper section 4.2): the gripper grasps the ball
+//! `ctopt plan robots/tasks/gripper_lift_warm.toml` (paper section 4.2): the gripper grasps the ball
 //! resting on the ground and lifts it from z = 0.1 to 0.6. The task starts from a plan file
 //! (IPOPT's solution of gripper_lift.toml, a pair's smaller side at 2.2e-3: not strictly
 //! feasible); ctopt must end optimal at eps = 0 with residuals below 1e-6, and the plan must
@@ -31,7 +31,7 @@ fn the_gripper_lifts_the_ball_and_holds_it() {
     let dir = temp_dir("gripper-lift");
     let task = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../robots/gripper_lift_warm.toml"
+        "/../robots/tasks/gripper_lift_warm.toml"
     );
     let p = plan_ok(Path::new(task), &dir, &[]);
     assert_eq!(p["status"], "optimal");

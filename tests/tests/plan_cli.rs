@@ -6,7 +6,7 @@ use e2e::{ctopt, plan_ok, robots_file, temp_dir};
 #[test]
 fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
     let dir = temp_dir("plan-brick");
-    let task = robots_file("brick_pt.toml");
+    let task = robots_file("tasks/brick_pt.toml");
     // A shorter schedule than the shipped file keeps the test at a few seconds.
     let task = task.replace("max_iterations = 100", "max_iterations = 30");
     std::fs::write(dir.join("brick_pt.toml"), task).unwrap();
@@ -86,7 +86,7 @@ fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
 #[test]
 fn a_time_limit_bounds_the_whole_solve_and_the_best_point_is_written() {
     let dir = temp_dir("plan-time-limit");
-    let task = robots_file("gripper_lift.toml");
+    let task = robots_file("tasks/gripper_lift.toml");
     let limit = 2.0;
     let task = task.replace("[solver]\n", &format!("[solver]\ntime_limit = {limit}\n"));
     std::fs::write(dir.join("gripper.toml"), task).unwrap();
@@ -127,7 +127,7 @@ fn an_unusable_out_path_is_refused_before_solving() {
     let run = ctopt()
         .args(["plan", "--no-plots", "--out"])
         .arg(&file)
-        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/gripper_lift.toml"))
+        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/gripper_lift.toml"))
         .output()
         .unwrap();
     assert_eq!(run.status.code(), Some(2));
@@ -147,7 +147,7 @@ fn an_unusable_out_path_is_refused_before_solving() {
 fn a_guess_file_warm_starts_the_plan() {
     let dir = temp_dir("plan-guess");
     let task = dir.join("brick_pt.toml");
-    std::fs::write(&task, robots_file("brick_pt.toml")).unwrap();
+    std::fs::write(&task, robots_file("tasks/brick_pt.toml")).unwrap();
     let plan_in = |out: &std::path::Path, guess: Option<&std::path::Path>| {
         let extra: Vec<&std::ffi::OsStr> = match guess {
             Some(g) => vec!["--guess".as_ref(), g.as_os_str()],
@@ -210,7 +210,7 @@ fn a_simulated_rollout_is_a_guess() {
     assert_eq!(rq.len(), 30);
     assert!(rq[29][0] > 3.0, "the rollout overshoots the goal");
 
-    let text = robots_file("brick_pt.toml").replace(
+    let text = robots_file("tasks/brick_pt.toml").replace(
         "kind = \"interpolate\"",
         &format!("kind = \"file\"\nfile = {:?}", roll.to_str().unwrap()),
     );
@@ -223,7 +223,7 @@ fn a_simulated_rollout_is_a_guess() {
     }
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
     assert_eq!(p.status, "optimal", "{}", p.message);
-    let cold = Task::parse(&robots_file("brick_pt.toml"), "brick_pt.toml", &dir).unwrap();
+    let cold = Task::parse(&robots_file("tasks/brick_pt.toml"), "brick_pt.toml", &dir).unwrap();
     let f0 = plan(&cold, &settings_for(&cold), None).unwrap().objective;
     assert!(
         (p.objective - f0).abs() <= 1e-6 * f0,

@@ -1,6 +1,6 @@
-//! The CI feasibility check: `ctopt regress` on the quick suite (robots/suites/quick.toml)
+//! The CI feasibility check: `ctopt regress` on the quick suite (robots/tasks/suites/quick.toml)
 //! plans brick_pt, brick_blk, hopper and finger_nogravity, replays them, and compares with the committed
-//! baselines (robots/baselines). Then the physical outcome of each plan, read from its
+//! baselines (robots/tasks/baselines). Then the physical outcome of each plan, read from its
 //! plan.json: the bricks end at the goal at rest with the friction a sliding brick needs,
 //! the hopper leaves the ground where the task asks for flight, and the finger spins the
 //! ellipse up to the target by contact alone.
@@ -26,7 +26,7 @@ fn quick_suite_matches_baselines_and_physics() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let dir = e2e::temp_dir("quick-suite");
     let o = e2e::ctopt()
-        .args(["regress", "robots/suites/quick.toml", "--out"])
+        .args(["regress", "robots/tasks/suites/quick.toml", "--out"])
         .arg(&dir)
         .current_dir(&root)
         .output()

@@ -262,7 +262,7 @@ fn validate_bad_input_exits_2_naming_the_file() {
 fn regress_reports_infeasible_tasks_and_writes_baselines() {
     let dir = e2e::temp_dir("regress");
     let task = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/brick_pt.toml"),
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/brick_pt.toml"),
     )
     .unwrap();
     let task = task.replace("max_iterations = 100", "max_iterations = 1");
@@ -319,7 +319,7 @@ fn regress_reports_infeasible_tasks_and_writes_baselines() {
 #[test]
 fn validate_recomputes_the_planned_cost_of_transport() {
     let dir = e2e::temp_dir("validate-cot");
-    let task = e2e::robots_file("brick_pt.toml")
+    let task = e2e::robots_file("tasks/brick_pt.toml")
         .replace(
             "input = 1.0\nfriction = 1e-4",
             "input = 0.0\nfriction = 0.0\ntransport = { weight = 1.0, distance = 1.0 }",

@@ -1,5 +1,5 @@
 //! `ctopt regress [SUITE.toml]`: plan and validate every task of a suite, compare with the
-//! committed baselines (`robots/baselines/NAME.json`), write `report.md`.
+//! committed baselines (`robots/tasks/baselines/NAME.json`), write `report.md`.
 //!
 //! # Suite file
 //!
@@ -169,7 +169,7 @@ impl Suite {
     }
 }
 
-/// Lexical normalisation: `robots/suites/../hopper.toml` -> `robots/hopper.toml`.
+/// Lexical normalisation: `robots/tasks/suites/../hopper.toml` -> `robots/tasks/hopper.toml`.
 pub fn normalize(p: &Path) -> PathBuf {
     use std::path::Component;
     let mut out = PathBuf::new();
@@ -302,7 +302,7 @@ pub fn compare(
         None if require_baseline => out.push(chk(
             "baseline",
             false,
-            "no baseline: run `ctopt regress --update-baseline` and commit robots/baselines".into(),
+            "no baseline: run `ctopt regress --update-baseline` and commit robots/tasks/baselines".into(),
         )),
         None => {}
     }
@@ -632,9 +632,9 @@ pub fn run_suite(
 /// Arguments of `ctopt regress`.
 #[derive(clap::Args, Debug)]
 pub struct RegressArgs {
-    /// The suite file [default: robots/suites/quick.toml].
+    /// The suite file [default: robots/tasks/suites/quick.toml].
     pub suite: Option<PathBuf>,
-    /// Rewrite the baselines (robots/baselines/NAME.json, atomically) from this run.
+    /// Rewrite the baselines (robots/tasks/baselines/NAME.json, atomically) from this run.
     #[arg(long)]
     pub update_baseline: bool,
     /// Output folder: one subfolder per task and report.md.
@@ -650,7 +650,7 @@ pub fn run(
     let path = a
         .suite
         .clone()
-        .unwrap_or_else(|| PathBuf::from("robots/suites/quick.toml"));
+        .unwrap_or_else(|| PathBuf::from("robots/tasks/suites/quick.toml"));
     let suite = match Suite::load(&path) {
         Ok(s) => s,
         Err(e) => {

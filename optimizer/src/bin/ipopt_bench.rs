@@ -108,7 +108,7 @@ fn tasks(args: &[String]) {
         .map(PathBuf::from)
         .collect();
     if paths.is_empty() {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots");
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks");
         for t in [
             "brick_pt",
             "brick_blk",

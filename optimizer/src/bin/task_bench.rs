@@ -9,7 +9,7 @@ use std::path::PathBuf;
 fn main() {
     let mut tasks: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
     if tasks.is_empty() {
-        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots");
+        let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks");
         for t in [
             "brick_pt",
             "brick_blk",

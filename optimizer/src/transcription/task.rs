@@ -1,5 +1,5 @@
 //! The TOML task file: model, knots, time, costs, constraints, guess, solver settings.
-//! Every key is documented in `robots/TASKS.md`; unknown keys and bad values are errors that
+//! Every key is documented in `docs/tasks.md`; unknown keys and bad values are errors that
 //! name the key.
 
 use robots::Model;

@@ -8,7 +8,7 @@ use crate::model::{
 use serde::Deserialize;
 use std::collections::BTreeMap;
 
-/// The parsed companion file (see `robots/MODELS.md` for the format).
+/// The parsed companion file (see `docs/models.md` for the format).
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Companion {

@@ -1,6 +1,6 @@
 //! Model files: a URDF for links, inertias, joints and limits, and a TOML companion file
 //! for what URDF cannot say (contacts, friction, actuators, springs, tendons, clutches,
-//! the planar base, the terrain). The format is documented in `robots/MODELS.md`.
+//! the planar base, the terrain). The format is documented in `docs/models.md`.
 
 mod companion;
 pub mod exact;
