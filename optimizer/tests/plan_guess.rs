@@ -5,7 +5,7 @@ use optimizer::transcription::{plan, settings_for, Task, Transcription};
 use std::path::Path;
 
 fn robots() -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks")
 }
 
 #[test]
