@@ -106,7 +106,7 @@ pub fn run(a: &PlanArgs) -> ExitCode {
                 p.residuals.penetration,
                 a.out.join("plan.json").display()
             );
-            if p.status == "optimal" {
+            if p.status == optimizer::SqpStatus::Optimal {
                 ExitCode::SUCCESS
             } else {
                 eprintln!("ctopt plan: the solver stopped with status {} ({}); the best point was written", p.status, p.message);

@@ -577,7 +577,7 @@ fn clutch_plan_replays_with_its_schedule() {
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/clutch_bounce.toml");
     let lt = Task::load(&path).unwrap();
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     let m = lt.model.clone();
     let o = validate(&m, &p, "clutch_bounce", &opts(&[Engine::Lcp])).unwrap();
     let e = engine(&o, "lcp");

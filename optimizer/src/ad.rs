@@ -319,9 +319,7 @@ impl<R: Residual> AnyResidual for Erased<R> {
 
 /// Adds the Hessian over the inputs `order`, all treated as nonlinear: one second-order pass
 /// up to 12 of them, else hyper-dual chunk pairs (faster than one 16-wide pass: the hopper's
-/// dynamics, 10 nonlinear inputs, 12 against 20 ms for the whole Hessian; a 10-wide pass,
-/// 111 numbers per value against three pairs of 81, took the hopper's evaluation share from
-/// 31% to 25% of its solve, task_bench, session 12).
+/// dynamics, 10 nonlinear inputs, 12 against 20 ms for the whole Hessian, `eval_profile`).
 fn second_order<R: Residual>(r: &R, x: &[f64], w: &[f64], hess: &mut [f64], order: &[usize]) {
     match order.len() {
         0 => {}

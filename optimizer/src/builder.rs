@@ -11,8 +11,20 @@ use std::ops::Range;
 use std::sync::Arc;
 
 use crate::ad::{erase, Affine, AnyResidual, MinusSlack, PairProduct, Product, Residual};
-use crate::mpcc::Reformulation;
 use crate::nlp::{HessianBlock, Nlp};
+
+/// How complementarity constraints are turned into NLP constraints.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reformulation {
+    /// Fletcher's slack form (paper eqs. 26-29; default): slacks `alpha = G(x)`, `beta = H(x)`,
+    /// `alpha, beta >= 0`, `alpha_i beta_i <= eps`.
+    Slack,
+    /// Anitescu's product form (eqs. 23-25): `G >= 0`, `H >= 0`, `G_i H_i <= eps`.
+    Product,
+    /// Slack variables with an objective penalty.
+    Penalty,
+}
 
 /// A handle to a contiguous block of decision variables.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

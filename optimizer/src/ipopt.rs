@@ -147,6 +147,22 @@ impl IpoptStatus {
             other => Failure(other),
         }
     }
+    /// The same reason in the SQP's terms (for plan files): converged to the tolerance is
+    /// optimal (of the NLP IPOPT solved, the relaxed one at eps > 0), to the acceptable level
+    /// acceptable, an infeasibility detected locally infeasible, the limits the limits, the
+    /// rest a numerical failure.
+    pub fn as_sqp_status(self) -> crate::SqpStatus {
+        use crate::SqpStatus as S;
+        match self {
+            IpoptStatus::SolveSucceeded => S::Optimal,
+            IpoptStatus::SolvedToAcceptableLevel => S::Acceptable,
+            IpoptStatus::InfeasibleProblemDetected => S::LocallyInfeasible,
+            IpoptStatus::MaximumIterationsExceeded => S::IterationLimit,
+            IpoptStatus::MaximumCpuTimeExceeded => S::TimeLimit,
+            _ => S::NumericalFailure,
+        }
+    }
+
     /// Whether IPOPT converged (to its tolerance or its acceptable level).
     pub fn converged(self) -> bool {
         matches!(

@@ -7,18 +7,18 @@
 //!
 //! - [`nlp`]: the [`Nlp`] trait and sparse helpers.
 //! - [`ad`]: generic-scalar [`Residual`]s and their AD derivatives.
-//! - [`builder`]: the block-structured [`ProgramBuilder`] (implements [`Nlp`] once built).
-//! - [`mpcc`]: complementarity reformulations and the eps schedule ([`solve_mpcc`]).
-//! - [`sqp`]: the SQP method ([`SqpSolver`], [`SqpSettings`], [`SqpResult`]).
+//! - [`builder`]: the block-structured [`ProgramBuilder`] (implements [`Nlp`] once built) and
+//!   the complementarity [`Reformulation`]s it applies.
+//! - [`stationarity`]: the MPCC's strong and weak stationarity certificate and piece NLPs.
+//! - [`mpcc`]: the eps schedule and the piecewise strategy ([`solve_mpcc`]).
+//! - [`sqp`]: the SQP method ([`SqpSolver`], [`SqpSettings`], [`SqpResult`]) and its QP seam
+//!   ([`sqp::qp::QpSolver`]).
+//! - [`transcription`]: task file -> NLP -> plan (the paper's method).
+//! - [`problems`]: Hock-Schittkowski, MacMPEC and synthetic test problems.
 //! - `ipopt` (feature `ipopt`): IPOPT on the same [`Nlp`]s, for side-by-side benchmarks.
 //!
-//! Defaults (measured with `cargo run --release -p optimizer --bin sqp_bench -- compare` over
-//! 32 HS + 20 MacMPEC problems and the N = 100 trajectory): exact AD Hessian with the
-//! `rho J_A'J_A` / per-block eigenvalue-clipping convexification (all 52 solved, fewest
-//! iterations; damped block BFGS solved 49 and failed the trajectory; a plain `delta I`
-//! shift solved 50 and converged linearly), Fletcher's slack form with the schedule
-//! `eps = [1e-2, 1e-4, 0]`, branch fixing before the last solve and the degenerate-pair
-//! polish after it.
+//! The defaults and the measurements behind them are in docs/solver.md (`sqp_bench compare`,
+//! `task_bench`).
 //!
 //! ```
 //! use optimizer::*;

@@ -23,21 +23,11 @@
 
 use std::time::{Duration, Instant};
 
+pub use crate::builder::Reformulation;
 use crate::builder::{Program, ProgramBuilder};
 use crate::nlp::Nlp;
 use crate::sqp::{IterationObserverBox, SqpResult, SqpSettings, SqpSolver, SqpStatus};
 use crate::stationarity::{branches_at, piece, single_variables, Branch};
-
-/// How complementarity constraints are turned into NLP constraints.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-pub enum Reformulation {
-    /// Fletcher's slack form (default).
-    Slack,
-    /// Anitescu's product form.
-    Product,
-    /// Slack variables with an objective penalty.
-    Penalty,
-}
 
 /// Settings of the MPCC driver.
 #[derive(Clone, Debug)]

@@ -1,7 +1,9 @@
 //! The QP's active-set shortcut: a solve on the previous active set must give the same step
 //! as Clarabel and satisfy the full QP's KKT conditions, recomputed here densely; where the
 //! active rows are dependent (multipliers not unique) it must still return valid signs.
-use optimizer::sqp::qp::{ElasticQp, QpSolution, QpStatus};
+use optimizer::sqp::qp::{
+    ClarabelQp, ClarabelQpSettings, ElasticQp, QpSolution, QpSolver, QpStatus,
+};
 
 const INF: f64 = f64::INFINITY;
 
@@ -100,28 +102,39 @@ fn data(seed: u64) -> Data {
     }
 }
 
-fn qp(d: &Data, active_set: bool) -> ElasticQp {
+/// The QP's data and the solver under test (Clarabel, behind the shortcut when `active_set`).
+struct Qp {
+    data: ElasticQp,
+    solver: ClarabelQp,
+}
+
+impl Qp {
+    fn solve(&mut self) -> QpSolution {
+        self.solver.solve(&self.data)
+    }
+    fn seed_active_set(&mut self, rows: &[Option<i8>], bounds: &[Option<i8>]) {
+        self.solver.seed_active_set(&self.data, rows, bounds)
+    }
+    fn active_set_solves(&self) -> usize {
+        self.solver.stats().active_set_solves
+    }
+}
+
+fn qp(d: &Data, active_set: bool) -> Qp {
     let js: Vec<(usize, usize)> = d.jac.iter().map(|&(i, j, _)| (i, j)).collect();
     let hs: Vec<(usize, usize)> = d.hess.iter().map(|&(i, j, _)| (i, j)).collect();
-    let mut q = ElasticQp::new(
-        d.n,
-        d.m,
-        &js,
-        &hs,
-        &[],
-        &[],
-        &d.xl,
-        &d.xu,
-        &d.cl,
-        &d.cu,
-        1e-10,
-    );
-    q.use_active_set = active_set;
+    let data = ElasticQp::new(d.n, d.m, &js, &hs, &[], &[], &d.xl, &d.xu, &d.cl, &d.cu);
+    let solver = ClarabelQp::new(ClarabelQpSettings {
+        use_active_set: active_set,
+        ..Default::default()
+    });
+    let mut q = Qp { data, solver };
     load(&mut q, d);
     q
 }
 
-fn load(q: &mut ElasticQp, d: &Data) {
+fn load(q: &mut Qp, d: &Data) {
+    let q = &mut q.data;
     q.p_vals.iter_mut().for_each(|v| *v = 0.0);
     for (k, &(_, _, v)) in d.hess.iter().enumerate() {
         let slot = q.hess_slot[k];
@@ -234,7 +247,7 @@ fn the_shortcut_matches_clarabel_and_satisfies_the_kkt_conditions() {
             "seed {seed}: {}",
             second.lambda[5]
         );
-        assert_eq!(fast.active_set_solves, 1);
+        assert_eq!(fast.active_set_solves(), 1);
     }
 }
 
@@ -304,7 +317,7 @@ fn active_elastic_slacks_are_solved_by_the_shortcut() {
     load(&mut q, &d);
     let s2 = q.solve();
     assert_eq!(s2.status, QpStatus::ActiveSet);
-    assert_eq!(q.active_set_solves, 1);
+    assert_eq!(q.active_set_solves(), 1);
     assert!(
         (s2.lambda[4] + d.rho).abs() < 1e-12,
         "lambda {}",
@@ -445,7 +458,7 @@ fn a_seeded_active_set_solves_the_first_qp() {
             let s = fast.solve();
             if exact {
                 assert_eq!(s.status, QpStatus::ActiveSet, "seed {seed}");
-                assert_eq!(fast.active_set_solves, 1);
+                assert_eq!(fast.active_set_solves(), 1);
             }
             assert_ne!(s.status, QpStatus::Failed, "seed {seed}");
             let dd =

@@ -210,3 +210,84 @@ fn far_finite_bounds_do_not_break_the_qp() {
         );
     }
 }
+
+residual!(Quartic, 1, |x, o| {
+    let d = x[0] - 3.0;
+    o[0] = d * d * d * d + (x[1] - 1.0) * (x[1] - 1.0);
+});
+
+/// A program whose Hessian turns non-finite at its third evaluation.
+struct NanHessianAt3 {
+    p: Program,
+    calls: std::cell::Cell<usize>,
+}
+
+impl Nlp for NanHessianAt3 {
+    fn n(&self) -> usize {
+        self.p.n()
+    }
+    fn m(&self) -> usize {
+        self.p.m()
+    }
+    fn variable_bounds(&self, xl: &mut [f64], xu: &mut [f64]) {
+        self.p.variable_bounds(xl, xu)
+    }
+    fn constraint_bounds(&self, cl: &mut [f64], cu: &mut [f64]) {
+        self.p.constraint_bounds(cl, cu)
+    }
+    fn initial_point(&self, x: &mut [f64]) {
+        self.p.initial_point(x)
+    }
+    fn objective(&self, x: &[f64]) -> f64 {
+        self.p.objective(x)
+    }
+    fn gradient(&self, x: &[f64], g: &mut [f64]) {
+        self.p.gradient(x, g)
+    }
+    fn constraints(&self, x: &[f64], c: &mut [f64]) {
+        self.p.constraints(x, c)
+    }
+    fn jacobian_structure(&self) -> &[(usize, usize)] {
+        self.p.jacobian_structure()
+    }
+    fn jacobian_values(&self, x: &[f64], vals: &mut [f64]) {
+        self.p.jacobian_values(x, vals)
+    }
+    fn hessian_structure(&self) -> &[(usize, usize)] {
+        self.p.hessian_structure()
+    }
+    fn hessian_values(&self, x: &[f64], sigma: f64, lambda: &[f64], vals: &mut [f64]) {
+        self.p.hessian_values(x, sigma, lambda, vals);
+        self.calls.set(self.calls.get() + 1);
+        if self.calls.get() == 3 {
+            vals[0] = f64::NAN;
+        }
+    }
+}
+
+/// A failure in the middle of a solve is finalised like every other exit: the iterations
+/// done, the log, and the multipliers of the last iterate (here of `x + y = 2`, where the
+/// objective's gradient `-2 (y - 1)` at y < 1 asks for a positive multiplier), not zeros.
+#[test]
+fn a_mid_solve_failure_reports_the_iterations_and_multipliers() {
+    let mut b = ProgramBuilder::new();
+    let x = b.add_variables("x", 2);
+    b.set_initial(x, &[0.0, 0.0]);
+    b.add_cost(&[x], Quartic);
+    b.add_constraint(&[x], Sum, &[2.0], &[2.0]);
+    let nlp = NanHessianAt3 {
+        p: b.build(Reformulation::Slack),
+        calls: std::cell::Cell::new(0),
+    };
+    let res = SqpSolver::new(SqpSettings::default()).solve(&nlp);
+    assert_eq!(res.status, SqpStatus::NumericalFailure, "{}", res.message);
+    assert_eq!(res.message, "non-finite Hessian");
+    assert_eq!(res.iterations, 2);
+    assert_eq!(res.log.len(), 3);
+    assert!(res.lambda[0].abs() > 1e-3, "lambda = {:?}", res.lambda);
+    // The residuals are the third iterate's, as logged.
+    let last = res.log.last().unwrap();
+    assert_eq!(res.residuals.stationarity, last.stationarity);
+    assert_eq!(res.residuals.infeasibility, last.infeasibility);
+    assert!(res.residuals.infeasibility <= 1e-9);
+}

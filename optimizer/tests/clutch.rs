@@ -34,7 +34,7 @@ fn least_effort_disengaged(h: f64, steps: usize, x0: f64, v0: f64, xf: f64, vf: 
 fn the_clutch_engages_for_the_half_period_and_releases_at_rest() {
     let lt = Task::load(&task_path()).unwrap();
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     let (h, n) = (p.h, p.q.len());
     assert_eq!(p.clutch.len(), n, "one engagement per knot");
 
@@ -86,7 +86,7 @@ fn pinned_engagement_is_respected() {
     let dir = task_path().parent().unwrap().to_path_buf();
     let lt = Task::parse(&text, "pinned.toml", &dir).unwrap();
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     assert_eq!(p.clutch[0][0], 1.0);
     assert_eq!(p.clutch[p.q.len() - 1][0], 1.0);
     for (k, c) in p.clutch.iter().enumerate() {

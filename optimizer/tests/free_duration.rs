@@ -44,7 +44,7 @@ fn the_least_effort_push_takes_the_longest_duration_with_or_without_the_hold() {
     let mut reached_held = Vec::new();
     for hold in [true, false] {
         let p = solve(hold);
-        assert_eq!(p.status, "optimal", "hold {hold}: {}", p.message);
+        assert_eq!(p.status.as_str(), "optimal", "hold {hold}: {}", p.message);
         assert!((p.h - h_max).abs() < 1e-8, "hold {hold}: h = {}", p.h);
         assert!(
             (p.objective - best).abs() < 1e-6 * best,
@@ -78,7 +78,7 @@ fn the_minimum_time_push_is_bang_bang() {
          [cost]\ninput = 0.0\nfriction = 0.0\ntime = 1.0\n"
     );
     let p = plan_text(&text, "min_time.toml");
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     let best = 2.0 * (1.0f64 / 2.0).sqrt();
     assert!(
         (20.0 * p.h - best).abs() < 1e-9,

@@ -13,7 +13,7 @@ fn a_plan_file_sets_forces_and_warm_starts_the_same_task() {
     let base = std::fs::read_to_string(robots().join("brick_blk.toml")).unwrap();
     let lt = Task::parse(&base, "brick_blk.toml", &robots()).unwrap();
     let first = plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(first.status, "optimal", "{}", first.message);
+    assert_eq!(first.status.as_str(), "optimal", "{}", first.message);
 
     let dir = std::env::temp_dir().join(format!("ctopt-plan-guess-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -52,7 +52,7 @@ fn a_plan_file_sets_forces_and_warm_starts_the_same_task() {
     );
 
     let warm = plan(&lt2, &settings_for(&lt2), None).unwrap();
-    assert_eq!(warm.status, "optimal", "{}", warm.message);
+    assert_eq!(warm.status.as_str(), "optimal", "{}", warm.message);
     assert!(
         (warm.objective - first.objective).abs() <= 1e-6 * first.objective,
         "{} vs {}",
@@ -174,7 +174,7 @@ fn a_plan_guess_keeps_its_own_step_and_velocities_under_another_duration_guess()
         .replace("[time]\nh = 0.05", free);
     let lt = Task::parse(&text, "brick_pt_free.toml", &robots()).unwrap();
     let first = plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(first.status, "optimal", "{}", first.message);
+    assert_eq!(first.status.as_str(), "optimal", "{}", first.message);
     assert!(
         (first.h - 1.0 / 29.0).abs() > 1e-3,
         "the step moved off its guess"

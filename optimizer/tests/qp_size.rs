@@ -25,7 +25,6 @@ fn qp(row: &[usize]) -> ElasticQp {
         &[INF; 5],
         &[0.0],
         &[0.0],
-        1e-10,
     )
 }
 

@@ -152,7 +152,8 @@ fn a_bad_task_names_the_key() {
         ),
         (
             good.replace("[solver]", "[solver]\nhessian = \"magic\""),
-            "solver.hessian: 'magic'",
+            // The line (`hessian = "magic"`), the value and the values allowed.
+            "unknown variant `magic`, expected `exact` or `bfgs`",
         ),
         // toml alone would read the first two values of a longer array and drop the rest.
         (
@@ -179,13 +180,28 @@ fn a_bad_task_names_the_key() {
 /// errors), so the documentation cannot drift from the parser.
 #[test]
 fn the_documented_task_format_parses() {
-    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/tasks.md")).unwrap();
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/tasks.md"))
+            .unwrap();
     let start = doc.find("```toml\n").expect("a toml block") + "```toml\n".len();
     let block = &doc[start..start + doc[start..].find("```").unwrap()];
-    let t: Task = toml::from_str(block).unwrap_or_else(|e| panic!("TASKS.md: {e}"));
+    let t: Task = toml::from_str(block).unwrap_or_else(|e| panic!("docs/tasks.md: {e}"));
     assert_eq!((t.model.as_str(), t.knots), ("hopper", 40));
     assert!(t.periodic.is_some() && !t.regions.is_empty() && t.cost.transport.is_some());
     assert_eq!(t.cost.track.len(), 1);
+}
+
+/// The README's "Writing a task" example is a whole task: it loads and transcribes.
+#[test]
+fn the_readme_task_example_loads() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let doc = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let section = &doc[doc.find("## Writing a task").expect("the section")..];
+    let start = section.find("```toml\n").expect("a toml block") + "```toml\n".len();
+    let block = &section[start..start + section[start..].find("```").unwrap()];
+    let lt = Task::parse(block, "README.md", &root.join("robots/tasks"))
+        .unwrap_or_else(|e| panic!("README.md: {e}"));
+    Transcription::new(&lt).unwrap_or_else(|e| panic!("README.md: {e}"));
 }
 
 #[test]
@@ -283,7 +299,7 @@ fn a_free_start_stays_outside_the_surfaces() {
                 effort_limits = false\n[time]\nh = 0.05\n";
     let lt = Task::parse(text, "free_start.toml", &dir).unwrap();
     let p = optimizer::transcription::plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     assert!(p.q[0][1] >= -1e-9, "the start is {} m deep", -p.q[0][1]);
     assert!(
         p.residuals.penetration <= 1e-6,

@@ -34,7 +34,7 @@ fn a_tracked_input_is_met_exactly() {
         brick("gravity = 0.0")
     );
     let p = solve(&text);
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     assert!(p.objective.abs() < 1e-10, "objective {}", p.objective);
     for (k, u) in p.u.iter().enumerate() {
         assert!((u[0] - 1.0).abs() < 1e-6, "u[{k}] = {}", u[0]);
@@ -53,13 +53,13 @@ fn an_input_bound_holds_and_binds() {
         brick("")
     );
     let free = solve(&goal);
-    assert_eq!(free.status, "optimal", "{}", free.message);
+    assert_eq!(free.status.as_str(), "optimal", "{}", free.message);
     let peak = free.u.iter().fold(0.0f64, |a, u| a.max(u[0]));
     let cap = 0.9 * peak;
     let capped = solve(&format!(
         "{goal}[[bound]]\ninput = \"push\"\nupper = {cap}\n"
     ));
-    assert_eq!(capped.status, "optimal", "{}", capped.message);
+    assert_eq!(capped.status.as_str(), "optimal", "{}", capped.message);
     let top = capped.u.iter().fold(f64::NEG_INFINITY, |a, u| a.max(u[0]));
     assert!(top <= cap + 1e-9, "u reaches {top} above the bound {cap}");
     assert!(
@@ -153,7 +153,7 @@ fn input_bounds_meet_the_effort_limit() {
 
 /// A foot-placement region (`[[region]]`) on the block's left corner at one knot, ahead of
 /// where the benchmark push has it: the corner, recomputed from q by hand
-/// (`x + p_x cos(theta) - p_z sin(theta)`, p = (-0.2, -0.1), benchmarks.md), lands on the
+/// (`x + p_x cos(theta) - p_z sin(theta)`, p = (-0.2, -0.1), docs/benchmarks.md), lands on the
 /// region's near edge, and the detour costs effort.
 #[test]
 fn a_placement_region_moves_the_corner_into_it() {
@@ -169,7 +169,7 @@ fn a_placement_region_moves_the_corner_into_it() {
     );
     let region = "[[region]]\ncontact = \"left_corner\"\nx = [0.6, 0.7]\nknots = [10, 10]\n\n";
     let p = solve(&block.replace("[cost]", &format!("{region}[cost]")));
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     let c = corner(&p.q[10]);
     assert!((c - 0.6).abs() < 1e-7, "the corner at knot 10 is at {c}");
     assert!(p.objective > free.objective + 1.0);

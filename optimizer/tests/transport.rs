@@ -29,7 +29,7 @@ fn the_least_cost_of_transport_push_is_the_discrete_parabola() {
     let cot = COT.replace("DIST", "1.0");
     let text = format!("{}{ONE_METRE_ON}{cot}", brick_pt("", n, "h = 0.05"));
     let p = plan_text(&text, "brick_cot.toml");
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     assert!(p.residuals.dynamics < 1e-6 && p.residuals.complementarity < 1e-6);
 
     let s: f64 = (1..n - 1).map(|k| (k * (n - 1 - k)) as f64).sum();
@@ -80,7 +80,7 @@ fn the_least_cost_of_transport_periodic_slide_is_steady() {
     let head = brick_pt("", n, "h = 0.05").replace("v = [0.0, 0.0]\n", "");
     let text = format!("{head}{PERIODIC}{}", COT.replace("DIST", "0.5"));
     let p = plan_text(&text, "brick_periodic.toml");
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     assert!(
         (p.objective - mu).abs() <= 1e-8,
         "objective {} against mu",

@@ -230,7 +230,7 @@ fn double_pendulum_matches_closed_form_equations_of_motion() {
 
 #[test]
 fn hopper_and_bricks_match_the_benchmark_equations() {
-    // benchmarks.md gives M, CG, phi, Jn, Jt of these problems in closed form.
+    // docs/benchmarks.md gives M, CG, phi, Jn, Jt of these problems in closed form.
     let hopper = robots::builtin("hopper").unwrap();
     let (mb, mf, ib, il, g) = (1.0, 0.1, 0.05, 0.05, 9.81);
     let mut rng = Rng::new(6);

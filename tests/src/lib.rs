@@ -36,7 +36,7 @@ pub fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-/// The text of a file shipped under `robots/` (e.g. `brick_pt.toml`, `models/brick/brick.urdf`).
+/// The text of a file shipped under `robots/` (e.g. `tasks/brick_pt.toml`, `models/brick/brick.urdf`).
 pub fn robots_file(path: &str) -> String {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
         .join("../robots")

@@ -222,7 +222,7 @@ fn a_simulated_rollout_is_a_guess() {
         assert_eq!(&x0[at..at + 2], &q[..], "knot {k}");
     }
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
-    assert_eq!(p.status, "optimal", "{}", p.message);
+    assert_eq!(p.status.as_str(), "optimal", "{}", p.message);
     let cold = Task::parse(&robots_file("tasks/brick_pt.toml"), "brick_pt.toml", &dir).unwrap();
     let f0 = plan(&cold, &settings_for(&cold), None).unwrap().objective;
     assert!(

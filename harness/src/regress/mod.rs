@@ -240,7 +240,7 @@ impl Summary {
         Summary {
             name: name.into(),
             task: plan.task.clone(),
-            status: plan.status.clone(),
+            status: plan.status.to_string(),
             objective: plan.objective,
             max_residual,
             residuals: r.clone(),

@@ -232,7 +232,7 @@ pub fn run_task(args: &RunArgs) -> ExitCode {
     let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
     let file = a.out.join("plan.json").display().to_string();
     let code = validate_and_report(&plan, &raw, &file, &a.out, &args.flags);
-    if plan.status != "optimal" && code == ExitCode::SUCCESS {
+    if plan.status != optimizer::SqpStatus::Optimal && code == ExitCode::SUCCESS {
         eprintln!(
             "ctopt run: the solver stopped with status {} ({})",
             plan.status, plan.message

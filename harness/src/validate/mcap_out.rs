@@ -586,7 +586,7 @@ pub fn mcap_bytes(model: &Model, o: &Outcome, raw: &Value) -> mcap::McapResult<V
     md.insert("task".to_string(), o.report.task.clone());
     md.insert("model".to_string(), o.report.model.clone());
     md.insert("plan_file".to_string(), o.report.plan_file.clone());
-    md.insert("plan_status".to_string(), o.report.plan.status.clone());
+    md.insert("plan_status".to_string(), o.report.plan.status.to_string());
     md.insert(
         "solver".to_string(),
         raw.get("solver")

@@ -491,7 +491,7 @@ pub fn validate(
         ));
     }
     let plan_report = PlanReport {
-        status: p.status.clone(),
+        status: p.status.to_string(),
         objective: p.objective,
         iterations: p.iterations,
         solve_time_s: p.solve_time_s,
@@ -686,7 +686,7 @@ pub fn plan_from_rollout(model: &Model, r: &simulator::rollout::Rollout, task: &
         task: task.into(),
         model: model.name.clone(),
         gravity: Some(model.gravity),
-        status: "optimal".into(),
+        status: optimizer::SqpStatus::Optimal,
         message: "packaged from a simulator rollout".into(),
         solver: "simulator".into(),
         h: r.h,

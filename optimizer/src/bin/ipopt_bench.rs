@@ -5,7 +5,7 @@
 //! cargo run --release -p optimizer --features ipopt --bin ipopt_bench -- table           # HS / MacMPEC
 //! cargo run --release -p optimizer --features ipopt --bin ipopt_bench -- tasks [--ipopt-only] [TASK...]
 //! ```
-//! Tasks default to the benchmark problems of `benchmarks.md` and the two finger tasks. Each
+//! Tasks default to the benchmark problems of `docs/benchmarks.md` and the two finger tasks. Each
 //! is solved four ways: our MPCC driver with the task's schedule, ours with `eps = 0`
 //! directly, IPOPT through the slack form with the same schedule warm-started (for the
 //! benchmark tasks `1e-2, 1e-4, 1e-6, 0`), and IPOPT with `eps = 0` directly. Residuals are recomputed from
@@ -141,7 +141,14 @@ fn tasks(args: &[String]) {
             }
             let label = if direct { "0" } else { "schedule" };
             match plan(&lt, &s, None) {
-                Ok(p) => row(&name, "ctopt SQP", label, &p.status, &p, p.eval_time_s),
+                Ok(p) => row(
+                    &name,
+                    "ctopt SQP",
+                    label,
+                    p.status.as_str(),
+                    &p,
+                    p.eval_time_s,
+                ),
                 Err(e) => println!("| {name} | ctopt SQP | {label} | error: {e} | | | | | | | |"),
             }
         }
@@ -164,7 +171,8 @@ fn tasks(args: &[String]) {
                 Ok(r) => {
                     let mut p = tr.extract(&r.x);
                     p.task = path.display().to_string();
-                    p.status = format!("{:?}", r.status);
+                    p.status = r.status.as_sqp_status();
+                    p.message = format!("IPOPT: {:?}", r.status);
                     p.solver = "ipopt".into();
                     p.objective = r.objective;
                     p.iterations = r.iterations;
@@ -181,7 +189,14 @@ fn tasks(args: &[String]) {
                             eprintln!("{}: {e}", f.display());
                         }
                     }
-                    row(&name, "IPOPT", label, &p.status, &p, r.eval_time);
+                    row(
+                        &name,
+                        "IPOPT",
+                        label,
+                        &format!("{:?}", r.status),
+                        &p,
+                        r.eval_time,
+                    );
                 }
                 Err(e) => println!("| {name} | IPOPT | {label} | error: {e} | | | | | | | |"),
             }

@@ -1,7 +1,9 @@
 //! Planning speed per task: `cargo run --release -p optimizer --bin task_bench -- [TASK.toml ...]`
-//! (default: the six shipped tasks). Prints, per task, the status, objective, SQP iterations
-//! over all stages, wall time, the shares of time in the QP solver and in function and
-//! derivative evaluation, and the strong-stationarity residual of the MPCC.
+//! (default: every shipped task that plans to optimal from its own guess). Prints a Markdown
+//! table: per task the status, objective, SQP iterations over all stages, wall time, the
+//! shares of time in the QP solver and in function and derivative evaluation, the QPs (of
+//! them by the active-set shortcut) and the strong-stationarity residual of the MPCC.
+//! `docs/results.sh` runs it for docs/results.md and the README.
 
 use optimizer::transcription::{plan, settings_for, Task};
 use std::path::PathBuf;
@@ -16,7 +18,9 @@ fn main() {
             "hopper",
             "finger_spin",
             "finger_nogravity",
-            "gripper_lift",
+            "clutch_bounce",
+            "gripper_lift_warm",
+            "finger_far",
         ] {
             tasks.push(root.join(format!("{t}.toml")));
         }

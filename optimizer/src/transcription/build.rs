@@ -12,7 +12,8 @@ pub struct KnotVars {
     pub q: VarBlock,
     pub v: VarBlock,
     /// Knots 1..N-1: inputs, forces `[lambda_z, lambda_x+, lambda_x-, gamma]` (each one per
-    /// contact, scaled by `fscale`) and joint-limit impulses (scaled by `fscale`).
+    /// contact; the forces scaled by `fscale`, gamma a speed, unscaled) and joint-limit
+    /// impulses (scaled by `fscale`).
     pub u: Option<VarBlock>,
     pub contact: Option<VarBlock>,
     pub limits: Option<VarBlock>,
@@ -158,11 +159,8 @@ impl Transcription {
         // Dynamics, eq. 7; with `solver.dynamics_scaling = "inertia"` each light row is
         // divided by H_ii at the initial configuration (the given coordinates of `initial.q`,
         // zero for the rest).
-        let inertia_scaling = t
-            .solver
-            .as_ref()
-            .and_then(|s| s.dynamics_scaling.as_deref())
-            == Some("inertia");
+        let inertia_scaling = t.solver.as_ref().and_then(|s| s.dynamics_scaling)
+            == Some(super::task::DynamicsScaling::Inertia);
         let row_scale = if inertia_scaling {
             let q_ref: Vec<f64> = lt
                 .resolve_state("initial.q", &t.initial.q)?

@@ -2,12 +2,12 @@
 //! recomputed from the trajectory with the robot model alone (not the solver's numbers).
 
 use super::build::Transcription;
-use super::task::{LoadedTask, TaskError};
+use super::task::{Convexify, LoadedTask, Strategy, TaskError};
 use crate::builder::{ProgramBuilder, VarBlock};
-use crate::mpcc::{solve_mpcc_observed, MpccResult, MpccSettings, Reformulation, StageSummary};
+use crate::mpcc::{solve_mpcc_observed, MpccResult, MpccSettings, StageSummary};
 use crate::sqp::log::IterationRecord;
+use crate::sqp::IterationObserverBox;
 use crate::sqp::SqpStatus;
-use crate::sqp::{HessianMode, IterationObserverBox};
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
 use serde::{Deserialize, Serialize};
@@ -57,9 +57,10 @@ pub struct Plan {
     /// (e.g. `finger_nogravity`); a replay must use the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity: Option<f64>,
-    /// "optimal", "acceptable", "locally_infeasible", "iteration_limit", "time_limit",
-    /// "numerical_failure".
-    pub status: String,
+    /// Why the solve stopped (`"optimal"`, `"acceptable"`, `"locally_infeasible"`,
+    /// `"iteration_limit"`, `"time_limit"`, `"numerical_failure"`); optimal or acceptable also
+    /// when the MPCC's own stationarity certificate holds where the NLP's test failed.
+    pub status: SqpStatus,
     pub message: String,
     pub solver: String,
     pub objective: f64,
@@ -108,17 +109,15 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         eps_schedule: vec![1e-2, 1e-4, 1e-6, 0.0],
         ..Default::default()
     };
-    // Measured on brick_pt, brick_blk and hopper: a large initial elastic penalty keeps the
-    // first iterations from trading feasibility for objective (README, "Planning speed").
+    // A large initial elastic penalty keeps the first iterations from trading feasibility for
+    // objective (measured on brick_pt, brick_blk and hopper; docs/solver.md, penalty_init).
     s.sqp.penalty_init = 1e4;
     if let Some(sp) = &lt.task.solver {
         if let Some(e) = &sp.eps_schedule {
             s.eps_schedule = e.clone();
         }
-        match sp.reformulation.as_deref() {
-            Some("product") => s.reformulation = Reformulation::Product,
-            Some("penalty") => s.reformulation = Reformulation::Penalty,
-            _ => {}
+        if let Some(r) = sp.reformulation {
+            s.reformulation = r;
         }
         if let Some(k) = sp.max_iterations {
             s.sqp.max_iter = k;
@@ -132,11 +131,11 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         if let Some(pen) = sp.penalty {
             s.sqp.penalty_init = pen;
         }
-        if sp.convexify.as_deref() == Some("shift") {
-            s.sqp.convexify_jtj = false;
+        if let Some(c) = sp.convexify {
+            s.sqp.convexify_jtj = c == Convexify::Active;
         }
-        if sp.strategy.as_deref() == Some("schedule") {
-            s.piecewise = false;
+        if let Some(g) = sp.strategy {
+            s.piecewise = g == Strategy::Piecewise;
         }
         if let Some(k) = sp.nonmonotone {
             s.sqp.nonmonotone = k;
@@ -144,8 +143,8 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         if let Some(k) = sp.identify_iterations {
             s.identify_max_iter = k;
         }
-        if sp.hessian.as_deref() == Some("bfgs") {
-            s.sqp.hessian = HessianMode::Bfgs;
+        if let Some(h) = sp.hessian {
+            s.sqp.hessian = h;
         }
     }
     s
@@ -168,7 +167,7 @@ pub fn plan(
         let f = lt.dir.join(&lt.task.model);
         p.model_file = Some(std::fs::canonicalize(&f).unwrap_or(f).display().to_string());
     }
-    p.status = snake(&format!("{:?}", res.status()));
+    p.status = res.status();
     p.message = res.sqp.message.clone();
     // The NLP's KKT test can fail at biactive pairs where no NLP multipliers exist; the
     // MPCC's own stationarity conditions decide then (crate::stationarity).
@@ -184,13 +183,16 @@ pub fn plan(
         <= 1e-6
         && cert.feasibility <= 1e-6;
     let tol = settings.sqp.tol;
-    if p.status != "optimal" && feasible && res.status() != crate::SqpStatus::NumericalFailure {
+    if p.status != SqpStatus::Optimal
+        && feasible
+        && res.status() != crate::SqpStatus::NumericalFailure
+    {
         if cert.strong <= tol {
             p.message = format!("strongly stationary point of the MPCC (multiplier residual {:.1e}, {} biactive pairs); the reformulated NLP's own test said: {}", cert.strong, cert.biactive, p.message);
-            p.status = "optimal".into();
+            p.status = SqpStatus::Optimal;
         } else if cert.weak <= tol {
             p.message = format!("weakly stationary point of the MPCC (residual {:.1e}; strong {:.1e}); the reformulated NLP's own test said: {}", cert.weak, cert.strong, p.message);
-            p.status = "acceptable".into();
+            p.status = SqpStatus::Acceptable;
         }
     }
     p.stationarity = Some(cert);
@@ -276,17 +278,6 @@ fn solve_with_duration_held(
     out.iterations = iterations;
     out.time = t0.elapsed().as_secs_f64();
     out
-}
-
-fn snake(s: &str) -> String {
-    let mut o = String::new();
-    for (i, ch) in s.chars().enumerate() {
-        if ch.is_uppercase() && i > 0 {
-            o.push('_');
-        }
-        o.push(ch.to_ascii_lowercase());
-    }
-    o
 }
 
 /// q, v, u of a trajectory file and the whole JSON (a plan file carries more).
@@ -411,8 +402,19 @@ impl Transcription {
                     tr.set_duration_guess_from(lt, t[t.len() - 1] - t[0]);
                 }
                 // A plan file with as many knots also gives forces, step and clutches; its
-                // step first, so that its path is resampled onto its own knot times.
-                let plan: Option<Plan> = serde_json::from_value(json).ok();
+                // step first, so that its path is resampled onto its own knot times. A file
+                // with a solver and a status is a plan, and must read as one.
+                let is_plan = json.get("solver").is_some() && json.get("status").is_some();
+                let plan: Option<Plan> = match serde_json::from_value(json) {
+                    Ok(p) => Some(p),
+                    Err(e) if is_plan => {
+                        return Err(lt.invalid(
+                            "guess.file",
+                            format!("{}: not a plan file: {e}", path.display()),
+                        ))
+                    }
+                    Err(_) => None,
+                };
                 if let Some(p) = plan.filter(|p| p.q.len() == tr.knots.len()) {
                     tr.set_plan_guess(&p);
                 }

@@ -2,6 +2,8 @@
 //! Every key is documented in `docs/tasks.md`; unknown keys and bad values are errors that
 //! name the key.
 
+use crate::builder::Reformulation;
+use crate::sqp::HessianMode;
 use robots::Model;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -284,31 +286,58 @@ impl Default for GuessSpec {
 pub struct SolverSpec {
     /// Relaxation schedule `alpha beta <= eps` (default `[1e-2, 1e-4, 1e-6, 0]`).
     pub eps_schedule: Option<Vec<f64>>,
-    /// "slack" (Fletcher, default), "product" (Anitescu) or "penalty".
-    pub reformulation: Option<String>,
+    /// Complementarity reformulation (default slack).
+    pub reformulation: Option<Reformulation>,
     pub max_iterations: Option<usize>,
     pub time_limit: Option<f64>,
     pub tolerance: Option<f64>,
-    /// "exact" (default) or "bfgs".
-    pub hessian: Option<String>,
-    /// Convexification of the exact Hessian: "active" (default: `rho J_A'J_A` on the active
-    /// set first) or "shift" (`delta I` only).
-    pub convexify: Option<String>,
+    /// Hessian of the QPs (default exact).
+    pub hessian: Option<HessianMode>,
+    /// Convexification of the exact Hessian (default active).
+    pub convexify: Option<Convexify>,
     /// Initial exact-penalty weight of the elastic mode (scaled problem; default `1e4`).
     pub penalty: Option<f64>,
-    /// "piecewise" (default: each eps stage, capped at `identify_iterations`, only identifies
-    /// a branch, which is then solved as a regular piece NLP with branch flips) or
-    /// "schedule" (every stage solved in full).
-    pub strategy: Option<String>,
+    /// How the eps schedule is used (default piecewise).
+    pub strategy: Option<Strategy>,
     /// Iteration cap of the identifying eps stages of the piecewise strategy (default 10).
     pub identify_iterations: Option<usize>,
     /// Merit values of the non-monotone Armijo test (`SqpSettings::nonmonotone`, default 1).
     pub nonmonotone: Option<usize>,
-    /// Row scaling of the dynamics (eq. 7): "none" (default) or "inertia" (each row of a
-    /// coordinate with `H_ii < 1` divided by `H_ii` at the initial configuration, so that it
-    /// reads as a velocity change; measured to help light mechanisms such as the finger's
-    /// spinner, and to slow the hopper).
-    pub dynamics_scaling: Option<String>,
+    /// Row scaling of the dynamics, eq. 7 (default none).
+    pub dynamics_scaling: Option<DynamicsScaling>,
+}
+
+/// `[solver] convexify`: how the exact Hessian is made positive definite.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convexify {
+    /// `rho J_A'J_A` on the active set first, then per-block clipping and `delta I` (default).
+    Active,
+    /// Per-block clipping and `delta I` only.
+    Shift,
+}
+
+/// `[solver] strategy`: how the eps schedule is used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Strategy {
+    /// Each eps stage, capped at `identify_iterations`, only identifies a branch, which is
+    /// then solved as a regular piece NLP with branch flips (default).
+    Piecewise,
+    /// Every stage solved in full.
+    Schedule,
+}
+
+/// `[solver] dynamics_scaling`: row scaling of the dynamics residual (eq. 7).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DynamicsScaling {
+    /// Unscaled rows (default).
+    None,
+    /// Each row of a coordinate with `H_ii < 1` divided by `H_ii` at the initial
+    /// configuration, so that it reads as a velocity change (light mechanisms such as the
+    /// finger's spinner).
+    Inertia,
 }
 
 /// The whole task file.
@@ -892,22 +921,6 @@ impl LoadedTask {
             }
         }
         if let Some(s) = &t.solver {
-            if let Some(r) = &s.reformulation {
-                if !matches!(r.as_str(), "slack" | "product" | "penalty") {
-                    return Err(self.invalid(
-                        "solver.reformulation",
-                        format!("'{r}' is not one of slack, product, penalty"),
-                    ));
-                }
-            }
-            if let Some(h) = &s.hessian {
-                if !matches!(h.as_str(), "exact" | "bfgs") {
-                    return Err(self.invalid(
-                        "solver.hessian",
-                        format!("'{h}' is neither 'exact' nor 'bfgs'"),
-                    ));
-                }
-            }
             if let Some(p) = s.penalty {
                 if !(p > 0.0 && p.is_finite()) {
                     return Err(
@@ -915,35 +928,11 @@ impl LoadedTask {
                     );
                 }
             }
-            if let Some(g) = &s.strategy {
-                if !matches!(g.as_str(), "piecewise" | "schedule") {
-                    return Err(self.invalid(
-                        "solver.strategy",
-                        format!("'{g}' is neither 'piecewise' nor 'schedule'"),
-                    ));
-                }
-            }
-            if let Some(d) = &s.dynamics_scaling {
-                if !matches!(d.as_str(), "none" | "inertia") {
-                    return Err(self.invalid(
-                        "solver.dynamics_scaling",
-                        format!("'{d}' is neither 'none' nor 'inertia'"),
-                    ));
-                }
-            }
             if s.nonmonotone == Some(0) {
                 return Err(self.invalid("solver.nonmonotone", "must be at least 1"));
             }
             if s.identify_iterations == Some(0) {
                 return Err(self.invalid("solver.identify_iterations", "must be at least 1"));
-            }
-            if let Some(c) = &s.convexify {
-                if !matches!(c.as_str(), "active" | "shift") {
-                    return Err(self.invalid(
-                        "solver.convexify",
-                        format!("'{c}' is neither 'active' nor 'shift'"),
-                    ));
-                }
             }
             if let Some(e) = &s.eps_schedule {
                 if e.is_empty() || e.iter().any(|x| !(*x >= 0.0 && x.is_finite())) {

@@ -1,4 +1,5 @@
-//! The elastic QP subproblem and its Clarabel wrapper.
+//! The elastic QP subproblem: its formulation ([`ElasticQp`]), the solver seam ([`QpSolver`])
+//! and Clarabel behind the active-set shortcut as the implementation ([`ClarabelQp`]).
 //!
 //! Variables `z = [d (n), v (m), w (m)]`:
 //! ```text
@@ -7,14 +8,14 @@
 //! ```
 //! in Clarabel's form `A z + s = b, s in K` with the equality rows first (zero cone) and all
 //! one-sided rows after (nonnegative cone). The sparsity of `P` and `A` is fixed at
-//! construction (explicit zeros kept) and values are updated in place each iteration.
+//! construction (explicit zeros kept) and values are updated in place each iteration: the SQP
+//! writes the data, a [`QpSolver`] reads it.
 
-use std::time::Instant;
+mod active_set;
+mod clarabel;
 
-use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+pub use self::clarabel::{ClarabelQp, ClarabelQpSettings};
 
-use super::active_set::{ActiveSet, ActiveSetData, ActiveSetKkt, Row};
 use crate::nlp::CscPattern;
 
 /// Outcome of one QP solve.
@@ -45,7 +46,7 @@ impl QpStatus {
 }
 
 #[derive(Clone, Copy, Debug)]
-enum RowSrc {
+pub(crate) enum RowSrc {
     /// Constraint row `i` with sign `s` (+1: `J d + v - w <= b`, -1: the negated lower side).
     Con(usize, f64, Side),
     /// Lower (`-d_j <= x_j - xl_j`) or upper bound of variable `j`.
@@ -60,7 +61,7 @@ enum RowSrc {
 const FAR: f64 = 1e7;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Side {
+pub(crate) enum Side {
     Eq,
     Lower,
     Upper,
@@ -77,13 +78,13 @@ impl Side {
     }
 }
 
-/// Elastic QP subproblem with a fixed sparsity structure.
+/// The elastic QP subproblem with a fixed sparsity structure: the data a [`QpSolver`] solves.
 pub struct ElasticQp {
-    n: usize,
-    m: usize,
-    nz: usize,
-    rows: Vec<RowSrc>,
-    n_eq: usize,
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    pub(crate) nz: usize,
+    pub(crate) rows: Vec<RowSrc>,
+    pub(crate) n_eq: usize,
     /// `P` pattern (upper triangle, `nz x nz`) and values.
     pub p_pat: CscPattern,
     /// `P` values.
@@ -96,30 +97,43 @@ pub struct ElasticQp {
     pub block_slot: Vec<Vec<usize>>,
     /// Slots of the extra `(row, col)` entries passed to [`ElasticQp::new`].
     pub extra_slot: Vec<usize>,
-    a_pat: CscPattern,
-    a_vals: Vec<f64>,
+    pub(crate) a_pat: CscPattern,
+    pub(crate) a_vals: Vec<f64>,
     /// Per A-triplet: (Jacobian triplet index or usize::MAX for constant, coefficient).
     a_src: Vec<(usize, f64)>,
-    q: Vec<f64>,
-    b: Vec<f64>,
-    solver: Option<DefaultSolver<f64>>,
-    settings: DefaultSettings<f64>,
-    /// Rebuild the Clarabel solver (fresh equilibration) instead of updating in place.
-    pub rebuild_each_solve: bool,
-    /// Try the active-set shortcut before Clarabel. Default true.
-    pub use_active_set: bool,
-    /// Working-set changes the shortcut may make before handing over to Clarabel. Default 12.
-    pub active_set_rounds: usize,
-    /// QPs solved by the active-set shortcut.
+    pub(crate) q: Vec<f64>,
+    pub(crate) b: Vec<f64>,
+    pub(crate) jac: Vec<(usize, usize)>,
+    pub(crate) jv: Vec<f64>,
+    pub(crate) fixed: Vec<bool>,
+}
+
+/// What solves an [`ElasticQp`]: the seam between the SQP loop and a QP method. The SQP sets
+/// the data ([`ElasticQp::set_jacobian`], [`ElasticQp::set_gradient`], [`ElasticQp::set_rhs`],
+/// the `P` values) and calls [`QpSolver::solve`]; a solver may keep state between solves
+/// (factorisations, an active set) and must drop it on [`QpSolver::reset`].
+pub trait QpSolver {
+    /// The method's name, for logs and results.
+    fn name(&self) -> &'static str;
+    /// Solves the QP with its current data.
+    fn solve(&mut self, qp: &ElasticQp) -> QpSolution;
+    /// Forgets everything kept from earlier solves (the next solve starts cold).
+    fn reset(&mut self);
+    /// A guess of the first solve's active set, for a warm-started SQP: per constraint the
+    /// side held (`Some(-1)` lower, `Some(1)` upper), per variable the bound held. A solver
+    /// without a use for it ignores it.
+    fn seed_active_set(&mut self, qp: &ElasticQp, rows: &[Option<i8>], bounds: &[Option<i8>]);
+    /// Counters over every solve so far.
+    fn stats(&self) -> QpStats;
+}
+
+/// Counters of a [`QpSolver`] over its solves.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct QpStats {
+    /// QPs solved by the active-set shortcut (no interior-point iterations).
     pub active_set_solves: usize,
-    /// Total QP time, Clarabel and shortcut (s).
+    /// Time in the QP solver, interior point and shortcut (s).
     pub time: f64,
-    jac: Vec<(usize, usize)>,
-    jv: Vec<f64>,
-    fixed: Vec<bool>,
-    tol: f64,
-    kkt: Option<ActiveSetKkt>,
-    active: Option<ActiveSet>,
 }
 
 /// Dimensions of the elastic QP and of the KKT system each interior-point iteration factors.
@@ -158,7 +172,7 @@ impl ElasticQp {
     /// Hessian structure, `blocks` extra dense diagonal blocks (quasi-Newton), `extra` further
     /// entries of `P` (the `J'J` pattern of the convexification), `xl/xu` and
     /// `cl/cu` the (scaled) bounds; only finite bounds produce rows.
-    #[allow(clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)] // the QP's structure: dimensions, patterns, bounds
     pub fn new(
         n: usize,
         m: usize,
@@ -170,7 +184,6 @@ impl ElasticQp {
         xu: &[f64],
         cl: &[f64],
         cu: &[f64],
-        tol: f64,
     ) -> Self {
         let nz = n + 2 * m;
         // P pattern.
@@ -262,15 +275,6 @@ impl ElasticQp {
         }
         let a_pat = CscPattern::from_triplets(rows.len(), nz, &at);
         let a_vals = vec![0.0; a_pat.nnz()];
-        let mut settings = DefaultSettings::<f64>::default();
-        settings.verbose = false;
-        settings.presolve_enable = false;
-        settings.input_sparse_dropzeros = false;
-        settings.tol_gap_abs = tol;
-        settings.tol_gap_rel = tol;
-        settings.tol_feas = tol;
-        settings.tol_ktratio = 1e-7;
-        settings.max_iter = 200;
         Self {
             n,
             m,
@@ -288,19 +292,9 @@ impl ElasticQp {
             a_vals,
             a_src,
             q: vec![0.0; nz],
-            solver: None,
-            settings,
-            rebuild_each_solve: false,
-            use_active_set: true,
-            active_set_rounds: 12,
-            active_set_solves: 0,
-            time: 0.0,
             jac: jac.to_vec(),
             jv: vec![0.0; jac.len()],
             fixed: (0..n).map(|j| xl[j] == xu[j]).collect(),
-            tol,
-            kkt: None,
-            active: None,
         }
     }
 
@@ -403,26 +397,10 @@ impl ElasticQp {
         }
     }
 
-    fn csc(p: &CscPattern, v: &[f64]) -> CscMatrix<f64> {
-        CscMatrix::new(
-            p.nrows,
-            p.ncols,
-            p.colptr.clone(),
-            p.rowval.clone(),
-            v.to_vec(),
-        )
-    }
-
-    /// Drops the Clarabel solver so the next solve sets it up afresh.
-    pub fn reset(&mut self) {
-        self.solver = None;
-        self.active = None;
-    }
-
     /// Per constraint the `(lower, upper)` targets of `J_i d`, per variable the limits of `d`,
     /// read back from `b`.
     #[allow(clippy::type_complexity)]
-    fn targets(&self) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
+    pub(crate) fn targets(&self) -> (Vec<(f64, f64)>, Vec<(f64, f64)>) {
         let inf = f64::INFINITY;
         let mut rt = vec![(-inf, inf); self.m];
         let mut bt = vec![(-inf, inf); self.n];
@@ -440,198 +418,12 @@ impl ElasticQp {
         (rt, bt)
     }
 
-    /// Seeds the shortcut's active set before the first QP of a warm-started solve, when no
-    /// interior-point solve has recorded one: per constraint the side held (`Some(-1)` lower,
-    /// `Some(1)` upper; equalities are always held), per variable the bound held. Fixed
-    /// variables are held whatever is given. An earlier recorded set is kept.
-    pub fn seed_active_set(&mut self, rows: &[Option<i8>], bounds: &[Option<i8>]) {
-        if self.active.is_some() || !self.use_active_set {
-            return;
-        }
-        let mut act = ActiveSet {
-            rows: vec![Row::Free; self.m],
-            bounds: vec![None; self.n],
-        };
-        // Only sides the QP has (finite bounds) can be held.
-        for src in &self.rows {
-            match *src {
-                RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Row::Held(0),
-                RowSrc::Con(i, _, side) if rows[i] == Some(side.sign()) => {
-                    act.rows[i] = Row::Held(side.sign())
-                }
-                RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
-                RowSrc::Bound(j, side) if bounds[j] == Some(side.sign()) => {
-                    act.bounds[j] = Some(side.sign())
-                }
-                _ => {}
-            }
-        }
-        self.active = Some(act);
-    }
-
-    /// The active-set shortcut on the last active set, if it verifies.
-    fn try_active_set(&mut self) -> Option<QpSolution> {
-        let mut act = self.active.clone()?;
-        let (rt, bt) = self.targets();
-        let (n, m, rows) = (self.n, self.m, &self.rows);
-        let kkt = self.kkt.get_or_insert_with(|| {
-            let mut bounded = vec![false; n];
-            for src in rows {
-                if let RowSrc::Bound(j, _) = *src {
-                    bounded[j] = true;
-                }
-            }
-            ActiveSetKkt::new(n, m, &self.p_pat, &self.jac, &bounded)
-        });
-        let data = ActiveSetData {
-            p_vals: &self.p_vals,
-            jv: &self.jv,
-            g: &self.q[..self.n],
-            rho: if self.m > 0 {
-                self.q[self.n]
-            } else {
-                f64::INFINITY
-            },
-            row_targets: &rt,
-            bound_targets: &bt,
-            dual_tol: self.tol,
-            primal_tol: 1e-13,
-        };
-        let s = kkt.solve(&mut act, &data, self.active_set_rounds)?;
-        self.active = Some(act);
-        self.active_set_solves += 1;
-        Some(QpSolution {
-            status: QpStatus::ActiveSet,
-            d: s.d,
-            lambda: s.lambda,
-            mu: s.mu,
-            elastic: s.elastic,
-            iterations: 0,
-        })
-    }
-
-    /// Records which rows the interior-point solution holds at equality (`s < z`) and which
-    /// are elastic (a slack with `s >= z`, off its bound).
-    fn record_active_set(&mut self) {
-        self.active = None;
-        let Some(s) = self.solver.as_ref() else {
-            return;
-        };
-        let sol = &s.solution;
-        let mut act = ActiveSet {
-            rows: vec![Row::Free; self.m],
-            bounds: vec![None; self.n],
-        };
-        // The slack rows come after every constraint row: a positive slack overrides `Held`.
-        for (r, src) in self.rows.iter().enumerate() {
-            let on = r < self.n_eq || sol.s[r] < sol.z[r];
-            match *src {
-                RowSrc::Con(i, _, Side::Eq) => act.rows[i] = Row::Held(0),
-                RowSrc::Con(i, _, side) if on => act.rows[i] = Row::Held(side.sign()),
-                // A fixed variable's multiplier has either sign.
-                RowSrc::Bound(j, _) if self.fixed[j] => act.bounds[j] = Some(0),
-                RowSrc::Bound(j, side) if on => act.bounds[j] = Some(side.sign()),
-                RowSrc::Slack(i, k) if !on => {
-                    act.rows[i] = Row::Elastic(if k == 0 { -1 } else { 1 })
-                }
-                _ => {}
-            }
-        }
-        self.active = Some(act);
-    }
-
-    /// Solves the QP with the current data.
-    pub fn solve(&mut self) -> QpSolution {
-        let t0 = Instant::now();
-        if self.use_active_set && !self.rebuild_each_solve {
-            if let Some(sol) = self.try_active_set() {
-                self.time += t0.elapsed().as_secs_f64();
-                return sol;
-            }
-        }
-        let mut fresh = false;
-        if self.rebuild_each_solve {
-            self.solver = None;
-        }
-        if let Some(s) = self.solver.as_mut() {
-            let ok = s.update_P(&self.p_vals).is_ok()
-                && s.update_A(&self.a_vals).is_ok()
-                && s.update_q(&self.q).is_ok()
-                && s.update_b(&self.b).is_ok();
-            if !ok {
-                self.solver = None;
-            }
-        }
-        if self.solver.is_none() {
-            fresh = true;
-            self.solver = self.build();
-        }
-        let mut sol = self.run();
-        if sol.status == QpStatus::Failed && !fresh {
-            // Equilibration from an earlier iterate can be poor: retry from scratch.
-            self.solver = self.build();
-            sol = self.run();
-        }
-        if sol.status == QpStatus::Failed {
-            self.active = None;
+    /// The elastic penalty (infinite for a QP without rows).
+    pub fn penalty(&self) -> f64 {
+        if self.m > 0 {
+            self.q[self.n]
         } else {
-            self.record_active_set();
+            f64::INFINITY
         }
-        self.time += t0.elapsed().as_secs_f64();
-        sol
-    }
-
-    fn build(&self) -> Option<DefaultSolver<f64>> {
-        let p = Self::csc(&self.p_pat, &self.p_vals);
-        let a = Self::csc(&self.a_pat, &self.a_vals);
-        let mut cones = Vec::new();
-        if self.n_eq > 0 {
-            cones.push(SupportedConeT::ZeroConeT(self.n_eq));
-        }
-        if self.rows.len() > self.n_eq {
-            cones.push(SupportedConeT::NonnegativeConeT(
-                self.rows.len() - self.n_eq,
-            ));
-        }
-        DefaultSolver::new(&p, &self.q, &a, &self.b, &cones, self.settings.clone()).ok()
-    }
-
-    fn run(&mut self) -> QpSolution {
-        let (n, m) = (self.n, self.m);
-        let mut out = QpSolution {
-            status: QpStatus::Failed,
-            d: vec![0.0; n],
-            lambda: vec![0.0; m],
-            mu: vec![0.0; n],
-            elastic: 0.0,
-            iterations: 0,
-        };
-        let Some(s) = self.solver.as_mut() else {
-            return out;
-        };
-        s.solve();
-        let sol = &s.solution;
-        out.iterations = sol.iterations;
-        out.status = match sol.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
-            _ => QpStatus::Failed,
-        };
-        if out.status == QpStatus::Failed || sol.x.iter().any(|v| !v.is_finite()) {
-            out.status = QpStatus::Failed;
-            return out;
-        }
-        out.d.copy_from_slice(&sol.x[..n]);
-        out.elastic = sol.x[n..].iter().map(|v| v.max(0.0)).sum();
-        for (r, src) in self.rows.iter().enumerate() {
-            let y = sol.z[r];
-            match *src {
-                RowSrc::Con(i, s, _) => out.lambda[i] += s * y,
-                RowSrc::Bound(j, Side::Lower) => out.mu[j] -= y,
-                RowSrc::Bound(j, _) => out.mu[j] += y,
-                RowSrc::Slack(..) => {}
-            }
-        }
-        out
     }
 }
