@@ -280,7 +280,7 @@ fn run_stage(
         qp_time: res.qp_time,
         eval_time: res.eval_time,
         qp_solves: res.qp_solves,
-        qp_iterations: res.qp_iterations as u64,
+        qp_iterations: res.qp_iterations,
         active_set_solves: res.active_set_solves,
         qp_size: res.qp_size,
     };
@@ -318,14 +318,17 @@ fn solve_schedule(
     for (k, &par) in params.iter().enumerate() {
         let final_stage = k + 1 == params.len();
         let mut st = settings.sqp.clone();
-        let label;
-        if settings.reformulation == Reformulation::Penalty {
+        let label = if settings.reformulation == Reformulation::Penalty {
             prog.set_penalty(par);
-            label = par;
+            par
         } else {
             prog.set_eps(par);
-            label = if has_c { par } else { f64::NAN };
-        }
+            if has_c {
+                par
+            } else {
+                f64::NAN
+            }
+        };
         if !final_stage {
             st.tol = settings.intermediate_tol.max(st.tol);
             st.acceptable_feas_tol = st.acceptable_feas_tol.max(st.tol);
@@ -603,9 +606,9 @@ fn solve_pieces(
         stages.push(summary);
         let optimal = res.status == SqpStatus::Optimal;
         let improved = prev_objective.is_none_or(|f0| res.objective < f0 - 1e-9 * (1.0 + f0.abs()));
-        if out.is_some() && !optimal && last_flips.len() > 1 {
+        if let Some(prev) = out.as_ref().filter(|_| !optimal && last_flips.len() > 1) {
             // The joint flip failed: flip only the pair whose multiplier asks most.
-            let r = &out.as_ref().unwrap().sqp;
+            let r = &prev.sqp;
             let &(k, i, row, m) = last_flips
                 .iter()
                 .max_by(|a, b| a.3.total_cmp(&b.3))

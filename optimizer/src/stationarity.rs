@@ -70,7 +70,7 @@ fn check(builder: &ProgramBuilder, x: &[f64], act_tol: f64, weak: bool) -> Stati
         }
     }
     // Active terms: (sparse gradient, sign, biactive?).
-    let mut terms: Vec<(Vec<(usize, f64)>, Sign, bool)> = Vec::new();
+    let mut terms: Vec<Term> = Vec::new();
     let mut feas: f64 = 0.0;
     let row = |jac: &[f64], vars: &[usize], i: usize| -> Vec<(usize, f64)> {
         let k = vars.len();
@@ -151,9 +151,13 @@ fn check(builder: &ProgramBuilder, x: &[f64], act_tol: f64, weak: bool) -> Stati
     }
 }
 
+/// An active term of the MPCC's stationarity conditions: its sparse gradient, the sign its
+/// multiplier must have, and whether its pair is biactive.
+type Term = (Vec<(usize, f64)>, Sign, bool);
+
 /// `min 0.5 |r|^2` over multipliers with sign constraints, `r = grad - sum coef_k a_k`;
 /// returns `|r|_inf` (infinity if the QP fails).
-fn residual(grad: &[f64], terms: &[(Vec<(usize, f64)>, Sign, bool)], strong: bool) -> f64 {
+fn residual(grad: &[f64], terms: &[Term], strong: bool) -> f64 {
     let n = grad.len();
     let p = terms.len();
     // z = [coef (p), r (n)]; rows: A' coef + r = grad (zero cone), then sign rows.

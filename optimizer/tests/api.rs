@@ -37,7 +37,7 @@ fn builder_observer_and_log() {
     assert_eq!(seen.len(), res.log.len());
     assert_eq!(seen.last().copied(), Some(res.iterations));
     let line = optimizer::sqp::log::format_record(res.log.last().unwrap());
-    assert_eq!(line.split_whitespace().count() >= 11, true);
+    assert!(line.split_whitespace().count() >= 11, "{line}");
 }
 
 #[test]
@@ -86,13 +86,15 @@ fn circle_with_large_penalty(decreases: usize) -> SqpResult {
     b.add_cost(&[x], SumCost);
     b.add_constraint(&[x], Circle, &[2.0], &[2.0]);
     let prog = b.build(Reformulation::Slack);
-    let mut st = SqpSettings::default();
-    st.penalty_init = 1e6;
-    st.penalty_decreases = decreases;
-    st.max_iter = 300;
-    // Without the second-order correction, which hides the effect on a problem this small.
-    st.second_order_correction = false;
-    st.verbose = std::env::var_os("CIRCLE_LOG").is_some();
+    let st = SqpSettings {
+        penalty_init: 1e6,
+        penalty_decreases: decreases,
+        max_iter: 300,
+        // Without the second-order correction, which hides the effect on a problem this small.
+        second_order_correction: false,
+        verbose: std::env::var_os("CIRCLE_LOG").is_some(),
+        ..Default::default()
+    };
     SqpSolver::new(st).solve(&prog)
 }
 
@@ -160,8 +162,10 @@ fn a_warm_start_seeds_the_first_qp_active_set() {
     b.add_constraint(&[x.at(0), x.at(1)], Sum2, &[-f64::INFINITY], &[2.0]);
     let prog = b.build(Reformulation::Slack);
     for seed in [true, false] {
-        let mut st = SqpSettings::default();
-        st.seed_active_set = seed;
+        let st = SqpSettings {
+            seed_active_set: seed,
+            ..Default::default()
+        };
         let r = SqpSolver::new(st).solve_from(&prog, &[0.6, 1.4, 0.0], Some(&[1.0]));
         assert_eq!(r.status, SqpStatus::Optimal, "seed {seed}: {}", r.message);
         let err = (r.x[0] - 0.5).abs() + (r.x[1] - 1.5).abs() + r.x[2].abs();

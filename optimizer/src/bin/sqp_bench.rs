@@ -280,10 +280,12 @@ fn main() {
             let mut pts = Vec::new();
             for n in [25usize, 50, 100, 200, 400] {
                 let t = synthetic::swing_up(n);
-                let mut st = MpccSettings::default();
-                st.eps_schedule = vec![1e-2];
-                st.branch_polish = false;
-                st.piecewise = false;
+                let mut st = MpccSettings {
+                    eps_schedule: vec![1e-2],
+                    branch_polish: false,
+                    piecewise: false,
+                    ..Default::default()
+                };
                 st.sqp.max_iter = 2;
                 let r = solve_mpcc(&t.builder, &st);
                 let per = 1e3 * r.sqp.time / r.sqp.iterations.max(1) as f64;

@@ -196,13 +196,10 @@ impl ActiveTerm {
         let mut r_bnd = vec![0.0; n];
         for i in 0..m {
             if self.rows[i] {
-                let target = if b.cl[i] == b.cu[i] {
-                    b.cl[i]
-                } else if (at.c[i] - b.cl[i]).abs() <= (at.c[i] - b.cu[i]).abs() {
-                    b.cl[i]
-                } else {
-                    b.cu[i]
-                };
+                // An equality's target is its value; else the nearer side.
+                let lower =
+                    b.cl[i] == b.cu[i] || (at.c[i] - b.cl[i]).abs() <= (at.c[i] - b.cu[i]).abs();
+                let target = if lower { b.cl[i] } else { b.cu[i] };
                 r_row[i] = target - c[i];
             }
         }

@@ -152,7 +152,7 @@ impl Residual for Dynamics {
         };
         residual(m, &mut rw, &inputs, out);
         for (o, &w) in out.iter_mut().zip(&self.row_scale) {
-            *o = *o * T::from(w);
+            *o *= T::from(w);
         }
     }
     /// From `robots::residual::affine_gradient` (`H(q1)`, the contact Jacobians, the

@@ -50,15 +50,17 @@ pub struct ClarabelQp {
 impl ClarabelQp {
     /// A solver with the given settings.
     pub fn new(settings: ClarabelQpSettings) -> Self {
-        let mut clarabel = DefaultSettings::<f64>::default();
-        clarabel.verbose = false;
-        clarabel.presolve_enable = false;
-        clarabel.input_sparse_dropzeros = false;
-        clarabel.tol_gap_abs = settings.tol;
-        clarabel.tol_gap_rel = settings.tol;
-        clarabel.tol_feas = settings.tol;
-        clarabel.tol_ktratio = 1e-7;
-        clarabel.max_iter = 200;
+        let clarabel = DefaultSettings::<f64> {
+            verbose: false,
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            tol_gap_abs: settings.tol,
+            tol_gap_rel: settings.tol,
+            tol_feas: settings.tol,
+            tol_ktratio: 1e-7,
+            max_iter: 200,
+            ..Default::default()
+        };
         Self {
             settings,
             solver: None,
