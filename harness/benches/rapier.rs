@@ -1,7 +1,7 @@
 //! Timing of the rapier replay: a 2 s flamingo trajectory at h = 0.01 with 4 substeps.
 //! Run with `cargo bench -p harness --bench rapier`.
 
-use harness::replay::rapier::{replay, RapierSettings};
+use harness::engines::rapier::{replay, RapierSettings};
 use std::time::Instant;
 
 fn main() {

@@ -3,7 +3,8 @@
 //! validated in both engines (lcp 1 step, rapier 4 steps per interval), metrics and MCAP.
 //! Run with `cargo bench -p harness --bench validate`.
 
-use harness::validate::{mcap_out, plan_from_rollout, validate, Engine, Options};
+use harness::engines;
+use harness::validate::{mcap_out, plan_from_rollout, validate, Options};
 use simulator::rollout::{simulate, InputSchedule};
 use std::time::Instant;
 
@@ -32,14 +33,14 @@ fn main() {
         &InputSchedule::PerStep(inputs),
         h,
         n,
-        &Options::default().stepper,
+        &engines::lcp::default_stepper(),
     )
     .expect("rollout");
     // The rollout uses the replay's own settings (end-of-step evaluation), as a plan would.
     let p = plan_from_rollout(&m, &r, "flamingo sway (bench)");
     let raw = serde_json::to_value(&p).unwrap();
     let opts = Options {
-        engines: vec![Engine::Lcp, Engine::Rapier],
+        engines: engines::all(),
         explicit: true,
         ..Options::default()
     };

@@ -1,6 +1,7 @@
 //! Physics checks of the rapier replay engine against analytic results and the robots model.
 
-use harness::replay::rapier::{replay, replay_clutched, RapierError, RapierSettings, RapierSim};
+use harness::engines::rapier::{replay, replay_clutched, RapierSettings, RapierSim};
+use harness::engines::{EngineError, Trajectory};
 use robots::{builtin, ContactMode, Model, Workspace};
 
 /// Small deterministic generator for random configurations.
@@ -418,8 +419,8 @@ fn bad_inputs_give_typed_errors() {
     let v0 = vec![0.0; n];
     let u = vec![vec![0.0; 6]; 3];
     let s = RapierSettings::default();
-    let what = |e: RapierError| match e {
-        RapierError::BadLength { what, .. } | RapierError::NotFinite { what, .. } => what,
+    let what = |e: EngineError| match e {
+        EngineError::BadLength { what, .. } | EngineError::NotFinite { what, .. } => what,
         other => panic!("unexpected error {other}"),
     };
     assert_eq!(
@@ -450,7 +451,7 @@ fn bad_inputs_give_typed_errors() {
     );
     assert!(matches!(
         replay(&m, &q0, &v0, &u, 0.0, &s),
-        Err(RapierError::BadSetting(_))
+        Err(EngineError::BadSetting(_))
     ));
     assert!(matches!(
         replay(
@@ -464,12 +465,12 @@ fn bad_inputs_give_typed_errors() {
                 ..s.clone()
             }
         ),
-        Err(RapierError::BadSetting(_))
+        Err(EngineError::BadSetting(_))
     ));
     // A blow-up is reported with its knot.
     let huge = vec![vec![1e12; 6]; 3];
     match replay(&m, &q0, &v0, &huge, 0.01, &s) {
-        Err(RapierError::Diverged { knot, time, .. }) => {
+        Err(EngineError::Diverged { knot, time, .. }) => {
             assert!(knot == 0 && time > 0.0 && time <= 0.01)
         }
         other => panic!("expected a blow-up, got {other:?}"),
@@ -482,7 +483,7 @@ fn bad_inputs_give_typed_errors() {
         }
     }
     match RapierSim::new(&tiny, &vec![0.0; tiny.dof()], &vec![0.0; tiny.dof()], &s) {
-        Err(RapierError::Unsupported { element, .. }) => {
+        Err(EngineError::Unavailable { element, .. }) => {
             assert!(element.contains("right_mid_ball"), "{element}")
         }
         other => panic!("expected Unsupported, got {:?}", other.err()),
@@ -506,14 +507,14 @@ fn clutched_elements_follow_the_schedule() {
     let run = |m: &Model, c: &[Vec<f64>]| replay_clutched(m, &q0, &v0, &u, c, 0.01, &s).unwrap();
     let engaged = run(&clutched, &vec![vec![1.0]; n]);
     let released = run(&clutched, &vec![vec![0.0]; n]);
-    let last = |t: &harness::replay::Trajectory| t.q[n].clone();
+    let last = |t: &Trajectory| t.q[n].clone();
     assert!(max_abs_diff(&last(&engaged), &last(&run(&plain, &[]))) <= 1e-12);
     assert!(max_abs_diff(&last(&released), &last(&run(&without, &[]))) <= 1e-12);
     let d = max_abs_diff(&last(&engaged), &last(&released));
     assert!(d > 1e-3, "the damper makes no difference ({d:e})");
     assert!(matches!(
         replay_clutched(&clutched, &q0, &v0, &u, &[vec![1.0]], 0.01, &s),
-        Err(RapierError::BadLength { .. })
+        Err(EngineError::BadLength { .. })
     ));
 }
 

@@ -1,9 +1,10 @@
 //! Validation harness: replays of plans made from LCP-stepper rollouts (no optimizer needed),
 //! corrupted plans, regression checks and the MCAP file read back with the mcap crate.
 
+use harness::engines::{self, lcp};
 use harness::regress::{compare, Limits, Summary};
 use harness::validate::{
-    self, lcp_engine, modes, plan_from_rollout, validate, write_outputs, Engine, Options, Outcome,
+    self, modes, plan_from_rollout, validate, write_outputs, Options, Outcome,
 };
 use optimizer::transcription::Plan;
 use robots::{builtin, ContactMode, Model};
@@ -27,16 +28,16 @@ pub fn brick_push() -> (Model, Plan) {
         &InputSchedule::PerStep(u),
         h,
         50,
-        &Options::default().stepper,
+        &lcp::default_stepper(),
     )
     .unwrap();
     let p = plan_from_rollout(&m, &r, "brick_push (test)");
     (m, p)
 }
 
-fn opts(engines: &[Engine]) -> Options {
+fn opts(names: &[&str]) -> Options {
     Options {
-        engines: engines.to_vec(),
+        engines: names.iter().map(|n| engines::by_name(n).unwrap()).collect(),
         explicit: true,
         ..Options::default()
     }
@@ -74,7 +75,7 @@ fn lcp_replay_of_a_stepper_rollout_reproduces_it() {
         Some("sticking"),
         "{runs:?}"
     );
-    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp])).unwrap();
+    let o = validate(&m, &p, "test", &opts(&["lcp"])).unwrap();
     let e = engine(&o, "lcp");
     let d = e.drift.as_ref().unwrap();
     assert!(
@@ -122,11 +123,11 @@ fn hopper_lcp_replay_with_limits_and_flight_reproduces_it() {
         &InputSchedule::PerStep(u),
         0.01,
         60,
-        &Options::default().stepper,
+        &lcp::default_stepper(),
     )
     .unwrap();
     let p = plan_from_rollout(&m, &r, "hopper drop (test)");
-    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp])).unwrap();
+    let o = validate(&m, &p, "test", &opts(&["lcp"])).unwrap();
     let e = engine(&o, "lcp");
     assert!(e.drift.as_ref().unwrap().position.max < 1e-9);
     assert_eq!(e.modes.as_ref().unwrap().edit_distance, 0);
@@ -159,8 +160,8 @@ fn hopper_lcp_replay_with_limits_and_flight_reproduces_it() {
 #[test]
 fn substeps_change_the_lcp_replay_but_stay_close() {
     let (m, p) = brick_push();
-    let mut o = opts(&[Engine::Lcp]);
-    o.lcp_substeps = 4;
+    let mut o = opts(&["lcp"]);
+    o.substeps = Some(4);
     let v = validate(&m, &p, "test", &o).unwrap();
     let d = engine(&v, "lcp").drift.clone().unwrap();
     assert_eq!(engine(&v, "lcp").substeps, 4);
@@ -175,7 +176,7 @@ fn substeps_change_the_lcp_replay_but_stay_close() {
 #[test]
 fn brick_push_replayed_in_both_engines_ends_near_the_plan() {
     let (m, p) = brick_push();
-    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp, Engine::Rapier])).unwrap();
+    let o = validate(&m, &p, "test", &opts(&["lcp", "rapier"])).unwrap();
     let lcp = engine(&o, "lcp").drift.clone().unwrap();
     assert!(lcp.final_position_error < 1e-9, "lcp {lcp:?}");
     let ra = engine(&o, "rapier");
@@ -222,9 +223,9 @@ fn corrupted(p: &Plan, factor: f64) -> Plan {
 #[test]
 fn corrupted_plan_is_reported_with_large_drift_and_fails_regression() {
     let (m, p) = brick_push();
-    let good = validate(&m, &p, "good", &opts(&[Engine::Lcp])).unwrap();
+    let good = validate(&m, &p, "good", &opts(&["lcp"])).unwrap();
     let bad_plan = corrupted(&p, 3.0);
-    let bad = validate(&m, &bad_plan, "bad", &opts(&[Engine::Lcp])).unwrap();
+    let bad = validate(&m, &bad_plan, "bad", &opts(&["lcp"])).unwrap();
     let d = engine(&bad, "lcp").drift.clone().unwrap();
     // 24 N instead of 8 N: the brick goes several metres further than planned.
     assert!(
@@ -278,17 +279,17 @@ fn bad_plans_are_rejected_with_a_message() {
     let (m, p) = brick_push();
     let mut short = p.clone();
     short.u.pop();
-    let e = validate(&m, &short, "short.json", &opts(&[Engine::Lcp])).unwrap_err();
+    let e = validate(&m, &short, "short.json", &opts(&["lcp"])).unwrap_err();
     assert!(
         e.0.contains("short.json") && e.0.contains("u has 49 rows"),
         "{e}"
     );
     let hopper = builtin("hopper").unwrap();
-    let e = validate(&hopper, &p, "p.json", &opts(&[Engine::Lcp])).unwrap_err();
+    let e = validate(&hopper, &p, "p.json", &opts(&["lcp"])).unwrap_err();
     assert!(e.0.contains("p.json"), "{e}");
     let mut nan = p.clone();
     nan.q[3][0] = f64::NAN;
-    assert!(validate(&m, &nan, "nan.json", &opts(&[Engine::Lcp]))
+    assert!(validate(&m, &nan, "nan.json", &opts(&["lcp"]))
         .unwrap_err()
         .0
         .contains("q[3][0]"));
@@ -297,16 +298,8 @@ fn bad_plans_are_rejected_with_a_message() {
 #[test]
 fn lcp_engine_sampling_averages_substep_forces() {
     let (m, p) = brick_push();
-    let (tr, roll) = lcp_engine::replay(
-        &m,
-        &p.q[0],
-        &p.v[0],
-        &p.u,
-        p.h,
-        2,
-        &Options::default().stepper,
-    )
-    .unwrap();
+    let (tr, roll) =
+        lcp::replay(&m, &p.q[0], &p.v[0], &p.u, p.h, 2, &lcp::default_stepper()).unwrap();
     assert_eq!(tr.q.len(), 51);
     assert_eq!(roll.q.len(), 101);
     assert_eq!(tr.q[10], roll.q[20]);
@@ -318,7 +311,7 @@ fn lcp_engine_sampling_averages_substep_forces() {
 #[test]
 fn mcap_file_reads_back_with_the_mcap_crate() {
     let (m, p) = brick_push();
-    let o = validate(&m, &p, "test", &opts(&[Engine::Lcp, Engine::Rapier])).unwrap();
+    let o = validate(&m, &p, "test", &opts(&["lcp", "rapier"])).unwrap();
     let dir = std::env::temp_dir().join(format!("ctopt-validate-mcap-{}", std::process::id()));
     let mut raw = serde_json::to_value(&p).unwrap();
     raw["log"] = serde_json::json!([{"iter": 0, "objective": 1.0}, {"iter": 1, "objective": 0.5}]);
@@ -579,7 +572,7 @@ fn clutch_plan_replays_with_its_schedule() {
     let p = plan(&lt, &settings_for(&lt), None).unwrap();
     assert_eq!(p.status, "optimal", "{}", p.message);
     let m = lt.model.clone();
-    let o = validate(&m, &p, "clutch_bounce", &opts(&[Engine::Lcp])).unwrap();
+    let o = validate(&m, &p, "clutch_bounce", &opts(&["lcp"])).unwrap();
     let e = engine(&o, "lcp");
     let drift = e.drift.as_ref().unwrap().position.max;
     assert!(drift <= 1e-9, "drift {drift:e} with the clutch schedule");
@@ -589,16 +582,8 @@ fn clutch_plan_replays_with_its_schedule() {
         "energy fell to {} J: the engaged spring was not counted",
         en.min
     );
-    let (free, _) = lcp_engine::replay(
-        &m,
-        &p.q[0],
-        &p.v[0],
-        &p.u,
-        p.h,
-        1,
-        &Options::default().stepper,
-    )
-    .unwrap();
+    let (free, _) =
+        lcp::replay(&m, &p.q[0], &p.v[0], &p.u, p.h, 1, &lcp::default_stepper()).unwrap();
     let off = (free.q[p.q.len() - 1][0] - p.q[p.q.len() - 1][0]).abs();
     assert!(
         off > 0.1,

@@ -3,7 +3,7 @@
 //! Without python3 or the package the test is skipped with a printed reason, unless CI is set
 //! (CI=true): then it fails.
 
-use harness::validate::{plan_from_rollout, validate, write_outputs, Engine, Options};
+use harness::validate::{plan_from_rollout, validate, write_outputs, Options};
 use simulator::rollout::{simulate, InputSchedule};
 use std::process::Command;
 
@@ -100,7 +100,7 @@ fn python_mcap_package_reads_the_validation_file() {
         &InputSchedule::PerStep(u),
         0.025,
         40,
-        &Options::default().stepper,
+        &harness::engines::lcp::default_stepper(),
     )
     .unwrap();
     let p = plan_from_rollout(&m, &r, "python check");
@@ -109,7 +109,7 @@ fn python_mcap_package_reads_the_validation_file() {
         &p,
         "test",
         &Options {
-            engines: vec![Engine::Lcp, Engine::Rapier],
+            engines: harness::engines::all(),
             explicit: true,
             ..Options::default()
         },

@@ -26,7 +26,8 @@
 //!   and the replay completed;
 //! * `baseline`: a baseline exists (not checked with `--update-baseline`, which rewrites them).
 
-use crate::validate::{self, Engine, Options, Report, Thresholds};
+use crate::engines;
+use crate::validate::{self, Options, Report, Thresholds};
 use optimizer::transcription::Plan;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -56,7 +57,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Self {
-            engines: vec!["lcp".into(), "rapier".into()],
+            engines: engines::names().into_iter().map(String::from).collect(),
             objective_rel_tol: 1e-3,
             max_residual: 1e-6,
             drift_threshold: 0.05,
@@ -148,12 +149,8 @@ impl Suite {
             }
             let lim = base.clone().apply(&t.thresholds);
             for e in &lim.engines {
-                if Engine::parse(e).is_none() {
-                    return Err(format!(
-                        "{}: task '{}': unknown engine '{e}' (known: lcp, rapier)",
-                        path.display(),
-                        t.name
-                    ));
+                if let Err(unknown) = engines::by_name(e) {
+                    return Err(format!("{}: task '{}': {unknown}", path.display(), t.name));
                 }
             }
             tasks.push((t.name.clone(), normalize(&dir.join(&t.file)), lim));
@@ -302,7 +299,8 @@ pub fn compare(
         None if require_baseline => out.push(chk(
             "baseline",
             false,
-            "no baseline: run `ctopt regress --update-baseline` and commit robots/tasks/baselines".into(),
+            "no baseline: run `ctopt regress --update-baseline` and commit robots/tasks/baselines"
+                .into(),
         )),
         None => {}
     }
@@ -376,7 +374,7 @@ pub fn options_for(lim: &Limits) -> Options {
         engines: lim
             .engines
             .iter()
-            .filter_map(|e| Engine::parse(e))
+            .filter_map(|e| engines::by_name(e).ok())
             .collect(),
         explicit: true,
         thresholds: Thresholds {

@@ -1,6 +1,7 @@
 //! `ctopt validate PLAN.json` and `ctopt run TASK.toml`: command-line arguments and drivers.
 
-use super::{load_plan, summary_lines, validate, write_outputs, Engine, Options, Thresholds};
+use super::{load_plan, summary_lines, validate, write_outputs, Options, Thresholds};
+use crate::engines;
 use optimizer::transcription::Plan;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -8,7 +9,7 @@ use std::process::ExitCode;
 /// Validation options shared by `ctopt validate` and `ctopt run`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct ValidateFlags {
-    /// Engines to replay in, comma-separated: `lcp`, `rapier` [default: lcp,rapier; an engine
+    /// Engines to replay in, comma-separated: `lcp`, `rapier` [default: every engine; an engine
     /// that cannot represent the model is then skipped with a message, while an explicitly
     /// requested one is an error].
     #[arg(long, value_delimiter = ',')]
@@ -72,21 +73,32 @@ impl ValidateFlags {
     /// The validation options these flags describe.
     pub fn options(&self) -> Result<Options, String> {
         let mut o = Options::default();
+        let mut settings = engines::Settings::default();
+        settings.lcp.evaluation = match self.lcp_evaluation.as_str() {
+            "end" => simulator::stepper::Evaluation::End,
+            "start" => simulator::stepper::Evaluation::Start,
+            other => {
+                return Err(format!(
+                    "--lcp-evaluation: '{other}' is neither 'end' nor 'start'"
+                ))
+            }
+        };
         if let Some(list) = &self.engines {
-            let mut engines = Vec::new();
+            let mut chosen: Vec<std::sync::Arc<dyn engines::Engine>> = Vec::new();
             for s in list.iter().filter(|s| !s.trim().is_empty()) {
-                let e = Engine::parse(s).ok_or_else(|| {
-                    format!("--engines: unknown engine '{s}' (known: lcp, rapier)")
-                })?;
-                if !engines.contains(&e) {
-                    engines.push(e);
+                let e =
+                    engines::by_name_with(s, &settings).map_err(|e| format!("--engines: {e}"))?;
+                if !chosen.iter().any(|c| c.name() == e.name()) {
+                    chosen.push(e);
                 }
             }
-            if engines.is_empty() {
+            if chosen.is_empty() {
                 return Err("--engines: no engine given".into());
             }
-            o.engines = engines;
+            o.engines = chosen;
             o.explicit = true;
+        } else {
+            o.engines = engines::all_with(&settings);
         }
         if let Some(k) = self.substeps {
             if k == 0 {
@@ -97,18 +109,8 @@ impl ValidateFlags {
                     "--substeps {k}: at most 10000 per step are supported"
                 ));
             }
-            o.lcp_substeps = k;
-            o.rapier.substeps = k;
+            o.substeps = Some(k);
         }
-        o.stepper.evaluation = match self.lcp_evaluation.as_str() {
-            "end" => simulator::stepper::Evaluation::End,
-            "start" => simulator::stepper::Evaluation::Start,
-            other => {
-                return Err(format!(
-                    "--lcp-evaluation: '{other}' is neither 'end' nor 'start'"
-                ))
-            }
-        };
         let pos = |name: &str, x: f64| {
             if x.is_finite() && x >= 0.0 {
                 Ok(x)

@@ -2,8 +2,8 @@
 //! channels in Foxglove's well-known schemas (`foxglove.FrameTransforms`,
 //! `foxglove.SceneUpdate`, JSON-encoded) so the motion plays back in Foxglove as is.
 //!
-//! Channels (message encoding `json`, schema encoding `jsonschema`), `SRC` = `plan`, `lcp`,
-//! `rapier`:
+//! Channels (message encoding `json`, schema encoding `jsonschema`), `SRC` = `plan` or an
+//! engine's name (`lcp`, `rapier`, [`crate::engines::names`]):
 //! * `/SRC/state` (`ctopt.State`): one message per knot: `t, q, v, energy`.
 //! * `/SRC/contacts` (`ctopt.Contacts`): one per interval, stamped at its end (where the
 //!   backward-Euler impulse acts): per contact normal and tangential force and mode, per limit
@@ -25,7 +25,7 @@
 //! the task, model, plan status, solver stages (JSON) and software version.
 
 use super::Outcome;
-use crate::replay::Trajectory;
+use crate::engines::Trajectory;
 use mcap::records::{MessageHeader, Metadata};
 use robots::{Model, Surface, Terrain, Workspace};
 use serde_json::{json, Value};
@@ -267,13 +267,25 @@ fn rgba(c: [f64; 4]) -> Value {
     json!({"r": c[0], "g": c[1], "b": c[2], "a": c[3]})
 }
 
+/// The plan is blue; the engines take the palette's colours in registry order (lcp green,
+/// rapier orange); anything else is grey.
 fn source_color(src: &str) -> [f64; 4] {
-    match src {
-        "plan" => [0.2, 0.45, 0.9, 1.0],
-        "lcp" => [0.15, 0.7, 0.3, 1.0],
-        "rapier" => [0.95, 0.55, 0.1, 1.0],
-        _ => [0.6, 0.6, 0.6, 1.0],
+    const PLAN: [f64; 4] = [0.2, 0.45, 0.9, 1.0];
+    const ENGINES: [[f64; 4]; 4] = [
+        [0.15, 0.7, 0.3, 1.0],
+        [0.95, 0.55, 0.1, 1.0],
+        [0.6, 0.3, 0.8, 1.0],
+        [0.85, 0.2, 0.25, 1.0],
+    ];
+    const OTHER: [f64; 4] = [0.6, 0.6, 0.6, 1.0];
+    if src == "plan" {
+        return PLAN;
     }
+    crate::engines::names()
+        .iter()
+        .position(|n| *n == src)
+        .and_then(|i| ENGINES.get(i).copied())
+        .unwrap_or(OTHER)
 }
 
 fn line(kind: u8, pts: Vec<Value>, c: [f64; 4], thickness: f64) -> Value {

@@ -3,7 +3,7 @@
 //! the robot model; nothing is taken from the optimizer's own numbers.
 
 use super::modes::{agreement, named_runs, run_edit_distance};
-use crate::replay::Trajectory;
+use crate::engines::Trajectory;
 use robots::{Model, Workspace};
 use serde::{Deserialize, Serialize};
 

@@ -8,46 +8,17 @@
 //! mode agreement, energy). [`write_outputs`] writes `validation.json` and `validation.mcap`.
 
 pub mod cli;
-pub mod lcp_engine;
 pub mod mcap_out;
 pub mod metrics;
 pub mod modes;
 
-use crate::replay::rapier::{RapierError, RapierSettings};
-use crate::replay::Trajectory;
+use crate::engines::{self, Engine, EngineError, ReplayInput, Trajectory};
 use metrics::{Drift, Energetics, ModeAgreement, Violations};
 use optimizer::transcription::{evaluate, Plan, PlanResiduals};
 use robots::{ModeTolerances, Model};
 use serde::{Deserialize, Serialize};
-use simulator::stepper::StepperSettings;
 use std::path::Path;
-
-/// The replay engines.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Engine {
-    /// The Stewart-Trinkle LCP time-stepper of `simulator`.
-    Lcp,
-    /// rapier2d (f64), reduced-coordinate multibodies (`crate::replay::rapier`).
-    Rapier,
-}
-
-impl Engine {
-    pub const ALL: [Engine; 2] = [Engine::Lcp, Engine::Rapier];
-    pub fn name(self) -> &'static str {
-        match self {
-            Engine::Lcp => "lcp",
-            Engine::Rapier => "rapier",
-        }
-    }
-    pub fn parse(s: &str) -> Option<Engine> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "lcp" => Some(Engine::Lcp),
-            "rapier" => Some(Engine::Rapier),
-            _ => None,
-        }
-    }
-}
+use std::sync::Arc;
 
 /// Pass/fail thresholds of the checks (the CLI flags of `ctopt validate`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -81,15 +52,14 @@ impl Default for Thresholds {
 /// How to validate.
 #[derive(Clone, Debug)]
 pub struct Options {
-    pub engines: Vec<Engine>,
+    /// The engines to replay in, in this order (default: [`engines::all`]).
+    pub engines: Vec<Arc<dyn Engine>>,
     /// Whether the engines were requested explicitly (an unavailable engine is then an error,
     /// otherwise it is skipped with a message).
     pub explicit: bool,
-    /// Stepper steps per knot interval (default 1: the plan's own step).
-    pub lcp_substeps: usize,
-    pub stepper: StepperSettings,
-    /// Rapier settings (`substeps`: rapier steps per knot interval, default 4).
-    pub rapier: RapierSettings,
+    /// Engine steps per knot interval; None: each engine's
+    /// [`default_substeps`](Engine::default_substeps) (lcp 1, the plan's own step; rapier 4).
+    pub substeps: Option<usize>,
     pub thresholds: Thresholds,
     /// Mode classification of the plan (as the replays classify theirs).
     pub tolerances: ModeTolerances,
@@ -98,16 +68,9 @@ pub struct Options {
 impl Default for Options {
     fn default() -> Self {
         Self {
-            engines: Engine::ALL.to_vec(),
+            engines: engines::all(),
             explicit: false,
-            lcp_substeps: 1,
-            // The plan's own discretisation (backward Euler, eq. 7): a plan replays without
-            // discretisation drift; `--lcp-evaluation start` gives the semi-implicit stepper.
-            stepper: StepperSettings {
-                evaluation: simulator::stepper::Evaluation::End,
-                ..StepperSettings::default()
-            },
-            rapier: RapierSettings::default(),
+            substeps: None,
             thresholds: Thresholds::default(),
             tolerances: ModeTolerances::default(),
         }
@@ -417,37 +380,6 @@ pub fn plan_max_residual(r: &PlanResiduals) -> f64 {
     max_residual(r)
 }
 
-/// Replay in one engine: Ok(trajectory), or Err((is_unavailable, message)).
-fn run_engine(
-    model: &Model,
-    p: &Plan,
-    clutch: &[Vec<f64>],
-    e: Engine,
-    o: &Options,
-) -> Result<Trajectory, (bool, String)> {
-    match e {
-        Engine::Lcp => lcp_engine::replay_clutched(
-            model,
-            &p.q[0],
-            &p.v[0],
-            &p.u,
-            clutch,
-            p.h,
-            o.lcp_substeps,
-            &o.stepper,
-        )
-        .map(|r| r.0)
-        .map_err(|m| (false, m)),
-        Engine::Rapier => crate::replay::rapier::replay_clutched(
-            model, &p.q[0], &p.v[0], &p.u, clutch, p.h, &o.rapier,
-        )
-        .map_err(|err| match err {
-            RapierError::Unsupported { .. } => (true, err.to_string()),
-            other => (false, format!("rapier: {other}")),
-        }),
-    }
-}
-
 /// Validate a plan against `model`.
 pub fn validate(
     model: &Model,
@@ -505,32 +437,36 @@ pub fn validate(
     let mut engines = Vec::new();
     let mut skipped = Vec::new();
     let mut replays = Vec::new();
-    for &e in &o.engines {
+    let input = ReplayInput {
+        q0: &p.q[0],
+        v0: &p.v[0],
+        inputs: &p.u,
+        clutch: &ptr.clutch,
+        h: p.h,
+    };
+    for e in &o.engines {
+        let substeps = o.substeps.unwrap_or_else(|| e.default_substeps());
         let t0 = std::time::Instant::now();
-        let res = run_engine(model, p, &ptr.clutch, e, o);
+        let res = e.replay(model, &input, substeps);
         let wall = t0.elapsed().as_secs_f64();
-        let substeps = match e {
-            Engine::Lcp => o.lcp_substeps.max(1),
-            Engine::Rapier => o.rapier.substeps,
-        };
         match res {
-            Err((true, why)) if !o.explicit => {
+            Err(why @ EngineError::Unavailable { .. }) if !o.explicit => {
                 skipped.push(Skipped {
                     engine: e.name().into(),
-                    reason: why,
+                    reason: why.to_string(),
                 });
             }
-            Err((true, why)) => {
+            Err(why @ EngineError::Unavailable { .. }) => {
                 return Err(BadInput(format!(
                     "engine {} was requested but is not available for this plan: {why}",
                     e.name()
                 )))
             }
-            Err((false, why)) => engines.push(EngineReport {
+            Err(why) => engines.push(EngineReport {
                 engine: e.name().into(),
                 substeps,
                 wall_time_s: wall,
-                error: Some(why),
+                error: Some(why.to_string()),
                 checks: vec![Check::max("replay_failed", 1.0, 0.0)],
                 pass: false,
                 ..Default::default()

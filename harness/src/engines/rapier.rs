@@ -31,7 +31,7 @@
 //! * Welded URDF links are already merged into their body by the loader (`model.links` only
 //!   locates them), so contacts and inertias arrive in body frames.
 //!
-//! Not representable ([`RapierError::Unsupported`], naming the element): a free body (floating
+//! Not representable ([`EngineError::Unavailable`], naming the element): a free body (floating
 //! base with nothing below it) without positive mass and inertia; more than 32 colliders (contacts plus distinct surfaces); a disc not larger than the point radius;
 //! an ellipse whose smallest radius of curvature is not larger than the point radius; a joint
 //! below, or a contact or surface on, a floating-base carriage (cannot happen: such a chain is
@@ -85,7 +85,7 @@
 //! * Multibody dynamics use a semi-implicit Coriolis term: accurate to O(dt) (see the tests:
 //!   about 1e-4 against RK4 over 0.2 s at dt = 0.5 ms), not momentum-exact at coarse steps.
 
-use super::Trajectory;
+use super::{Engine, EngineError, ReplayInput, Settings, Trajectory};
 use rapier2d_f64::geometry::NEW_CONTACT_BIT;
 use rapier2d_f64::prelude::*;
 use robots::{
@@ -93,7 +93,7 @@ use robots::{
     Workspace,
 };
 use std::f64::consts::PI;
-use thiserror::Error;
+use std::sync::Arc;
 
 /// Settings of the rapier replay.
 ///
@@ -151,36 +151,49 @@ impl Default for RapierSettings {
     }
 }
 
-/// What can go wrong in a rapier replay.
-#[derive(Debug, Error, Clone, PartialEq)]
-pub enum RapierError {
-    /// The model has a structure the rapier world cannot represent.
-    #[error("model '{model}': {element} cannot be represented in rapier: {why}")]
-    Unsupported {
-        model: String,
-        element: String,
-        why: String,
-    },
-    /// An input has the wrong length.
-    #[error("{what} has length {got}, expected {expected}")]
-    BadLength {
-        what: String,
-        expected: usize,
-        got: usize,
-    },
-    /// An input value is NaN or infinite.
-    #[error("{what} = {value} is not finite")]
-    NotFinite { what: String, value: f64 },
-    /// A setting or the knot length is invalid.
-    #[error("bad setting: {0}")]
-    BadSetting(String),
-    /// The simulation produced non-finite or absurd values.
-    #[error("rapier blew up in knot {knot} (t = {time} s): {what}")]
-    Diverged {
-        knot: usize,
-        time: f64,
-        what: String,
-    },
+/// rapier2d as an [`Engine`] (`"rapier"`): [`RapierSettings::substeps`] rapier steps per knot
+/// interval by default.
+#[derive(Clone, Debug, Default)]
+pub struct Rapier {
+    pub settings: RapierSettings,
+}
+
+impl Rapier {
+    /// The registry's constructor.
+    pub fn build(s: &Settings) -> Arc<dyn Engine> {
+        Arc::new(Rapier {
+            settings: s.rapier.clone(),
+        })
+    }
+}
+
+impl Engine for Rapier {
+    fn name(&self) -> &'static str {
+        "rapier"
+    }
+    fn default_substeps(&self) -> usize {
+        self.settings.substeps
+    }
+    fn replay(
+        &self,
+        model: &robots::Model,
+        input: &ReplayInput<'_>,
+        substeps: usize,
+    ) -> Result<Trajectory, EngineError> {
+        let settings = RapierSettings {
+            substeps,
+            ..self.settings.clone()
+        };
+        replay_clutched(
+            model,
+            input.q0,
+            input.v0,
+            input.inputs,
+            input.clutch,
+            input.h,
+            &settings,
+        )
+    }
 }
 
 /// Replay `inputs` open loop from `(q0, v0)`: `inputs[k]` is held over knot `k` of length `h`,
@@ -193,7 +206,7 @@ pub fn replay(
     inputs: &[Vec<f64>],
     h: f64,
     settings: &RapierSettings,
-) -> Result<Trajectory, RapierError> {
+) -> Result<Trajectory, EngineError> {
     replay_clutched(model, q0, v0, inputs, &[], h, settings)
 }
 
@@ -207,10 +220,10 @@ pub fn replay_clutched(
     clutch: &[Vec<f64>],
     h: f64,
     settings: &RapierSettings,
-) -> Result<Trajectory, RapierError> {
+) -> Result<Trajectory, EngineError> {
     check_inputs(model, inputs)?;
     if !clutch.is_empty() && clutch.len() != inputs.len() {
-        return Err(RapierError::BadLength {
+        return Err(EngineError::BadLength {
             what: "clutch schedule (one row per knot interval)".into(),
             expected: inputs.len(),
             got: clutch.len(),
@@ -220,7 +233,7 @@ pub fn replay_clutched(
         check_vec(&format!("clutch[{k}]"), c, model.clutches.len())?;
     }
     if !(h.is_finite() && h > 0.0) {
-        return Err(RapierError::BadSetting(format!(
+        return Err(EngineError::BadSetting(format!(
             "knot length h = {h} must be positive"
         )));
     }
@@ -258,10 +271,10 @@ pub fn replay_clutched(
     Ok(tr)
 }
 
-fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), RapierError> {
+fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), EngineError> {
     for (k, u) in inputs.iter().enumerate() {
         if u.len() != model.n_inputs() {
-            return Err(RapierError::BadLength {
+            return Err(EngineError::BadLength {
                 what: format!("inputs[{k}]"),
                 expected: model.n_inputs(),
                 got: u.len(),
@@ -269,7 +282,7 @@ fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), Rapier
         }
         for (j, &x) in u.iter().enumerate() {
             if !x.is_finite() {
-                return Err(RapierError::NotFinite {
+                return Err(EngineError::NotFinite {
                     what: format!("inputs[{k}][{j}]"),
                     value: x,
                 });
@@ -279,9 +292,9 @@ fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), Rapier
     Ok(())
 }
 
-fn check_vec(name: &str, x: &[f64], n: usize) -> Result<(), RapierError> {
+fn check_vec(name: &str, x: &[f64], n: usize) -> Result<(), EngineError> {
     if x.len() != n {
-        return Err(RapierError::BadLength {
+        return Err(EngineError::BadLength {
             what: name.into(),
             expected: n,
             got: x.len(),
@@ -289,7 +302,7 @@ fn check_vec(name: &str, x: &[f64], n: usize) -> Result<(), RapierError> {
     }
     for (i, &y) in x.iter().enumerate() {
         if !y.is_finite() {
-            return Err(RapierError::NotFinite {
+            return Err(EngineError::NotFinite {
                 what: format!("{name}[{i}]"),
                 value: y,
             });
@@ -488,28 +501,29 @@ impl<'m> RapierSim<'m> {
         q0: &[f64],
         v0: &[f64],
         settings: &RapierSettings,
-    ) -> Result<Self, RapierError> {
+    ) -> Result<Self, EngineError> {
         let n = model.dof();
         check_vec("q0", q0, n)?;
         check_vec("v0", v0, n)?;
         if settings.substeps == 0 || settings.solver_iterations == 0 {
-            return Err(RapierError::BadSetting(
+            return Err(EngineError::BadSetting(
                 "substeps and solver_iterations must be at least 1".into(),
             ));
         }
         if !(settings.contact_frequency > 0.0 && settings.contact_damping_ratio >= 0.0) {
-            return Err(RapierError::BadSetting(
+            return Err(EngineError::BadSetting(
                 "contact_frequency must be positive and contact_damping_ratio non-negative".into(),
             ));
         }
         if !(settings.point_radius.is_finite() && settings.point_radius > 0.0)
             || settings.ellipse_vertices < 8
         {
-            return Err(RapierError::BadSetting(
+            return Err(EngineError::BadSetting(
                 "point_radius must be positive and ellipse_vertices at least 8".into(),
             ));
         }
-        let unsupported = |element: String, why: &str| RapierError::Unsupported {
+        let unsupported = |element: String, why: &str| EngineError::Unavailable {
+            engine: "rapier",
             model: model.name.clone(),
             element,
             why: why.into(),
@@ -921,11 +935,11 @@ impl<'m> RapierSim<'m> {
     }
 
     /// Simulate one knot of length `h` with input `u` held; `knot` only labels errors.
-    pub fn step_knot(&mut self, u: &[f64], h: f64, knot: usize) -> Result<KnotRecord, RapierError> {
+    pub fn step_knot(&mut self, u: &[f64], h: f64, knot: usize) -> Result<KnotRecord, EngineError> {
         let model = self.model;
         check_vec(&format!("inputs[{knot}]"), u, model.n_inputs())?;
         if !(h.is_finite() && h > 0.0) {
-            return Err(RapierError::BadSetting(format!(
+            return Err(EngineError::BadSetting(format!(
                 "knot length h = {h} must be positive"
             )));
         }
@@ -955,7 +969,8 @@ impl<'m> RapierSim<'m> {
             self.world.step();
             self.steps += 1;
             if !self.world.quarantine().is_empty() {
-                return Err(RapierError::Diverged {
+                return Err(EngineError::Diverged {
+                    engine: "rapier",
                     knot,
                     time,
                     what: "rapier quarantined non-finite bodies".into(),
@@ -964,7 +979,8 @@ impl<'m> RapierSim<'m> {
             let (q, v) = self.read_state();
             for i in 0..n {
                 if !q[i].is_finite() || !v[i].is_finite() || v[i].abs() > self.settings.max_speed {
-                    return Err(RapierError::Diverged {
+                    return Err(EngineError::Diverged {
+                        engine: "rapier",
                         knot,
                         time,
                         what: format!(
@@ -1064,8 +1080,9 @@ fn build_colliders(
     world: &mut PhysicsWorld,
     bodies: &[Option<RBody>],
     ground: RigidBodyHandle,
-) -> Result<Vec<(ColliderHandle, ColliderHandle)>, RapierError> {
-    let unsupported = |element: String, why: String| RapierError::Unsupported {
+) -> Result<Vec<(ColliderHandle, ColliderHandle)>, EngineError> {
+    let unsupported = |element: String, why: String| EngineError::Unavailable {
+        engine: "rapier",
         model: model.name.clone(),
         element,
         why,
@@ -1106,7 +1123,7 @@ fn build_colliders(
         filters[nc + s] |= bit(c);
     }
     let groups = |k: usize| InteractionGroups::new(bit(k), filters[k], InteractionTestMode::And);
-    let body_of = |b: Option<usize>, what: &str| -> Result<(RigidBodyHandle, Frame), RapierError> {
+    let body_of = |b: Option<usize>, what: &str| -> Result<(RigidBodyHandle, Frame), EngineError> {
         match b {
             None => Ok((ground, Frame::IDENTITY)),
             Some(i) => match bodies[i] {

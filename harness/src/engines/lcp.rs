@@ -1,10 +1,72 @@
 //! Replay in the Stewart-Trinkle LCP time-stepper (`simulator`), converted to the
-//! engine-independent [`Trajectory`] of `crate::replay`.
+//! engine-independent [`Trajectory`].
 
-use crate::replay::Trajectory;
+use super::{Engine, EngineError, ReplayInput, Settings, Trajectory};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
 use simulator::rollout::{simulate_clutched, InputSchedule, Rollout};
-use simulator::stepper::{Stepper, StepperSettings};
+use simulator::stepper::{Evaluation, Stepper, StepperSettings};
+use std::sync::Arc;
+
+/// The LCP stepper as an [`Engine`] (`"lcp"`): one stepper step per knot interval by default
+/// (the plan's own step).
+#[derive(Clone, Debug)]
+pub struct Lcp {
+    pub stepper: StepperSettings,
+}
+
+impl Default for Lcp {
+    fn default() -> Self {
+        Self {
+            stepper: default_stepper(),
+        }
+    }
+}
+
+impl Lcp {
+    /// The registry's constructor.
+    pub fn build(s: &Settings) -> Arc<dyn Engine> {
+        Arc::new(Lcp {
+            stepper: s.lcp.clone(),
+        })
+    }
+}
+
+impl Engine for Lcp {
+    fn name(&self) -> &'static str {
+        "lcp"
+    }
+    fn default_substeps(&self) -> usize {
+        1
+    }
+    fn replay(
+        &self,
+        model: &Model,
+        input: &ReplayInput<'_>,
+        substeps: usize,
+    ) -> Result<Trajectory, EngineError> {
+        replay_clutched(
+            model,
+            input.q0,
+            input.v0,
+            input.inputs,
+            input.clutch,
+            input.h,
+            substeps,
+            &self.stepper,
+        )
+        .map(|(tr, _)| tr)
+    }
+}
+
+/// The stepper settings replays use by default: the plan's own discretisation (backward
+/// Euler, eq. 7, [`Evaluation::End`]), so a plan replays without discretisation drift;
+/// `--lcp-evaluation start` gives the semi-implicit stepper.
+pub fn default_stepper() -> StepperSettings {
+    StepperSettings {
+        evaluation: Evaluation::End,
+        ..StepperSettings::default()
+    }
+}
 
 /// Replay `inputs` (held over knot intervals of length `h`) with `substeps` stepper steps of
 /// `h / substeps` each, sampled at the knots.
@@ -21,7 +83,7 @@ pub fn replay(
     h: f64,
     substeps: usize,
     settings: &StepperSettings,
-) -> Result<(Trajectory, Rollout), String> {
+) -> Result<(Trajectory, Rollout), EngineError> {
     replay_clutched(model, q0, v0, inputs, &[], h, substeps, settings)
 }
 
@@ -37,36 +99,38 @@ pub fn replay_clutched(
     h: f64,
     substeps: usize,
     settings: &StepperSettings,
-) -> Result<(Trajectory, Rollout), String> {
+) -> Result<(Trajectory, Rollout), EngineError> {
     let k = substeps.max(1);
     if !clutch.is_empty() && clutch.len() != inputs.len() {
-        return Err(format!(
+        return Err(EngineError::BadInput(format!(
             "the clutch schedule has {} rows for {} knot intervals",
             clutch.len(),
             inputs.len()
-        ));
+        )));
     }
     if let Some((i, c)) = clutch
         .iter()
         .enumerate()
         .find(|(_, c)| c.len() != model.clutches.len())
     {
-        return Err(format!(
+        return Err(EngineError::BadInput(format!(
             "clutch[{i}] has {} values; the model has {} clutches",
             c.len(),
             model.clutches.len()
-        ));
+        )));
     }
     if !(h.is_finite() && h > 0.0) {
-        return Err(format!("knot length h = {h} must be positive"));
+        return Err(EngineError::BadInput(format!(
+            "knot length h = {h} must be positive"
+        )));
     }
     for (i, u) in inputs.iter().enumerate() {
         if u.len() != model.n_inputs() {
-            return Err(format!(
+            return Err(EngineError::BadInput(format!(
                 "u[{i}] has {} values; the model has {} inputs",
                 u.len(),
                 model.n_inputs()
-            ));
+            )));
         }
     }
     let per_step: Vec<Vec<f64>> = inputs
@@ -100,7 +164,10 @@ pub fn replay_clutched(
             h / k as f64,
             n * k,
         )
-        .map_err(|e| format!("LCP stepper: {e}"))?
+        .map_err(|e| EngineError::Failed {
+            solver: "LCP stepper",
+            what: e.to_string(),
+        })?
     };
     if r.end_unconverged > 0 {
         eprintln!(
