@@ -58,6 +58,11 @@ fn command_line_engine_options_are_typed() {
     assert_eq!(names, ["rapier", "lcp"]);
     assert!(o.explicit && o.substeps == Some(3));
     assert!(flags(&["--engines", " , "]).options().is_err());
+    assert_eq!(
+        flags(&["--lcp-evaluation", "start"]).lcp_evaluation,
+        lcp::EvaluationArg::Start
+    );
+    assert!(Cli::try_parse_from(["validate", "--lcp-evaluation", "middle"]).is_err());
 }
 
 /// The trait's replay is the helper functions' replay, number for number.

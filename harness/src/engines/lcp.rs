@@ -68,6 +68,25 @@ pub fn default_stepper() -> StepperSettings {
     }
 }
 
+/// Where the LCP stepper evaluates the model in each step, as a command-line value.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum EvaluationArg {
+    /// Backward Euler at q_k+1 by fixed-point iteration (the plan's own discretisation, eq. 7).
+    #[default]
+    End,
+    /// Semi-implicit at q_k, one LCP per step.
+    Start,
+}
+
+impl From<EvaluationArg> for Evaluation {
+    fn from(e: EvaluationArg) -> Evaluation {
+        match e {
+            EvaluationArg::End => Evaluation::End,
+            EvaluationArg::Start => Evaluation::Start,
+        }
+    }
+}
+
 /// Replay `inputs` (held over knot intervals of length `h`) with `substeps` stepper steps of
 /// `h / substeps` each, sampled at the knots.
 ///

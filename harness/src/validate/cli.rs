@@ -1,7 +1,7 @@
 //! `ctopt validate PLAN.json` and `ctopt run TASK.toml`: command-line arguments and drivers.
 
 use super::{load_plan, summary_lines, validate, write_outputs, Options, Thresholds};
-use crate::engines;
+use crate::engines::{self, lcp::EvaluationArg};
 use optimizer::transcription::Plan;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -18,11 +18,9 @@ pub struct ValidateFlags {
     /// 4 for rapier].
     #[arg(long)]
     pub substeps: Option<usize>,
-    /// Where the LCP stepper evaluates the model in each step: `end` (backward Euler at
-    /// q_k+1 by fixed-point iteration, the plan's own discretisation, eq. 7) or `start`
-    /// (semi-implicit at q_k, one LCP per step).
-    #[arg(long, default_value = "end")]
-    pub lcp_evaluation: String,
+    /// Where the LCP stepper evaluates the model in each step.
+    #[arg(long, value_enum, default_value_t = EvaluationArg::End)]
+    pub lcp_evaluation: EvaluationArg,
     /// Largest allowed drift: position-error norm (over coordinates, max over knots); also the
     /// threshold of the reported time of first exceedance.
     #[arg(long, default_value_t = 0.05)]
@@ -74,15 +72,7 @@ impl ValidateFlags {
     pub fn options(&self) -> Result<Options, String> {
         let mut o = Options::default();
         let mut settings = engines::Settings::default();
-        settings.lcp.evaluation = match self.lcp_evaluation.as_str() {
-            "end" => simulator::stepper::Evaluation::End,
-            "start" => simulator::stepper::Evaluation::Start,
-            other => {
-                return Err(format!(
-                    "--lcp-evaluation: '{other}' is neither 'end' nor 'start'"
-                ))
-            }
-        };
+        settings.lcp.evaluation = self.lcp_evaluation.into();
         if let Some(list) = &self.engines {
             let mut chosen: Vec<std::sync::Arc<dyn engines::Engine>> = Vec::new();
             for s in list.iter().filter(|s| !s.trim().is_empty()) {
