@@ -482,7 +482,7 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     use harness::regress::{normalize, Suite};
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let suite = Suite::load(&root.join("robots/tasks/suites/quick.toml")).unwrap();
-    let names: Vec<&str> = suite.tasks.iter().map(|t| t.0.as_str()).collect();
+    let names: Vec<&str> = suite.tasks.iter().map(|t| t.name.as_str()).collect();
     assert_eq!(
         names,
         [
@@ -494,8 +494,9 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
             "finger_spin"
         ]
     );
-    for (name, file, lim) in &suite.tasks {
-        assert!(file.exists(), "{}", file.display());
+    for t in &suite.tasks {
+        let (name, lim) = (&t.name, &t.limits);
+        assert!(t.file.exists(), "{}", t.file.display());
         // Per-task overrides: all but the bricks are checked in the LCP replay only
         // (quick.toml says why).
         let want: &[&str] = if !name.starts_with("brick") {
@@ -521,12 +522,12 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     let s = Suite::parse("[defaults]\ndrift_threshold = 0.1\n[[task]]\nname = \"a\"\nfile = \"a.toml\"\nmin_mode_agreement = 0.5\n", std::path::Path::new("s/x.toml")).unwrap();
     assert_eq!(
         (
-            s.tasks[0].2.drift_threshold,
-            s.tasks[0].2.min_mode_agreement
+            s.tasks[0].limits.drift_threshold,
+            s.tasks[0].limits.min_mode_agreement
         ),
         (0.1, 0.5)
     );
-    assert_eq!(s.tasks[0].1, std::path::PathBuf::from("s/a.toml"));
+    assert_eq!(s.tasks[0].file, std::path::PathBuf::from("s/a.toml"));
     assert!(Suite::parse(
         "[[task]]\nname = \"a\"\nfile = \"a.toml\"\nengines = [\"ode\"]\n",
         std::path::Path::new("x.toml")

@@ -113,7 +113,18 @@ pub struct SuiteFile {
 pub struct Suite {
     pub file: PathBuf,
     pub baselines: PathBuf,
-    pub tasks: Vec<(String, PathBuf, Limits)>,
+    pub tasks: Vec<Task>,
+}
+
+/// One task of a loaded suite.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Task {
+    /// The task's name (its baseline is `BASELINES/NAME.json`, its outputs go to `OUT/NAME`).
+    pub name: String,
+    /// The task file (relative to the suite file in the suite, resolved here).
+    pub file: PathBuf,
+    /// The suite's defaults with the task's overrides.
+    pub limits: Limits,
 }
 
 impl Suite {
@@ -140,7 +151,7 @@ impl Suite {
                     t.name
                 ));
             }
-            if tasks.iter().any(|(n, _, _)| n == &t.name) {
+            if tasks.iter().any(|task: &Task| task.name == t.name) {
                 return Err(format!(
                     "{}: task '{}' is listed twice",
                     path.display(),
@@ -153,7 +164,11 @@ impl Suite {
                     return Err(format!("{}: task '{}': {unknown}", path.display(), t.name));
                 }
             }
-            tasks.push((t.name.clone(), normalize(&dir.join(&t.file)), lim));
+            tasks.push(Task {
+                name: t.name.clone(),
+                file: normalize(&dir.join(&t.file)),
+                limits: lim,
+            });
         }
         if tasks.is_empty() {
             return Err(format!("{}: no [[task]]", path.display()));
@@ -608,13 +623,13 @@ pub fn run_suite(
 ) -> Result<Vec<TaskOutcome>, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     let mut outcomes = Vec::new();
-    for (name, file, lim) in &suite.tasks {
+    for t in &suite.tasks {
         let o = run_task(
-            name,
-            file,
-            lim,
+            &t.name,
+            &t.file,
+            &t.limits,
             &suite.baselines,
-            &out.join(name),
+            &out.join(&t.name),
             update,
             planner,
         );
