@@ -15,7 +15,10 @@ fn f(v: &Value) -> f64 {
 #[test]
 fn the_finger_spins_the_ellipse_up_to_the_target_by_contact() {
     let dir = temp_dir("finger-spin");
-    let task = concat!(env!("CARGO_MANIFEST_DIR"), "/../robots/tasks/finger_spin.toml");
+    let task = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../robots/tasks/finger_spin.toml"
+    );
     let p = plan_ok(Path::new(task), &dir, &[]);
     assert_eq!(p["status"], "optimal");
     for r in p["residuals"].as_object().unwrap().values() {

@@ -127,7 +127,10 @@ fn an_unusable_out_path_is_refused_before_solving() {
     let run = ctopt()
         .args(["plan", "--no-plots", "--out"])
         .arg(&file)
-        .arg(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/gripper_lift.toml"))
+        .arg(
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../robots/tasks/gripper_lift.toml"),
+        )
         .output()
         .unwrap();
     assert_eq!(run.status.code(), Some(2));

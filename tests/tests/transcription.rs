@@ -9,7 +9,8 @@ use simulator::stepper::StepperSettings;
 use std::path::Path;
 
 fn brick_task() -> optimizer::transcription::LoadedTask {
-    Task::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/brick_pt.toml")).unwrap()
+    Task::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks/brick_pt.toml"))
+        .unwrap()
 }
 
 /// Max violation of all constraint rows and bounds of the product-form NLP at x.
