@@ -6,6 +6,7 @@ use crate::kinematics::{frame_pose, Workspace};
 use crate::model::{Model, Surface};
 use crate::scalar::Scalar;
 use crate::spatial::Vec2;
+use std::ops::{Add, Sub};
 
 /// Geometry of one contact at one configuration.
 #[derive(Clone, Copy, Debug)]

@@ -7,6 +7,7 @@ use crate::model::Model;
 use crate::scalar::Scalar;
 use crate::spatial::{Inertia, Motion, Vec2};
 use nalgebra::DMatrix;
+use std::ops::Add;
 
 fn body_inertia<T: Scalar>(model: &Model, ws: &Workspace<T>, i: usize) -> Inertia<T> {
     let b = &model.bodies[i];
@@ -93,12 +94,12 @@ fn rnea<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T], a: Option<&[T]
 /// Kinetic energy `0.5 v' H v` computed from body velocities (independent of CRBA).
 pub fn kinetic_energy<T: Scalar>(model: &Model, ws: &mut Workspace<T>, v: &[T]) -> T {
     let mut e = T::zero();
-    for i in 0..model.dof() {
+    for (i, &vq) in v.iter().enumerate().take(model.dof()) {
         let vp = match model.joints[i].parent {
             Some(p) => ws.vel[p],
             None => Motion::zero(),
         };
-        let vi = vp.add(ws.s[i].scale(v[i]));
+        let vi = vp.add(ws.s[i].scale(vq));
         ws.vel[i] = vi;
         let ii = body_inertia(model, ws, i);
         e += vi.dot(ii.mul(vi)) * T::c(0.5);

@@ -4,6 +4,7 @@ use crate::kinematics::Workspace;
 use crate::model::{ElementKind, ForceElement, Model};
 use crate::scalar::Scalar;
 use crate::spatial::Vec2;
+use std::ops::Sub;
 
 /// Deflection, its rate, and the unit direction of a point-to-point element.
 struct Stretch<T> {

@@ -3,6 +3,7 @@
 use crate::model::Terrain;
 use crate::scalar::Scalar;
 use crate::spatial::Vec2;
+use std::ops::Sub;
 
 /// Closest point on an axis-aligned ellipse `(x/a)^2 + (z/b)^2 = 1` to `p`, and the outward
 /// unit normal there. The signed distance is `normal . (p - closest)` (negative inside).

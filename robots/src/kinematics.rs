@@ -3,6 +3,7 @@
 use crate::model::{Frame, JointKind, Model};
 use crate::scalar::Scalar;
 use crate::spatial::{Motion, Pose, Vec2};
+use std::ops::Add;
 
 /// Poses and motion subspaces of every body at one configuration, plus scratch space for
 /// the recursive algorithms. Create once per model with [`Workspace::new`]; no allocation

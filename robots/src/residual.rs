@@ -71,8 +71,8 @@ pub fn residual<T: Scalar>(
         rw.passive[i] = T::zero();
     }
     model.add_passive_forces(&rw.ws, x.q1, x.v1, x.clutch, &mut rw.passive);
-    for i in 0..n {
-        out[i] = rw.bias[i] - rw.passive[i];
+    for (o, (&b, &p)) in out[..n].iter_mut().zip(rw.bias.iter().zip(&rw.passive)) {
+        *o = b - p;
     }
     for (k, a) in model.actuators.iter().enumerate() {
         for &(i, g) in &a.gains {
@@ -81,19 +81,20 @@ pub fn residual<T: Scalar>(
     }
     for c in 0..model.n_contacts() {
         model.contact_jacobians(&rw.ws, c, &mut rw.jn, &mut rw.jt);
-        for i in 0..n {
-            out[i] -= rw.jn[i] * x.lambda_n[c] + rw.jt[i] * x.lambda_t[c];
+        let (ln, lt) = (x.lambda_n[c], x.lambda_t[c]);
+        for (o, (&jn, &jt)) in out[..n].iter_mut().zip(rw.jn.iter().zip(&rw.jt)) {
+            *o -= jn * ln + jt * lt;
         }
     }
     for (k, l) in model.limits.iter().enumerate() {
         out[l.joint] -= x.lambda_l[k] * T::c(l.side.sign());
     }
-    for i in 0..n {
+    for (i, o) in out[..n].iter_mut().enumerate() {
         let mut hdv = T::zero();
         for j in 0..n {
             hdv += rw.mass[(i, j)] * (x.v1[j] - x.v0[j]);
         }
-        out[i] = hdv + x.h * out[i];
+        *o = hdv + x.h * *o;
     }
 }
 
@@ -123,9 +124,9 @@ pub fn affine_gradient<T: Scalar>(
         s
     };
     // r = H (v1 - v0) + h f, f = C + G - tau_passive - B u - J' lambda - limits.
-    for j in 0..n {
+    for (j, o) in out[..n].iter_mut().enumerate() {
         // H is symmetric: column j is row j.
-        out[j] = -wdot(rw.mass.column(j).as_slice());
+        *o = -wdot(rw.mass.column(j).as_slice());
     }
     let mh = -h;
     for (k, a) in model.actuators.iter().enumerate() {
@@ -164,8 +165,8 @@ pub fn velocity_terms<T: Scalar>(
         rw.passive[i] = T::zero();
     }
     model.add_passive_forces(&rw.ws, q, v, clutch, &mut rw.passive);
-    for i in 0..n {
-        out[i] = rw.bias[i] - rw.passive[i];
+    for (o, (&b, &p)) in out[..n].iter_mut().zip(rw.bias.iter().zip(&rw.passive)) {
+        *o = b - p;
     }
 }
 

@@ -9,6 +9,7 @@
 //! the origin.
 
 use crate::scalar::Scalar;
+use std::ops::{Add, Sub};
 
 /// A planar point or free vector `(x, z)`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,14 +30,6 @@ impl<T: Scalar> Vec2<T> {
     #[inline(always)]
     pub fn from_f64(p: [f64; 2]) -> Self {
         Self::new(T::c(p[0]), T::c(p[1]))
-    }
-    #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        Self::new(self.x + o.x, self.z + o.z)
-    }
-    #[inline(always)]
-    pub fn sub(self, o: Self) -> Self {
-        Self::new(self.x - o.x, self.z - o.z)
     }
     #[inline(always)]
     pub fn scale(self, s: T) -> Self {
@@ -142,13 +135,6 @@ impl<T: Scalar> Motion<T> {
         }
     }
     #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        Self {
-            w: self.w + o.w,
-            v: self.v.add(o.v),
-        }
-    }
-    #[inline(always)]
     pub fn scale(self, s: T) -> Self {
         Self {
             w: self.w * s,
@@ -191,13 +177,6 @@ impl<T: Scalar> Force<T> {
             f: Vec2::zero(),
         }
     }
-    #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        Self {
-            n: self.n + o.n,
-            f: self.f.add(o.f),
-        }
-    }
     /// A pure force `f` acting at world point `r`.
     #[inline(always)]
     pub fn at_point(r: Vec2<T>, f: Vec2<T>) -> Self {
@@ -232,20 +211,62 @@ impl<T: Scalar> Inertia<T> {
             io: T::c(ic) + mt * c.dot(c),
         }
     }
-    #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        Self {
-            m: self.m + o.m,
-            h: self.h.add(o.h),
-            io: self.io + o.io,
-        }
-    }
     /// The momentum-like product `I m`.
     #[inline(always)]
     pub fn mul(&self, a: Motion<T>) -> Force<T> {
         Force {
             n: self.io * a.w + self.h.cross(a.v),
             f: a.v.scale(self.m).add(self.h.perp().scale(a.w)),
+        }
+    }
+}
+
+impl<T: Scalar> Add for Vec2<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.z + o.z)
+    }
+}
+
+impl<T: Scalar> Sub for Vec2<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.z - o.z)
+    }
+}
+
+impl<T: Scalar> Add for Motion<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            w: self.w + o.w,
+            v: self.v.add(o.v),
+        }
+    }
+}
+
+impl<T: Scalar> Add for Force<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            n: self.n + o.n,
+            f: self.f.add(o.f),
+        }
+    }
+}
+
+impl<T: Scalar> Add for Inertia<T> {
+    type Output = Self;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        Self {
+            m: self.m + o.m,
+            h: self.h.add(o.h),
+            io: self.io + o.io,
         }
     }
 }

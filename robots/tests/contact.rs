@@ -6,6 +6,7 @@ mod common;
 use common::{all_models, assert_close, random_q, Rng};
 use robots::geometry::ellipse_signed_distance;
 use robots::{Model, Terrain, Vec2, Workspace};
+use std::ops::Sub;
 
 fn phi(model: &Model, q: &[f64], c: usize) -> f64 {
     let mut ws = Workspace::<f64>::new(model);

@@ -67,8 +67,8 @@ fn knot_jacobian_blocks_match_central_differences() {
             let k = Knot::random(&model, &mut rng);
             jac.evaluate(&model, &k.inputs(), &mut blocks);
             let r0 = eval(&model, &k);
-            for i in 0..n {
-                assert!((blocks.residual[i] - r0[i]).abs() < 1e-12, "residual value");
+            for (r, r0) in blocks.residual.iter().zip(&r0).take(n) {
+                assert!((r - r0).abs() < 1e-12, "residual value");
             }
             let e = 1e-6;
             // Perturb one variable of one group, compare a column of the matching block.

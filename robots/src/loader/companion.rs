@@ -241,7 +241,7 @@ fn actuator(ctx: &Ctx, model: &Model, a: &ActuatorSpec) -> Result<Actuator, Mode
         _ => return Err(ctx.invalid(&el, "give exactly one of 'joint' and 'gains'")),
     }
     if let Some(l) = a.effort_limit {
-        if !(ctx.finite(&el, "effort_limit", l)? > 0.0) {
+        if ctx.finite(&el, "effort_limit", l)? <= 0.0 {
             return Err(ctx.invalid(&el, format!("effort_limit {l} is not positive")));
         }
     }
@@ -283,10 +283,10 @@ fn contact(ctx: &Ctx, model: &Model, c: &ContactSpec) -> Result<Contact, ModelEr
             ),
         )
     })?;
-    if !(ctx.finite(&el, "mu", c.mu)? >= 0.0) {
+    if ctx.finite(&el, "mu", c.mu)? < 0.0 {
         return Err(ctx.invalid(&el, format!("mu = {} is negative", c.mu)));
     }
-    if !(ctx.finite(&el, "radius", c.radius)? >= 0.0) {
+    if ctx.finite(&el, "radius", c.radius)? < 0.0 {
         return Err(ctx.invalid(&el, format!("radius = {} is negative", c.radius)));
     }
     let s = &c.surface;
@@ -305,7 +305,7 @@ fn contact(ctx: &Ctx, model: &Model, c: &ContactSpec) -> Result<Contact, ModelEr
                 let r = s
                     .radius
                     .ok_or_else(|| ctx.invalid(&el, "a disc surface needs 'radius'"))?;
-                if !(ctx.finite(&el, "surface radius", r)? > 0.0) {
+                if ctx.finite(&el, "surface radius", r)? <= 0.0 {
                     return Err(ctx.invalid(&el, format!("disc radius {r} is not positive")));
                 }
                 Surface::Disc {
@@ -382,7 +382,7 @@ fn element(ctx: &Ctx, model: &mut Model, e: &ElementSpec) -> Result<ForceElement
     for k in &e.stiffness {
         ctx.finite(&el, "stiffness", *k)?;
     }
-    if !(ctx.finite(&el, "damping", e.damping)? >= 0.0) {
+    if ctx.finite(&el, "damping", e.damping)? < 0.0 {
         return Err(ctx.invalid(&el, format!("damping {} is negative", e.damping)));
     }
     let clutch =
