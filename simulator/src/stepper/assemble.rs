@@ -10,9 +10,12 @@ use robots::{ContactMode, LimitMode, LimitSide, Model, Workspace};
 pub struct Bilateral {
     pub name: String,
     /// Returns `(rows, errors)`: `rows[r]` has length dof, `errors[r]` the position error.
-    pub eval:
-        Box<dyn Fn(&Model, &Workspace<f64>, &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) + Send + Sync>,
+    pub eval: Box<BilateralEval>,
 }
+
+/// A bilateral constraint's rows and position errors at a configuration (`Bilateral::eval`).
+pub type BilateralEval =
+    dyn Fn(&Model, &Workspace<f64>, &[f64]) -> (Vec<Vec<f64>>, Vec<f64>) + Send + Sync;
 
 /// Dense Cholesky `H = L L'` of a row-major `n x n` matrix, in place (lower triangle).
 fn cholesky(a: &mut [f64], n: usize) -> Result<(), String> {
@@ -21,7 +24,7 @@ fn cholesky(a: &mut [f64], n: usize) -> Result<(), String> {
         for k in 0..j {
             d -= a[j * n + k] * a[j * n + k];
         }
-        if !(d > 0.0) || !d.is_finite() {
+        if !(d > 0.0 && d.is_finite()) {
             return Err(format!(
                 "the mass matrix is not positive definite (pivot {j} = {d:e})"
             ));
@@ -250,9 +253,9 @@ impl Assembly {
                 })
                 .collect();
             chol_solve(&self.s_l, nb, &mut viol);
-            for (r, yr) in self.y.iter().enumerate() {
-                for i in 0..n {
-                    self.v_free[i] -= yr[i] * viol[r];
+            for (yr, &vr) in self.y.iter().zip(&viol) {
+                for (vf, &y) in self.v_free[..n].iter_mut().zip(yr) {
+                    *vf -= y * vr;
                 }
             }
         }
@@ -369,13 +372,11 @@ impl Assembly {
         let n = self.n;
         let nca = self.act_c.len();
         let p = self.w.len();
-        for i in 0..n {
-            v[i] = self.v_free[i];
-        }
-        for k in 0..p {
-            if z[k] != 0.0 {
-                for i in 0..n {
-                    v[i] += self.aw[k][i] * z[k];
+        v[..n].copy_from_slice(&self.v_free[..n]);
+        for (aw, &zk) in self.aw.iter().zip(z).take(p) {
+            if zk != 0.0 {
+                for (vi, &a) in v[..n].iter_mut().zip(aw) {
+                    *vi += a * zk;
                 }
             }
         }

@@ -19,7 +19,7 @@
 mod anderson;
 mod assemble;
 
-pub use assemble::Bilateral;
+pub use assemble::{Bilateral, BilateralEval};
 
 use crate::lcp::{LcpProblem, LcpSolution, LcpStatus, LemkeSettings, LemkeSolver};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model};
@@ -210,6 +210,7 @@ impl Stepper {
 
     /// Advance `(q, v)` in place by one step of length `h` with inputs `u` and clutch
     /// engagements `clutch`. `step` and `time` only label errors.
+    #[allow(clippy::too_many_arguments)] // the state, its inputs and h, and two error labels
     pub fn step(
         &mut self,
         q: &mut [f64],
