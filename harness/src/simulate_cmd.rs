@@ -144,7 +144,7 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
         Some(s) => parse_list(s, "v0", n)?,
         None => vec![0.0; n],
     };
-    if !(a.dt > 0.0 && a.dt.is_finite()) || !(a.duration > 0.0 && a.duration.is_finite()) {
+    if !(a.dt > 0.0 && a.dt.is_finite() && a.duration > 0.0 && a.duration.is_finite()) {
         return Err(format!(
             "--dt {} and --duration {} must be positive",
             a.dt, a.duration

@@ -124,11 +124,7 @@ fn quick_suite_matches_baselines_and_physics() {
             );
         } else {
             pushed += 1;
-            assert_eq!(
-                p["modes"][k]["contacts"][0] != "separated",
-                true,
-                "interval {k}"
-            );
+            assert!(p["modes"][k]["contacts"][0] != "separated", "interval {k}");
         }
     }
     assert!(pushed >= 1, "finger: no contact impulse");

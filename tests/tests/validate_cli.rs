@@ -217,7 +217,9 @@ fn validate_bad_input_exits_2_naming_the_file() {
     let n = v["q"].as_array().unwrap().len();
     let steps = |f: &dyn Fn(usize) -> f64| Value::from((0..n - 1).map(f).collect::<Vec<f64>>());
     let p0: Value = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
-    let cases: [(&str, Box<dyn Fn(&mut Value)>, &str); 4] = [
+    // (file name, how the plan is corrupted, what the error says)
+    type Case<'a> = (&'a str, Box<dyn Fn(&mut Value) + 'a>, &'a str);
+    let cases: [Case; 4] = [
         (
             "negative.json",
             Box::new(|v: &mut Value| v["dt"] = steps(&|k| if k == 3 { -h } else { h })),

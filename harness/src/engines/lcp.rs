@@ -108,7 +108,7 @@ pub fn replay(
 
 /// [`replay`] with the clutch engagements `clutch[k]` held over knot interval `k` (a plan's
 /// clutch variables, eqs. 41-42); empty: all disengaged.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)] // the positional form of `Lcp::replay`, as rapier's
 pub fn replay_clutched(
     model: &Model,
     q0: &[f64],
@@ -199,7 +199,6 @@ pub fn replay_clutched(
 }
 
 /// Sample a rollout with `k` steps per knot interval at the knots.
-#[allow(clippy::needless_range_loop)]
 pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) -> Trajectory {
     let k = k.max(1);
     let n = r.u.len() / k;
@@ -246,10 +245,10 @@ pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) 
         let (q1, v1) = (&tr.q[i + 1], &tr.v[i + 1]);
         ws.update(model, q1);
         let mut cm = Vec::with_capacity(nc);
-        for c in 0..nc {
+        for (c, &lc) in ln.iter().enumerate() {
             model.contact_jacobians(&ws, c, &mut jn, &mut jt);
             let psi: f64 = jt.iter().zip(v1).map(|(a, b)| a * b).sum();
-            cm.push(ContactMode::classify(ln[c], psi, tol));
+            cm.push(ContactMode::classify(lc, psi, tol));
         }
         tr.contact_modes.push(cm);
         tr.limit_modes

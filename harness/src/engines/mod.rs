@@ -41,8 +41,12 @@ impl Default for Settings {
     }
 }
 
-/// Every engine, by its constructor from [`Settings`], in the order reports list them.
-const REGISTRY: &[fn(&Settings) -> Arc<dyn Engine>] = &[lcp::Lcp::build, rapier::Rapier::build];
+/// An engine's constructor from [`Settings`].
+type Build = fn(&Settings) -> Arc<dyn Engine>;
+
+/// Every engine, by its constructor, in the order reports list them. A new engine is one line
+/// here.
+const REGISTRY: &[Build] = &[lcp::Lcp::build, rapier::Rapier::build];
 
 /// Every engine, with default settings.
 pub fn all() -> Vec<Arc<dyn Engine>> {

@@ -262,7 +262,10 @@ pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
             ));
         }
     }
-    if let Some(k) = (1..p.t.len()).find(|&k| !(p.t[k] > p.t[k - 1])) {
+    // Not greater, NaN included.
+    if let Some(k) = (1..p.t.len())
+        .find(|&k| p.t[k].partial_cmp(&p.t[k - 1]) != Some(std::cmp::Ordering::Greater))
+    {
         return Err(format!("t[{k}] = {} does not increase", p.t[k]));
     }
     let rows = |name: &str, a: &[Vec<f64>], len: usize, width: usize| -> Result<(), String> {
