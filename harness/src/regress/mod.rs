@@ -26,7 +26,8 @@
 //!   and the replay completed;
 //! * `baseline`: a baseline exists (not checked with `--update-baseline`, which rewrites them).
 
-use crate::validate::{self, Engine, Options, Report, Thresholds};
+use crate::engines;
+use crate::validate::{self, Options, Report, Thresholds};
 use optimizer::transcription::Plan;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -56,7 +57,7 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Self {
-            engines: vec!["lcp".into(), "rapier".into()],
+            engines: engines::names().into_iter().map(String::from).collect(),
             objective_rel_tol: 1e-3,
             max_residual: 1e-6,
             drift_threshold: 0.05,
@@ -112,7 +113,18 @@ pub struct SuiteFile {
 pub struct Suite {
     pub file: PathBuf,
     pub baselines: PathBuf,
-    pub tasks: Vec<(String, PathBuf, Limits)>,
+    pub tasks: Vec<Task>,
+}
+
+/// One task of a loaded suite.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Task {
+    /// The task's name (its baseline is `BASELINES/NAME.json`, its outputs go to `OUT/NAME`).
+    pub name: String,
+    /// The task file (relative to the suite file in the suite, resolved here).
+    pub file: PathBuf,
+    /// The suite's defaults with the task's overrides.
+    pub limits: Limits,
 }
 
 impl Suite {
@@ -139,7 +151,7 @@ impl Suite {
                     t.name
                 ));
             }
-            if tasks.iter().any(|(n, _, _)| n == &t.name) {
+            if tasks.iter().any(|task: &Task| task.name == t.name) {
                 return Err(format!(
                     "{}: task '{}' is listed twice",
                     path.display(),
@@ -148,15 +160,15 @@ impl Suite {
             }
             let lim = base.clone().apply(&t.thresholds);
             for e in &lim.engines {
-                if Engine::parse(e).is_none() {
-                    return Err(format!(
-                        "{}: task '{}': unknown engine '{e}' (known: lcp, rapier)",
-                        path.display(),
-                        t.name
-                    ));
+                if let Err(unknown) = engines::by_name(e) {
+                    return Err(format!("{}: task '{}': {unknown}", path.display(), t.name));
                 }
             }
-            tasks.push((t.name.clone(), normalize(&dir.join(&t.file)), lim));
+            tasks.push(Task {
+                name: t.name.clone(),
+                file: normalize(&dir.join(&t.file)),
+                limits: lim,
+            });
         }
         if tasks.is_empty() {
             return Err(format!("{}: no [[task]]", path.display()));
@@ -302,7 +314,8 @@ pub fn compare(
         None if require_baseline => out.push(chk(
             "baseline",
             false,
-            "no baseline: run `ctopt regress --update-baseline` and commit robots/tasks/baselines".into(),
+            "no baseline: run `ctopt regress --update-baseline` and commit robots/tasks/baselines"
+                .into(),
         )),
         None => {}
     }
@@ -376,7 +389,7 @@ pub fn options_for(lim: &Limits) -> Options {
         engines: lim
             .engines
             .iter()
-            .filter_map(|e| Engine::parse(e))
+            .filter_map(|e| engines::by_name(e).ok())
             .collect(),
         explicit: true,
         thresholds: Thresholds {
@@ -610,13 +623,13 @@ pub fn run_suite(
 ) -> Result<Vec<TaskOutcome>, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: cannot create: {e}", out.display()))?;
     let mut outcomes = Vec::new();
-    for (name, file, lim) in &suite.tasks {
+    for t in &suite.tasks {
         let o = run_task(
-            name,
-            file,
-            lim,
+            &t.name,
+            &t.file,
+            &t.limits,
             &suite.baselines,
-            &out.join(name),
+            &out.join(&t.name),
             update,
             planner,
         );

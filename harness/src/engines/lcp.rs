@@ -1,10 +1,91 @@
 //! Replay in the Stewart-Trinkle LCP time-stepper (`simulator`), converted to the
-//! engine-independent [`Trajectory`] of `crate::replay`.
+//! engine-independent [`Trajectory`].
 
-use crate::replay::Trajectory;
+use super::{Engine, EngineError, ReplayInput, Settings, Trajectory};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
 use simulator::rollout::{simulate_clutched, InputSchedule, Rollout};
-use simulator::stepper::{Stepper, StepperSettings};
+use simulator::stepper::{Evaluation, Stepper, StepperSettings};
+use std::sync::Arc;
+
+/// The LCP stepper as an [`Engine`] (`"lcp"`): one stepper step per knot interval by default
+/// (the plan's own step).
+#[derive(Clone, Debug)]
+pub struct Lcp {
+    pub stepper: StepperSettings,
+}
+
+impl Default for Lcp {
+    fn default() -> Self {
+        Self {
+            stepper: default_stepper(),
+        }
+    }
+}
+
+impl Lcp {
+    /// The registry's constructor.
+    pub fn build(s: &Settings) -> Arc<dyn Engine> {
+        Arc::new(Lcp {
+            stepper: s.lcp.clone(),
+        })
+    }
+}
+
+impl Engine for Lcp {
+    fn name(&self) -> &'static str {
+        "lcp"
+    }
+    fn default_substeps(&self) -> usize {
+        1
+    }
+    fn replay(
+        &self,
+        model: &Model,
+        input: &ReplayInput<'_>,
+        substeps: usize,
+    ) -> Result<Trajectory, EngineError> {
+        replay_clutched(
+            model,
+            input.q0,
+            input.v0,
+            input.inputs,
+            input.clutch,
+            input.h,
+            substeps,
+            &self.stepper,
+        )
+        .map(|(tr, _)| tr)
+    }
+}
+
+/// The stepper settings replays use by default: the plan's own discretisation (backward
+/// Euler, eq. 7, [`Evaluation::End`]), so a plan replays without discretisation drift;
+/// `--lcp-evaluation start` gives the semi-implicit stepper.
+pub fn default_stepper() -> StepperSettings {
+    StepperSettings {
+        evaluation: Evaluation::End,
+        ..StepperSettings::default()
+    }
+}
+
+/// Where the LCP stepper evaluates the model in each step, as a command-line value.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum EvaluationArg {
+    /// Backward Euler at q_k+1 by fixed-point iteration (the plan's own discretisation, eq. 7).
+    #[default]
+    End,
+    /// Semi-implicit at q_k, one LCP per step.
+    Start,
+}
+
+impl From<EvaluationArg> for Evaluation {
+    fn from(e: EvaluationArg) -> Evaluation {
+        match e {
+            EvaluationArg::End => Evaluation::End,
+            EvaluationArg::Start => Evaluation::Start,
+        }
+    }
+}
 
 /// Replay `inputs` (held over knot intervals of length `h`) with `substeps` stepper steps of
 /// `h / substeps` each, sampled at the knots.
@@ -21,13 +102,13 @@ pub fn replay(
     h: f64,
     substeps: usize,
     settings: &StepperSettings,
-) -> Result<(Trajectory, Rollout), String> {
+) -> Result<(Trajectory, Rollout), EngineError> {
     replay_clutched(model, q0, v0, inputs, &[], h, substeps, settings)
 }
 
 /// [`replay`] with the clutch engagements `clutch[k]` held over knot interval `k` (a plan's
 /// clutch variables, eqs. 41-42); empty: all disengaged.
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments)] // the positional form of `Lcp::replay`, as rapier's
 pub fn replay_clutched(
     model: &Model,
     q0: &[f64],
@@ -37,36 +118,38 @@ pub fn replay_clutched(
     h: f64,
     substeps: usize,
     settings: &StepperSettings,
-) -> Result<(Trajectory, Rollout), String> {
+) -> Result<(Trajectory, Rollout), EngineError> {
     let k = substeps.max(1);
     if !clutch.is_empty() && clutch.len() != inputs.len() {
-        return Err(format!(
+        return Err(EngineError::BadInput(format!(
             "the clutch schedule has {} rows for {} knot intervals",
             clutch.len(),
             inputs.len()
-        ));
+        )));
     }
     if let Some((i, c)) = clutch
         .iter()
         .enumerate()
         .find(|(_, c)| c.len() != model.clutches.len())
     {
-        return Err(format!(
+        return Err(EngineError::BadInput(format!(
             "clutch[{i}] has {} values; the model has {} clutches",
             c.len(),
             model.clutches.len()
-        ));
+        )));
     }
     if !(h.is_finite() && h > 0.0) {
-        return Err(format!("knot length h = {h} must be positive"));
+        return Err(EngineError::BadInput(format!(
+            "knot length h = {h} must be positive"
+        )));
     }
     for (i, u) in inputs.iter().enumerate() {
         if u.len() != model.n_inputs() {
-            return Err(format!(
+            return Err(EngineError::BadInput(format!(
                 "u[{i}] has {} values; the model has {} inputs",
                 u.len(),
                 model.n_inputs()
-            ));
+            )));
         }
     }
     let per_step: Vec<Vec<f64>> = inputs
@@ -100,7 +183,10 @@ pub fn replay_clutched(
             h / k as f64,
             n * k,
         )
-        .map_err(|e| format!("LCP stepper: {e}"))?
+        .map_err(|e| EngineError::Failed {
+            solver: "LCP stepper",
+            what: e.to_string(),
+        })?
     };
     if r.end_unconverged > 0 {
         eprintln!(
@@ -113,7 +199,6 @@ pub fn replay_clutched(
 }
 
 /// Sample a rollout with `k` steps per knot interval at the knots.
-#[allow(clippy::needless_range_loop)]
 pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) -> Trajectory {
     let k = k.max(1);
     let n = r.u.len() / k;
@@ -160,10 +245,10 @@ pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) 
         let (q1, v1) = (&tr.q[i + 1], &tr.v[i + 1]);
         ws.update(model, q1);
         let mut cm = Vec::with_capacity(nc);
-        for c in 0..nc {
+        for (c, &lc) in ln.iter().enumerate() {
             model.contact_jacobians(&ws, c, &mut jn, &mut jt);
             let psi: f64 = jt.iter().zip(v1).map(|(a, b)| a * b).sum();
-            cm.push(ContactMode::classify(ln[c], psi, tol));
+            cm.push(ContactMode::classify(lc, psi, tol));
         }
         tr.contact_modes.push(cm);
         tr.limit_modes
