@@ -552,6 +552,16 @@ pub(crate) fn pair_residual(builder: &ProgramBuilder, x: &[f64]) -> f64 {
     r
 }
 
+/// A biactive pair of a piece NLP whose fixed side's multiplier asks it to leave zero: pair
+/// `pair`, component `index`, its row in the piece and that multiplier.
+#[derive(Clone, Copy, Debug)]
+struct Flip {
+    pair: usize,
+    index: usize,
+    row: usize,
+    multiplier: f64,
+}
+
 /// Piece NLPs from the branch at `x0` (original variables): solve, flip the biactive pairs
 /// whose fixed side's multiplier asks to leave zero (the objective decreases on the other
 /// branch), repeat. Each piece starts at the previous solution, which is feasible for the
@@ -576,7 +586,7 @@ fn solve_pieces(
     // Strong-stationarity residual of the piece in `out` (certify).
     let mut strong = f64::INFINITY;
     // The flips of the last round and the branches before them (for a single-flip retry).
-    let mut last_flips: Vec<(usize, usize, usize, f64)> = Vec::new();
+    let mut last_flips: Vec<Flip> = Vec::new();
     let mut last_branches = branches.clone();
     for round in 0..settings.piece_rounds.max(1) {
         if round > 0 && past(deadline) {
@@ -609,16 +619,16 @@ fn solve_pieces(
         if let Some(prev) = out.as_ref().filter(|_| !optimal && last_flips.len() > 1) {
             // The joint flip failed: flip only the pair whose multiplier asks most.
             let r = &prev.sqp;
-            let &(k, i, row, m) = last_flips
+            let f = *last_flips
                 .iter()
-                .max_by(|a, b| a.3.total_cmp(&b.3))
+                .max_by(|a, b| a.multiplier.total_cmp(&b.multiplier))
                 .unwrap();
             branches.clone_from(&last_branches);
-            branches[k][i] = branches[k][i].flipped();
+            branches[f.pair][f.index] = branches[f.pair][f.index].flipped();
             let mut l = r.lambda.clone();
-            l[row] = 0.0;
+            l[f.row] = 0.0;
             lam = Some(l);
-            last_flips = vec![(k, i, row, m)];
+            last_flips = vec![f];
             continue;
         }
         if out.is_some() && !(optimal && improved) {
@@ -668,7 +678,12 @@ fn solve_pieces(
                     };
                     let m = fixed_side_multiplier(&res, row, side);
                     if other <= zero && m > flip_tol {
-                        flips.push((k, i, row, m));
+                        flips.push(Flip {
+                            pair: k,
+                            index: i,
+                            row,
+                            multiplier: m,
+                        });
                     }
                 }
             }
@@ -699,9 +714,9 @@ fn solve_pieces(
         x.copy_from_slice(&r.x[..n0]);
         let mut l = r.lambda.clone();
         last_branches.clone_from(&branches);
-        for &(k, i, row, _) in &flips {
-            branches[k][i] = branches[k][i].flipped();
-            l[row] = 0.0;
+        for f in &flips {
+            branches[f.pair][f.index] = branches[f.pair][f.index].flipped();
+            l[f.row] = 0.0;
         }
         lam = Some(l);
         last_flips = flips;

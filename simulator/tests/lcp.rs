@@ -1223,7 +1223,7 @@ impl ContactData {
 
 // ---------------------------------------------------------------- regularised fallback
 
-/// The LCP of step 21 of the gripper_lift plan's replay (`ctopt validate`, session 7): seven
+/// The LCP of step 21 of the gripper_lift plan's replay (`ctopt validate` of gripper_lift_warm's plan): seven
 /// contacts on the grasped ball and the fingers, 28 unknowns (normal, two friction, gamma per
 /// contact), `M` of rank 16. Lemke's method ends in ray termination on it in floating point;
 /// the regularised copy `M + r I` solves, and its basis solves the original exactly.
