@@ -31,8 +31,16 @@ paths=()
 for t in "${tasks[@]}"; do paths+=("robots/tasks/$t.toml"); done
 "$bin/task_bench" "${paths[@]}" >"$tmp/tasks.md"
 
+cpu="$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
+{
+    cat "$tmp/tasks.md"
+    echo
+    echo "Measured by \`./docs/results.sh\` (\`task_bench\`) on $(date -u +%Y-%m-%d), commit"
+    echo "$(git rev-parse --short HEAD), $(nproc) cores ($cpu)."
+} >"$tmp/readme.md"
+
 # The README's table, between its markers, replaced atomically.
-awk -v table="$tmp/tasks.md" '
+awk -v table="$tmp/readme.md" '
     /<!-- results:begin -->/ { print; while ((getline line < table) > 0) print line; skip = 1; next }
     /<!-- results:end -->/ { skip = 0 }
     !skip { print }
@@ -41,7 +49,6 @@ mv README.md.tmp README.md
 
 $quick && exit 0
 
-cpu="$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
 {
     echo "# Results"
     echo
