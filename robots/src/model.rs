@@ -216,6 +216,24 @@ pub struct Model {
     pub terrain: Terrain,
     /// Gravitational acceleration along -z (m/s^2).
     pub gravity: f64,
+    /// The configuration the model rests in (the companion file's `home`), one value per
+    /// coordinate; `None`: zeros clamped into the joint limits. See [`Model::home`].
+    pub home_pose: Option<Vec<f64>>,
+}
+
+/// How deep (m) a contact may start inside its surface before a start is called penetrating:
+/// `phi < -PENETRATION_TOLERANCE`. Rounding in a pose written to 6 decimals stays inside it.
+pub const PENETRATION_TOLERANCE: f64 = 1e-6;
+
+/// A contact that is inside its surface at some configuration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Penetration {
+    /// Index into [`Model::contacts`].
+    pub contact: usize,
+    /// Its name.
+    pub name: String,
+    /// How deep it is inside (m, positive: `-phi`).
+    pub depth: f64,
 }
 
 impl Model {
@@ -270,8 +288,17 @@ impl Model {
         }
         false
     }
-    /// A zero configuration clamped into the joint limits (the "home" configuration).
+    /// The home configuration: the companion file's `home` pose when it has one (every
+    /// built-in model does: a pose resting on its surfaces), else zeros clamped into the joint
+    /// limits.
     pub fn home(&self) -> Vec<f64> {
+        if let Some(h) = &self.home_pose {
+            return h.clone();
+        }
+        self.zero_pose()
+    }
+    /// Zeros clamped into the joint limits.
+    pub fn zero_pose(&self) -> Vec<f64> {
         self.joints
             .iter()
             .map(|j| {
@@ -285,5 +312,23 @@ impl Model {
                 x
             })
             .collect()
+    }
+
+    /// The contacts deeper than `tolerance` (m) inside their surfaces at `q`, deepest first.
+    pub fn penetrations(&self, q: &[f64], tolerance: f64) -> Vec<Penetration> {
+        let mut ws = crate::Workspace::<f64>::new(self);
+        ws.update(self, q);
+        let mut out: Vec<Penetration> = (0..self.n_contacts())
+            .filter_map(|c| {
+                let phi = self.contact_frame(&ws, c).phi;
+                (phi < -tolerance || phi.is_nan()).then(|| Penetration {
+                    contact: c,
+                    name: self.contacts[c].name.clone(),
+                    depth: -phi,
+                })
+            })
+            .collect();
+        out.sort_by(|a, b| b.depth.total_cmp(&a.depth));
+        out
     }
 }

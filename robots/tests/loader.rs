@@ -111,6 +111,23 @@ fn malformed_urdf_elements_are_named_in_the_error() {
             GOOD_URDF.replace("<mass value=\"1\"/>", "<mass value=\"NaN\"/>"),
             "link 'arm': mass is not a finite number",
         ),
+        // Only iyy enters a planar model, but a NaN or infinite entry anywhere is refused.
+        (
+            GOOD_URDF.replace("iyy=\"0.05\" iyz=\"0\" izz=\"0\"", "iyy=\"0.05\" iyz=\"0\" izz=\"nan\""),
+            "link 'arm': inertia izz is not a finite number (NaN)",
+        ),
+        (
+            GOOD_URDF.replace("<inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0.05\"", "<inertia ixx=\"inf\" ixy=\"0\" ixz=\"0\" iyy=\"0.05\""),
+            "link 'arm': inertia ixx is not a finite number (inf)",
+        ),
+        (
+            GOOD_URDF.replace("iyy=\"0.05\"", "iyy=\"NaN\""),
+            "link 'arm': inertia iyy is not a finite number (NaN)",
+        ),
+        (
+            GOOD_URDF.replace("<mass value=\"1\"/>", "<mass value=\"0\"/>"),
+            "link 'arm': mass 0 is not positive",
+        ),
         (
             GOOD_URDF.replace("lower=\"-1\"", "lower=\"2\""),
             "joint 'j': limit lower = 2 exceeds upper = 1",

@@ -28,6 +28,19 @@ pub struct Companion {
     pub contacts: Vec<ContactSpec>,
     #[serde(default, rename = "element")]
     pub elements: Vec<ElementSpec>,
+    /// The pose the model rests in: one value per coordinate, or a table of coordinate names
+    /// (the others zero, clamped into their limits).
+    pub home: Option<HomeSpec>,
+}
+
+/// The companion file's `home`: `home = [0.0, 0.1, 0.0]` or `home = { base_z = 0.1 }`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum HomeSpec {
+    /// One value per coordinate, in order.
+    Full(Vec<f64>),
+    /// Values by coordinate name.
+    Named(BTreeMap<String, f64>),
 }
 
 #[derive(Debug, Deserialize)]
@@ -182,8 +195,73 @@ impl Companion {
                 }
             }
         }
+        if let Some(h) = &self.home {
+            model.home_pose = Some(home(&ctx, model, h)?);
+        }
         Ok(())
     }
+}
+
+/// The home pose: one finite value per coordinate, inside the joint limits, and no contact
+/// deeper than [`crate::PENETRATION_TOLERANCE`] inside its surface.
+fn home(ctx: &Ctx, model: &Model, h: &HomeSpec) -> Result<Vec<f64>, ModelError> {
+    let n = model.dof();
+    let q = match h {
+        HomeSpec::Full(v) => {
+            if v.len() != n {
+                return Err(ctx.invalid(
+                    "home",
+                    format!(
+                        "has {} values; the model has {n} coordinates ({})",
+                        v.len(),
+                        model.coordinates().join(", ")
+                    ),
+                ));
+            }
+            v.clone()
+        }
+        HomeSpec::Named(m) => {
+            let mut q = model.zero_pose();
+            for (name, &x) in m {
+                let i = model
+                    .coordinate(name)
+                    .ok_or_else(|| ctx.unknown("home", "coordinate", name))?;
+                q[i] = x;
+            }
+            q
+        }
+    };
+    for (j, &x) in model.joints.iter().zip(&q) {
+        ctx.finite(&format!("home.{}", j.name), "value", x)?;
+        let below = j.lower.is_some_and(|lo| x < lo);
+        let above = j.upper.is_some_and(|hi| x > hi);
+        if below || above {
+            return Err(ctx.invalid(
+                &format!("home.{}", j.name),
+                format!(
+                    "{x} is outside the joint's limits [{}, {}]",
+                    j.lower.unwrap_or(f64::NEG_INFINITY),
+                    j.upper.unwrap_or(f64::INFINITY)
+                ),
+            ));
+        }
+    }
+    if let Some(p) = model
+        .penetrations(&q, crate::PENETRATION_TOLERANCE)
+        .first()
+    {
+        return Err(ctx.invalid(
+            "home",
+            format!(
+                "contact '{}' is {:.3e} m inside its surface at the home pose (at most {:e} m \
+                 is allowed)",
+                p.name,
+                p.depth,
+                crate::PENETRATION_TOLERANCE
+            ),
+        ));
+    }
+    Ok(q)
 }
 
 fn terrain(ctx: &Ctx, t: &TerrainSpec) -> Result<Terrain, ModelError> {

@@ -109,6 +109,7 @@ pub fn build_tree(
         clutches: vec![],
         terrain: Terrain::Flat { height: 0.0 },
         gravity: 9.81,
+        home_pose: None,
     };
     let root_body = if planar_base {
         Some(add_planar(&mut model, None, Frame::IDENTITY, "base", root))
@@ -364,7 +365,18 @@ fn add_inertial(
 ) -> Result<(), ModelError> {
     let el = format!("link '{}'", link.name);
     let m = ctx.finite(&el, "mass", link.inertial.mass.value)?;
-    let iyy = ctx.finite(&el, "inertia iyy", link.inertial.inertia.iyy)?;
+    let i = &link.inertial.inertia;
+    // Only iyy enters a planar model, but a non-finite entry anywhere is a broken file.
+    for (what, v) in [
+        ("inertia ixx", i.ixx),
+        ("inertia ixy", i.ixy),
+        ("inertia ixz", i.ixz),
+        ("inertia iyz", i.iyz),
+        ("inertia izz", i.izz),
+    ] {
+        ctx.finite(&el, what, v)?;
+    }
+    let iyy = ctx.finite(&el, "inertia iyy", i.iyy)?;
     let origin = planar_frame(ctx, &format!("{el} inertial"), &link.inertial.origin)?;
     if m < 0.0 || (m == 0.0 && iyy > 0.0) {
         return Err(ModelError::NonPositiveMass {
