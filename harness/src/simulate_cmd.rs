@@ -12,7 +12,7 @@ pub struct SimulateArgs {
     /// Built-in model name or path to a model's companion `.toml` file.
     pub model: String,
     /// Initial configuration, comma-separated, one value per coordinate (default: the
-    /// model's home configuration, zeros clamped into the joint limits).
+    /// model's home pose, resting on its surfaces; `ctopt model inspect` prints it).
     #[arg(long, value_name = "Q,Q,...", allow_hyphen_values = true)]
     pub q0: Option<String>,
     /// Initial velocities, comma-separated (default: zeros).
@@ -26,12 +26,17 @@ pub struct SimulateArgs {
     /// `{"u": [[...], ...]}` (one input vector per step, e.g. a plan.json; the last is held).
     #[arg(long, default_value = "zero", allow_hyphen_values = true)]
     pub input: String,
-    /// Time step in seconds.
-    #[arg(long, default_value_t = 0.01)]
+    /// Time step in seconds (positive).
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub dt: f64,
-    /// Duration in seconds (rounded to a whole number of steps).
-    #[arg(long, default_value_t = 1.0)]
+    /// Duration in seconds (positive; rounded to a whole number of steps).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub duration: f64,
+    /// Start even when a contact begins more than 1e-6 m inside its surface (the stepper
+    /// then pushes it out within one step, at about depth / dt). Without it such a start is
+    /// an error naming the contact and its depth.
+    #[arg(long)]
+    pub allow_penetration: bool,
     /// Where to write the trajectory JSON (`t`, `q`, `v`, `u`, `modes`, forces).
     #[arg(long, default_value = "trajectory.json")]
     pub out: PathBuf,
@@ -64,6 +69,9 @@ fn parse_list(s: &str, what: &str, n: usize) -> Result<Vec<f64>, String> {
     Ok(v)
 }
 
+/// The input kinds `--input` knows, for messages.
+const INPUT_KINDS: &str = "zero, constant:U,..., FILE.json";
+
 fn inputs(spec: &str, nu: usize) -> Result<InputSchedule, String> {
     if spec == "zero" {
         return Ok(InputSchedule::Zero);
@@ -74,6 +82,18 @@ fn inputs(spec: &str, nu: usize) -> Result<InputSchedule, String> {
             "input constant",
             nu,
         )?));
+    }
+    let exists = std::path::Path::new(spec).exists();
+    if !exists {
+        // `kind:values` with a kind that is not one of ours is a misspelt kind, not a file.
+        if let Some((kind, _)) = spec.split_once(':') {
+            return Err(format!(
+                "--input {spec}: unknown input kind '{kind}' (known: {INPUT_KINDS})"
+            ));
+        }
+        return Err(format!(
+            "--input {spec}: no such file, and not an input kind (known: {INPUT_KINDS})"
+        ));
     }
     let text =
         std::fs::read_to_string(spec).map_err(|e| format!("--input {spec}: cannot read: {e}"))?;
@@ -144,10 +164,13 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
         Some(s) => parse_list(s, "v0", n)?,
         None => vec![0.0; n],
     };
-    if !(a.dt > 0.0 && a.dt.is_finite() && a.duration > 0.0 && a.duration.is_finite()) {
+    if !(a.dt > 0.0 && a.dt.is_finite()) {
+        return Err(format!("--dt: {} is not a positive step", a.dt));
+    }
+    if !(a.duration > 0.0 && a.duration.is_finite()) {
         return Err(format!(
-            "--dt {} and --duration {} must be positive",
-            a.dt, a.duration
+            "--duration: {} is not a positive duration",
+            a.duration
         ));
     }
     let steps = (a.duration / a.dt).round().max(1.0);
@@ -158,19 +181,35 @@ fn run_inner(a: &SimulateArgs) -> Result<(), String> {
         ));
     }
     let steps = steps as usize;
-    // A penetrating start is legal, but the stepper's phi/h term then pushes the robot out
-    // within one step (a large, non-physical velocity): say so.
-    let mut ws = robots::Workspace::<f64>::new(&model);
-    ws.update(&model, &q0);
-    for (c, ct) in model.contacts.iter().enumerate() {
-        let phi = model.contact_frame(&ws, c).phi;
-        if phi < -1e-6 {
+    // The stepper's phi/h term pushes a penetrating contact out within one step, at a large,
+    // non-physical velocity: such a start is refused unless asked for.
+    let tol = robots::PENETRATION_TOLERANCE;
+    let deep = model.penetrations(&q0, tol);
+    if let Some(p) = deep.first() {
+        if !a.allow_penetration {
+            let start = if a.q0.is_some() || !a.set.is_empty() {
+                "the start (--q0 / --set)"
+            } else {
+                "the model's default start (zeros clamped into the limits: it has no home pose)"
+            };
+            let others = match deep.len() {
+                1 => String::new(),
+                k => format!(" (the deepest of {k} penetrating contacts)"),
+            };
+            return Err(format!(
+                "{start} puts contact '{}' {:.3e} m inside its surface{others}; at most {tol:e} m \
+                 is allowed. Give a start with every contact outside its surface, or pass \
+                 --allow-penetration",
+                p.name, p.depth
+            ));
+        }
+        for p in &deep {
             eprintln!(
                 "ctopt simulate: warning: contact '{}' starts {:.3e} m inside its surface; the \
                  first step pushes it out at about {:.2e} m/s",
-                ct.name,
-                -phi,
-                -phi / a.dt
+                p.name,
+                p.depth,
+                p.depth / a.dt
             );
         }
     }
