@@ -36,8 +36,27 @@ struct Residuals {
     artificial: f64,
 }
 
-/// Runs `ctopt lcp solve` on `path`.
-pub fn run_solve(path: &Path, regularization: f64) -> ExitCode {
+/// The default pivot limit of `ctopt lcp solve` for an LCP of size `n`:
+/// `min(max(10 000, 2^(n+1)), 1 000 000)`.
+///
+/// Lemke's method needs `2^n - 1` pivots on Murty's and Fathi's exponential instances, its
+/// known worst case; `2^(n+1)` covers them with room up to n = 18 (n = 19 needs 524 287 and
+/// is covered by the cap too). The cap keeps a cycling or degenerate run of a large problem
+/// bounded; LCPs from contact problems take O(n) pivots. `--max-pivots` sets any other limit.
+pub fn default_max_pivots(n: usize) -> usize {
+    const FLOOR: usize = 10_000;
+    const CAP: usize = 1_000_000;
+    let exponential = if n + 1 >= 20 { CAP } else { 1usize << (n + 1) };
+    exponential.clamp(FLOOR, CAP)
+}
+
+/// Runs `ctopt lcp solve` on `path`, with at most `max_pivots` pivots (`None`:
+/// [`default_max_pivots`] of the problem's size).
+pub fn run_solve(path: &Path, regularization: f64, max_pivots: Option<usize>) -> ExitCode {
+    if max_pivots == Some(0) {
+        eprintln!("ctopt lcp solve: --max-pivots must be at least 1, got 0");
+        return ExitCode::from(2);
+    }
     if !(regularization.is_finite() && regularization >= 0.0) {
         eprintln!(
             "ctopt lcp solve: --regularization must be finite and >= 0, got {regularization}"
@@ -58,7 +77,10 @@ pub fn run_solve(path: &Path, regularization: f64) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let mut solver = LemkeSolver::new(LemkeSettings::default());
+    let mut solver = LemkeSolver::new(LemkeSettings {
+        max_pivots: max_pivots.unwrap_or_else(|| default_max_pivots(problem.dim())),
+        ..LemkeSettings::default()
+    });
     let mut s = match solver.solve(&problem) {
         Ok(s) => s,
         Err(e) => {

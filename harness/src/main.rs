@@ -65,8 +65,18 @@ enum LcpAction {
         /// When Lemke's method ends in ray termination or a numerical failure, solve
         /// LCP(q, M + r I), r = R max(1, max |M_ii|), and try its basis on the original, as
         /// the time-stepper does (default 1e-10; 0: plain Lemke).
-        #[arg(long, default_value = "1e-10", value_name = "R")]
+        #[arg(
+            long,
+            default_value = "1e-10",
+            value_name = "R",
+            allow_negative_numbers = true
+        )]
         regularization: f64,
+        /// Stop after N pivots (status "pivot_limit", exit 1). Default: max(10000, 2^(n+1))
+        /// capped at 1000000 for an LCP of size n, which covers Lemke's exponential worst
+        /// case (Murty's and Fathi's instances need 2^n - 1) up to n = 19.
+        #[arg(long, value_name = "N", allow_negative_numbers = true)]
+        max_pivots: Option<usize>,
     },
 }
 
@@ -87,8 +97,9 @@ fn main() -> ExitCode {
                 LcpAction::Solve {
                     file,
                     regularization,
+                    max_pivots,
                 },
-        } => lcp_cmd::run_solve(&file, regularization),
+        } => lcp_cmd::run_solve(&file, regularization, max_pivots),
         Command::Simulate(args) => simulate_cmd::run(&args),
         Command::Plan(args) => plan_cmd::run(&args),
         Command::Validate(args) => harness::validate::cli::run_validate(&args),

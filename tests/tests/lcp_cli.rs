@@ -150,17 +150,18 @@ fn infeasible_problem_exits_1_with_ray_termination() {
     assert!(v["pivots"].as_u64().unwrap() >= 1);
 }
 
-#[test]
-fn pivot_limit_exits_1() {
-    // Murty's n = 14 example needs 2^14 pivots, above the default limit of 10 000.
-    let n = 14;
-    let m: Vec<Vec<f64>> = (0..n)
+/// Murty's exponential example for Lemke's method: 1 on the diagonal, 2 on one side of it,
+/// q = -1 (a P-matrix: the solution is unique). All q_i tie in the first ratio test, and this
+/// solver breaks ties by the lowest index, so the exponential orientation is 2 *below* the
+/// diagonal, solved by z = e_1, w = (0, 1, .., 1); its transpose (2 above) takes 2 pivots.
+fn murty(n: usize, two_below: bool) -> (Vec<Vec<f64>>, Vec<f64>) {
+    let m = (0..n)
         .map(|i| {
             (0..n)
                 .map(|j| {
                     if i == j {
                         1.0
-                    } else if i > j {
+                    } else if (i > j) == two_below {
                         2.0
                     } else {
                         0.0
@@ -169,11 +170,57 @@ fn pivot_limit_exits_1() {
                 .collect()
         })
         .collect();
-    let (out, _) = solve_text("murty", &problem_json(&m, &vec![-1.0; n]));
+    (m, vec![-1.0; n])
+}
+
+/// Murty's n = 14 example needs 2^14 - 1 = 16 383 pivots: the old fixed limit of 10 000 stopped
+/// it; the default limit, max(10 000, 2^(n+1)), solves it, and `--max-pivots` sets the limit.
+#[test]
+fn the_pivot_limit_scales_with_the_problem_and_max_pivots_sets_it() {
+    let n = 14;
+    let (m, q) = murty(n, true);
+    let guard = Remove(temp_file("murty", &problem_json(&m, &q)));
+    let out = solve(&guard.0);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["status"], "solved");
+    check_solution(&m, &q, &v);
+    let z = json_vec(&v["z"]);
+    assert!(
+        (z[0] - 1.0).abs() < 1e-9 && z[1..].iter().all(|x| x.abs() < 1e-9),
+        "{z:?}"
+    );
+    let pivots = v["pivots"].as_u64().unwrap();
+    assert!(pivots > 10_000 && pivots < 1 << (n + 1), "{pivots} pivots");
+    // The old limit reproduced with the flag: stopped, exit 1.
+    let out = solve_with(&guard.0, &["--max-pivots", "10000"]);
     assert_eq!(out.status.code(), Some(1));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["status"], "pivot_limit");
     assert_eq!(v["pivots"], 10_000);
+    // Enough pivots by the flag also solve it.
+    let out = solve_with(&guard.0, &["--max-pivots", &pivots.to_string()]);
+    assert_eq!(out.status.code(), Some(0));
+    for bad in ["0", "-5", "many"] {
+        let out = solve_with(&guard.0, &["--max-pivots", bad]);
+        assert_eq!(out.status.code(), Some(2), "--max-pivots {bad}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("max-pivots"));
+    }
+    // The transpose is easy for Lemke: z = e_n after 2 pivots.
+    let (mt, q) = murty(n, false);
+    let (out, _) = solve_text("murty-t", &problem_json(&mt, &q));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (out.status.code(), v["pivots"].as_u64()),
+        (Some(0), Some(2))
+    );
+    check_solution(&mt, &q, &v);
+    assert!((json_vec(&v["z"])[n - 1] - 1.0).abs() < 1e-9);
 }
 
 #[test]
