@@ -1,21 +1,88 @@
 //! `ctopt model inspect MODEL`: a JSON summary of a built-in model or a model file.
+//!
+//! Fields: `name`, `dof`; `coordinates`, one `{name, kind, unit, home}` per coordinate in the
+//! order of q (kind `revolute` in rad or `prismatic` in m; `home` its value in the home pose);
+//! `home`, the home pose as a list (what `ctopt simulate` starts from, and what `--q0` takes);
+//! `actuators`, one `{name, joints: [{coordinate, gain}], effort_limit}` per input in the order
+//! of u (`effort_limit` null when unbounded); `contacts`, one `{name, body, surface, mu,
+//! radius}` per contact; `joint_limits`, one `{coordinate, side, value}` per unilateral limit
+//! (`side` is `lower`: q >= value, or `upper`: q <= value); `springs` and `clutches` (counts),
+//! `total_mass` (kg) and `gravity` (m/s^2).
+use robots::{JointKind, LimitSide, Model, Surface};
 use serde_json::json;
 use std::process::ExitCode;
 
-/// The summary printed by `ctopt model inspect`.
-pub fn summary(model: &robots::Model) -> serde_json::Value {
+fn body_name(model: &Model, body: Option<usize>) -> &str {
+    body.map(|b| model.bodies[b].name.as_str())
+        .unwrap_or("world")
+}
+
+/// The summary printed by `ctopt model inspect` (the fields are listed in the module docs).
+pub fn summary(model: &Model) -> serde_json::Value {
+    let home = model.home();
+    let coordinates: Vec<_> = model
+        .joints
+        .iter()
+        .zip(&home)
+        .map(|(j, h)| {
+            let (kind, unit) = match j.kind {
+                JointKind::Revolute { .. } => ("revolute", "rad"),
+                JointKind::Prismatic { .. } => ("prismatic", "m"),
+            };
+            json!({"name": j.name, "kind": kind, "unit": unit, "home": h})
+        })
+        .collect();
+    let actuators: Vec<_> = model
+        .actuators
+        .iter()
+        .map(|a| {
+            let joints: Vec<_> = a
+                .gains
+                .iter()
+                .map(|(j, g)| json!({"coordinate": model.joints[*j].name, "gain": g}))
+                .collect();
+            json!({"name": a.name, "joints": joints, "effort_limit": a.effort_limit})
+        })
+        .collect();
+    let contacts: Vec<_> = model
+        .contacts
+        .iter()
+        .map(|c| {
+            let surface = match &c.surface {
+                Surface::Ground => "ground".to_string(),
+                Surface::Disc { body, .. } => format!("disc on {}", body_name(model, *body)),
+                Surface::Ellipse { body, .. } => {
+                    format!("ellipse on {}", body_name(model, *body))
+                }
+            };
+            json!({
+                "name": c.name,
+                "body": body_name(model, Some(c.body)),
+                "surface": surface,
+                "mu": c.mu,
+                "radius": c.radius,
+            })
+        })
+        .collect();
+    let limits: Vec<_> = model
+        .limits
+        .iter()
+        .map(|l| {
+            json!({
+                "coordinate": model.joints[l.joint].name,
+                "side": match l.side { LimitSide::Lower => "lower", LimitSide::Upper => "upper" },
+                "value": l.value,
+            })
+        })
+        .collect();
     json!({
         "name": model.name,
         "dof": model.dof(),
-        "coordinates": model.coordinates(),
-        "actuators": model.actuators.iter().map(|a| {
-            let joints: Vec<&str> = a.gains.iter().map(|(j, _)| model.joints[*j].name.as_str()).collect();
-            if joints.len() == 1 { json!(joints[0]) } else { json!(joints) }
-        }).collect::<Vec<_>>(),
-        "actuator_names": model.actuators.iter().map(|a| a.name.as_str()).collect::<Vec<_>>(),
-        "contacts": model.n_contacts(),
-        "contact_names": model.contacts.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(),
-        "joint_limits": model.n_limits(),
+        "coordinates": coordinates,
+        "home": home,
+        "actuators": actuators,
+        "contacts": contacts,
+        "joint_limits": limits,
         "springs": model.elements.len(),
         "clutches": model.clutches.len(),
         "total_mass": model.total_mass(),
@@ -23,6 +90,7 @@ pub fn summary(model: &robots::Model) -> serde_json::Value {
     })
 }
 
+/// Runs `ctopt model inspect MODEL`: prints the summary; exit 2 when the model does not load.
 pub fn inspect(model: &str) -> ExitCode {
     match robots::resolve(model) {
         Ok(m) => {

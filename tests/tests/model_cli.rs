@@ -22,8 +22,8 @@ fn flamingo_has_9_dof_6_actuators_4_contacts() {
     assert_eq!(j["name"], "flamingo");
     assert_eq!(j["dof"], 9);
     assert_eq!(j["actuators"].as_array().unwrap().len(), 6);
-    assert_eq!(j["contacts"], 4);
-    assert_eq!(j["joint_limits"], 12);
+    assert_eq!(j["contacts"].as_array().unwrap().len(), 4);
+    assert_eq!(j["joint_limits"].as_array().unwrap().len(), 12);
     assert_eq!(j["coordinates"].as_array().unwrap().len(), 9);
     let mass = j["total_mass"].as_f64().unwrap();
     assert!((mass - 14.2248).abs() < 1e-9, "{mass}");
@@ -45,6 +45,7 @@ fn every_builtin_is_inspectable_and_the_gripper_has_seven_contacts() {
             "joint_limits",
             "springs",
             "total_mass",
+            "home",
         ] {
             assert!(!j[key].is_null(), "{m}: missing {key}");
         }
@@ -53,7 +54,7 @@ fn every_builtin_is_inspectable_and_the_gripper_has_seven_contacts() {
     assert_eq!(
         (
             g["dof"].as_u64(),
-            g["contacts"].as_u64(),
+            g["contacts"].as_array().map(|a| a.len() as u64),
             g["actuators"].as_array().map(|a| a.len())
         ),
         (Some(8), Some(7), Some(5))
@@ -108,4 +109,88 @@ fn a_model_file_path_works_and_a_broken_one_is_a_clear_error() {
         err.contains("unknown built-in model 'no_such_model'"),
         "{err}"
     );
+}
+
+/// The summary's lists: actuators with their coordinates, gains and effort limits; coordinates
+/// with kinds, units and home values; each joint limit with its coordinate, side and value.
+#[test]
+fn inspect_lists_actuators_coordinates_limits_and_the_home_pose() {
+    let (code, h, err) = inspect("hopper");
+    assert_eq!(code, 0, "{err}");
+    // The hip torque acts +1 on theta and -1 on the body pitch beta (hopper.toml).
+    assert_eq!(
+        h["actuators"],
+        serde_json::json!([
+            {"name": "hip", "joints": [{"coordinate": "beta", "gain": -1.0}, {"coordinate": "theta", "gain": 1.0}], "effort_limit": null},
+            {"name": "leg", "joints": [{"coordinate": "r", "gain": 1.0}], "effort_limit": null}
+        ])
+    );
+    let coords: Vec<(String, String, String)> = h["coordinates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["name"].as_str().unwrap().into(),
+                c["kind"].as_str().unwrap().into(),
+                c["unit"].as_str().unwrap().into(),
+            )
+        })
+        .collect();
+    let want = [
+        ("x", "prismatic", "m"),
+        ("z", "prismatic", "m"),
+        ("beta", "revolute", "rad"),
+        ("theta", "revolute", "rad"),
+        ("r", "prismatic", "m"),
+    ];
+    assert_eq!(
+        coords,
+        want.map(|(a, b, c)| (a.to_string(), b.to_string(), c.to_string()))
+    );
+    // Standing on its foot with the leg on its 0.3 m stop: the home pose and its per-coordinate copy.
+    assert_eq!(h["home"], serde_json::json!([0.0, 0.3, 0.0, 0.0, 0.3]));
+    for (i, c) in h["coordinates"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(c["home"], h["home"][i]);
+    }
+    // hopper.urdf: beta in [-0.5, 0.5], theta in [-1, 1], r in [0.3, 0.7].
+    assert_eq!(
+        h["joint_limits"],
+        serde_json::json!([
+            {"coordinate": "beta", "side": "lower", "value": -0.5},
+            {"coordinate": "beta", "side": "upper", "value": 0.5},
+            {"coordinate": "theta", "side": "lower", "value": -1.0},
+            {"coordinate": "theta", "side": "upper", "value": 1.0},
+            {"coordinate": "r", "side": "lower", "value": 0.3},
+            {"coordinate": "r", "side": "upper", "value": 0.7}
+        ])
+    );
+    assert_eq!(h["contacts"][0]["name"], "foot");
+    assert_eq!(h["contacts"][0]["surface"], "ground");
+    let (_, f, _) = inspect("finger");
+    assert_eq!(f["actuators"][1]["effort_limit"], 2.0);
+    assert_eq!(f["contacts"][0]["surface"], "ellipse on spinner");
+}
+
+/// A URDF whose izz reads NaN (not used by a planar model, but a broken file) is refused.
+#[test]
+fn a_non_finite_inertia_is_refused_naming_the_file_and_link() {
+    let dir = temp_dir("model-nan");
+    let urdf = robots_file("models/brick/brick.urdf");
+    let at = urdf.find("izz=\"").unwrap() + 5;
+    let end = at + urdf[at..].find('"').unwrap();
+    let bad = format!("{}nan{}", &urdf[..at], &urdf[end..]);
+    std::fs::write(dir.join("brick.urdf"), bad).unwrap();
+    std::fs::write(
+        dir.join("brick.toml"),
+        robots_file("models/brick/brick.toml"),
+    )
+    .unwrap();
+    let (code, _, err) = inspect(dir.join("brick.toml").to_str().unwrap());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("brick.urdf: link 'brick': inertia izz is not a finite number (NaN)"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
