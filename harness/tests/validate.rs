@@ -10,6 +10,7 @@ use optimizer::transcription::Plan;
 use robots::{builtin, ContactMode, Model};
 use simulator::rollout::{simulate, InputSchedule};
 use std::collections::BTreeMap;
+use std::path::Path;
 
 /// The brick resting on its corners, pushed with 8 N for 0.5 s, then left to slide to rest
 /// (h = 0.02 s, 50 intervals): sliding+ then sticking.
@@ -244,34 +245,69 @@ fn corrupted_plan_is_reported_with_large_drift_and_fails_regression() {
         ..Limits::default()
     };
     let base = Summary::of("brick_push", &p, &good.report);
-    let ok = compare(&base, Some(&base), &lim, true);
+    let ok = compare(
+        &base,
+        Some(&base),
+        &lim,
+        Some(Path::new("suite/baselines/brick_push.json")),
+    );
     assert!(ok.iter().all(|c| c.pass), "{ok:?}");
     let cur = Summary::of("brick_push", &bad_plan, &bad.report);
-    let checks = compare(&cur, Some(&base), &lim, true);
+    let checks = compare(
+        &cur,
+        Some(&base),
+        &lim,
+        Some(Path::new("suite/baselines/brick_push.json")),
+    );
     let drift = checks.iter().find(|c| c.name == "drift/lcp").unwrap();
     assert!(!drift.pass, "{checks:?}");
     // Objective, feasibility and baseline rules.
     let mut worse = base.clone();
     worse.objective = base.objective + 1.0;
     assert!(
-        !compare(&worse, Some(&base), &lim, true)
-            .iter()
-            .find(|c| c.name == "objective")
-            .unwrap()
-            .pass
+        !compare(
+            &worse,
+            Some(&base),
+            &lim,
+            Some(Path::new("suite/baselines/brick_push.json"))
+        )
+        .iter()
+        .find(|c| c.name == "objective")
+        .unwrap()
+        .pass
     );
     let mut infeasible = base.clone();
     infeasible.status = "iteration_limit".into();
     assert!(
-        !compare(&infeasible, Some(&base), &lim, true)
-            .iter()
-            .find(|c| c.name == "feasible")
-            .unwrap()
-            .pass
-    );
-    assert!(compare(&base, None, &lim, true)
+        !compare(
+            &infeasible,
+            Some(&base),
+            &lim,
+            Some(Path::new("suite/baselines/brick_push.json"))
+        )
         .iter()
-        .any(|c| c.name == "baseline" && !c.pass));
+        .find(|c| c.name == "feasible")
+        .unwrap()
+        .pass
+    );
+    let missing = compare(
+        &base,
+        None,
+        &lim,
+        Some(Path::new("suite/baselines/brick_push.json")),
+    );
+    let b = missing.iter().find(|c| c.name == "baseline").unwrap();
+    assert!(!b.pass, "{missing:?}");
+    // The message names the suite's own baseline folder, not the shipped one.
+    assert!(
+        b.detail.contains("commit the folder suite/baselines")
+            && !b.detail.contains("robots/tasks"),
+        "{}",
+        b.detail
+    );
+    assert!(compare(&base, None, &lim, None)
+        .iter()
+        .all(|c| c.name != "baseline"));
 }
 
 #[test]

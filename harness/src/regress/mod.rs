@@ -281,11 +281,13 @@ fn chk(name: &str, pass: bool, detail: String) -> RegressionCheck {
 }
 
 /// The regression checks of `cur` against `base` (None: no baseline) under `lim`.
+/// `require_baseline`: the file the baseline was looked for at; when it is given and `base` is
+/// None, the failed `baseline` check names it and its folder (the suite's `baselines`).
 pub fn compare(
     cur: &Summary,
     base: Option<&Summary>,
     lim: &Limits,
-    require_baseline: bool,
+    require_baseline: Option<&Path>,
 ) -> Vec<RegressionCheck> {
     let mut out = Vec::new();
     let feasible = cur.status == "optimal" && cur.max_residual <= lim.max_residual;
@@ -311,13 +313,24 @@ pub fn compare(
                 ),
             ));
         }
-        None if require_baseline => out.push(chk(
-            "baseline",
-            false,
-            "no baseline: run `ctopt regress --update-baseline` and commit robots/tasks/baselines"
-                .into(),
-        )),
-        None => {}
+        None => {
+            if let Some(file) = require_baseline {
+                let folder = file
+                    .parent()
+                    .filter(|d| !d.as_os_str().is_empty())
+                    .unwrap_or(Path::new("."));
+                out.push(chk(
+                    "baseline",
+                    false,
+                    format!(
+                        "no baseline {}: run this suite with `ctopt regress SUITE \
+                         --update-baseline` and commit the folder {}",
+                        file.display(),
+                        folder.display()
+                    ),
+                ));
+            }
+        }
     }
     for e in &lim.engines {
         match cur.engines.get(e) {
@@ -459,7 +472,7 @@ pub fn run_task(
                     o.baseline.as_ref()
                 },
                 lim,
-                !update,
+                (!update).then_some(bpath.as_path()),
             );
             o.current = Some(s);
         }
@@ -647,7 +660,8 @@ pub fn run_suite(
 pub struct RegressArgs {
     /// The suite file [default: robots/tasks/suites/quick.toml].
     pub suite: Option<PathBuf>,
-    /// Rewrite the baselines (robots/tasks/baselines/NAME.json, atomically) from this run.
+    /// Rewrite the baselines (BASELINES/NAME.json, atomically) from this run; BASELINES is the
+    /// suite's `baselines` folder (default: `../baselines` from the suite file).
     #[arg(long)]
     pub update_baseline: bool,
     /// Output folder: one subfolder per task and report.md.
