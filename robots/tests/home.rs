@@ -30,7 +30,10 @@ fn every_builtin_home_pose_rests_on_its_supporting_contacts() {
         let m = robots::builtin(name).unwrap();
         let q = m.home();
         assert_eq!(q.len(), m.dof(), "{name}");
-        assert!(m.home_pose.is_some(), "{name} has no home in its companion file");
+        assert!(
+            m.home_pose.is_some(),
+            "{name} has no home in its companion file"
+        );
         let mut ws = robots::Workspace::<f64>::new(&m);
         ws.update(&m, &q);
         for (c, ct) in m.contacts.iter().enumerate() {
@@ -90,12 +93,27 @@ fn a_companion_home_is_used_and_checked() {
     // Without a home: zeros clamped into the limits, which here is 0.25 m into the ground.
     let m = load("").unwrap();
     assert_eq!(m.home(), vec![0.0]);
-    assert_eq!(m.penetrations(&m.home(), PENETRATION_TOLERANCE)[0].depth, 0.25);
+    assert_eq!(
+        m.penetrations(&m.home(), PENETRATION_TOLERANCE)[0].depth,
+        0.25
+    );
     for (home, want) in [
-        ("home = [0.25, 0.0]", "r.toml: home: has 2 values; the model has 1 coordinates (z)"),
-        ("home = { height = 0.3 }", "r.toml: home: unknown coordinate 'height'"),
-        ("home = [2.0]", "r.toml: home.z: 2 is outside the joint's limits [-1, 1]"),
-        ("home = [nan]", "r.toml: home.z: value is not a finite number"),
+        (
+            "home = [0.25, 0.0]",
+            "r.toml: home: has 2 values; the model has 1 coordinates (z)",
+        ),
+        (
+            "home = { height = 0.3 }",
+            "r.toml: home: unknown coordinate 'height'",
+        ),
+        (
+            "home = [2.0]",
+            "r.toml: home.z: 2 is outside the joint's limits [-1, 1]",
+        ),
+        (
+            "home = [nan]",
+            "r.toml: home.z: value is not a finite number",
+        ),
         (
             "home = [0.2]",
             "r.toml: home: contact 'foot' is 5.000e-2 m inside its surface at the home pose",

@@ -113,11 +113,17 @@ fn malformed_urdf_elements_are_named_in_the_error() {
         ),
         // Only iyy enters a planar model, but a NaN or infinite entry anywhere is refused.
         (
-            GOOD_URDF.replace("iyy=\"0.05\" iyz=\"0\" izz=\"0\"", "iyy=\"0.05\" iyz=\"0\" izz=\"nan\""),
+            GOOD_URDF.replace(
+                "iyy=\"0.05\" iyz=\"0\" izz=\"0\"",
+                "iyy=\"0.05\" iyz=\"0\" izz=\"nan\"",
+            ),
             "link 'arm': inertia izz is not a finite number (NaN)",
         ),
         (
-            GOOD_URDF.replace("<inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0.05\"", "<inertia ixx=\"inf\" ixy=\"0\" ixz=\"0\" iyy=\"0.05\""),
+            GOOD_URDF.replace(
+                "<inertia ixx=\"0\" ixy=\"0\" ixz=\"0\" iyy=\"0.05\"",
+                "<inertia ixx=\"inf\" ixy=\"0\" ixz=\"0\" iyy=\"0.05\"",
+            ),
             "link 'arm': inertia ixx is not a finite number (inf)",
         ),
         (

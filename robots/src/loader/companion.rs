@@ -246,10 +246,7 @@ fn home(ctx: &Ctx, model: &Model, h: &HomeSpec) -> Result<Vec<f64>, ModelError> 
             ));
         }
     }
-    if let Some(p) = model
-        .penetrations(&q, crate::PENETRATION_TOLERANCE)
-        .first()
-    {
+    if let Some(p) = model.penetrations(&q, crate::PENETRATION_TOLERANCE).first() {
         return Err(ctx.invalid(
             "home",
             format!(
