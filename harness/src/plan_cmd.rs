@@ -1,11 +1,65 @@
 //! `ctopt plan TASK.toml`: solve a contact-implicit trajectory optimization task.
 
 use crate::io::write_json;
-use optimizer::sqp::log::IterationRecord;
+use optimizer::sqp::log::{DurationPass, IterationRecord, Phase};
 use optimizer::transcription::{plan, settings_for, Plan, Task};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
+
+/// One progress line: the phase in the solver's terms, the iteration, objective,
+/// infeasibility and the elapsed time against the time limit (`limit` infinite: none), e.g.
+/// `stage 2 of 4 (eps 1e-4)  iter 3  objective 1.254e0  infeasibility 2.1e-3  0.4 s of 600 s`.
+pub fn progress_line(r: &IterationRecord, elapsed: f64, limit: f64) -> String {
+    let pass = match r.duration {
+        Some(DurationPass::Held) => "duration held: ",
+        Some(DurationPass::Free) => "duration free: ",
+        None => "",
+    };
+    let budget = if limit.is_finite() {
+        format!("{elapsed:.1} s of {limit} s")
+    } else {
+        format!("{elapsed:.1} s (no time limit)")
+    };
+    format!(
+        "{pass}{}  iter {}  objective {:.6e}  infeasibility {:.1e}  {budget}",
+        r.phase.describe(),
+        r.iter,
+        r.objective,
+        r.infeasibility
+    )
+}
+
+/// Prints the solve's progress on stderr: a live line (carriage return) on a terminal; plain
+/// lines every 10 iterations and at every phase change otherwise (CI); with `verbose`, one
+/// heading per phase above the SQP's own fixed-column log.
+struct Progress {
+    tty: bool,
+    verbose: bool,
+    limit: f64,
+    t0: Instant,
+    phase: Option<(Phase, Option<DurationPass>)>,
+}
+
+impl Progress {
+    fn on_record(&mut self, r: &IterationRecord) {
+        let key = (r.phase, r.duration);
+        let changed = self.phase != Some(key);
+        self.phase = Some(key);
+        let line = progress_line(r, self.t0.elapsed().as_secs_f64(), self.limit);
+        if self.verbose {
+            if changed {
+                eprintln!("== {line}");
+            }
+        } else if self.tty {
+            // Clear to the end of the line: the previous line may have been longer.
+            eprint!("\r{line}\x1b[K");
+        } else if changed || r.iter % 10 == 0 {
+            eprintln!("{line}");
+        }
+    }
+}
 
 /// Arguments of `ctopt plan`.
 #[derive(clap::Args, Debug)]
@@ -62,25 +116,16 @@ pub fn solve_task(
     let mut settings = settings_for(&lt);
     settings.sqp.verbose = verbose;
     let tty = std::io::stderr().is_terminal();
-    let mut stage = 0usize;
-    let mut last_eps = f64::NAN;
-    let observer = move |r: &IterationRecord| {
-        if r.eps.to_bits() != last_eps.to_bits() {
-            stage += 1;
-            last_eps = r.eps;
-        }
-        let line = format!(
-            "stage {stage} (eps {:.0e})  iter {:>4}  objective {:>12.6e}  infeasibility {:>9.2e}",
-            r.eps, r.iter, r.objective, r.infeasibility
-        );
-        if tty {
-            eprint!("\r{line}   ");
-        } else if r.iter % 10 == 0 {
-            eprintln!("{line}");
-        }
+    let mut progress = Progress {
+        tty,
+        verbose,
+        limit: settings.sqp.time_limit,
+        t0: Instant::now(),
+        phase: None,
     };
+    let observer = move |r: &IterationRecord| progress.on_record(r);
     let p = plan(&lt, &settings, Some(Box::new(observer))).map_err(|e| e.to_string())?;
-    if tty {
+    if tty && !verbose {
         eprintln!();
     }
     write_json(&out.join("plan.json"), &p)?;

@@ -26,6 +26,7 @@ use std::time::{Duration, Instant};
 pub use crate::builder::Reformulation;
 use crate::builder::{Program, ProgramBuilder};
 use crate::nlp::Nlp;
+use crate::sqp::log::{IterationRecord, Phase};
 use crate::sqp::{IterationObserverBox, SqpResult, SqpSettings, SqpSolver, SqpStatus};
 use crate::stationarity::{branches_at, piece, single_variables, Branch};
 
@@ -91,10 +92,16 @@ impl Default for MpccSettings {
     }
 }
 
-/// Summary of one stage of the schedule.
+/// Summary of one SQP solve of the driver: a stage of the schedule, a piece or a polish
+/// round (its [`Phase`]).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct StageSummary {
-    /// Relaxation eps (or penalty rho for the penalty form).
+    /// What was solved.
+    pub phase: Phase,
+    /// With the duration held first: which of the two solves (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration: Option<crate::sqp::log::DurationPass>,
+    /// Relaxation eps (or penalty rho for the penalty form); 0 for pieces and polish rounds.
     pub parameter: f64,
     /// SQP status.
     pub status: SqpStatus,
@@ -137,6 +144,9 @@ pub struct MpccResult {
     pub iterations: usize,
     /// Total seconds.
     pub time: f64,
+    /// The iteration records of every SQP solve (stages, pieces, polish rounds), in order,
+    /// each tagged with its [`Phase`].
+    pub log: Vec<IterationRecord>,
 }
 
 impl MpccResult {
@@ -178,18 +188,39 @@ pub fn solve_mpcc(builder: &ProgramBuilder, settings: &MpccSettings) -> MpccResu
     solve_mpcc_observed(builder, settings, None)
 }
 
-/// [`solve_mpcc`] with an observer receiving the iteration records of every stage.
+/// [`solve_mpcc`] with an observer receiving the iteration records of every stage, piece
+/// and polish round, each tagged with its [`Phase`]; the result's `log` holds them all.
 pub fn solve_mpcc_observed(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
     observer: Option<IterationObserverBox<'_>>,
 ) -> MpccResult {
-    let mut observer = observer;
+    let mut user = observer;
+    let mut log: Vec<IterationRecord> = Vec::new();
+    let mut res = {
+        let mut collect: IterationObserverBox<'_> = Box::new(|r: &IterationRecord| {
+            log.push(r.clone());
+            if let Some(o) = user.as_mut() {
+                o.on_iteration(r);
+            }
+        });
+        solve_collected(builder, settings, &mut collect)
+    };
+    res.log = log;
+    res
+}
+
+/// [`solve_mpcc_observed`] with every record passed to `observer`.
+fn solve_collected(
+    builder: &ProgramBuilder,
+    settings: &MpccSettings,
+    observer: &mut IterationObserverBox<'_>,
+) -> MpccResult {
     // `sqp.time_limit` bounds the whole solve: every stage and piece gets what is left.
     let deadline = Duration::try_from_secs_f64(settings.sqp.time_limit)
         .ok()
         .and_then(|d| Instant::now().checked_add(d));
-    let mut res = solve_schedule(builder, settings, deadline, observer.as_mut());
+    let (mut res, last_stage) = solve_schedule(builder, settings, deadline, Some(&mut *observer));
     let feasible_not_optimal = res.status() != SqpStatus::Optimal && res.complementarity <= 1e-6;
     if settings.tightened_polish
         && !builder.complementarities.is_empty()
@@ -197,7 +228,14 @@ pub fn solve_mpcc_observed(
         && !past(deadline)
     {
         // The piece NLP of the branch the schedule ended on (with flips), as after each stage.
-        let polished = solve_pieces(builder, settings, &res.x, deadline, observer.as_mut());
+        let polished = solve_pieces(
+            builder,
+            settings,
+            &res.x,
+            last_stage,
+            deadline,
+            Some(&mut *observer),
+        );
         let not_worse = polished.objective <= res.objective + 1e-9 * res.objective.abs().max(1.0);
         if polished.status() == SqpStatus::Optimal && not_worse {
             let (iters, time) = (
@@ -256,6 +294,7 @@ fn run_stage(
     deadline: Option<Instant>,
     parameter: f64,
     label: f64,
+    phase: Phase,
     x: &[f64],
     lam: Option<&[f64]>,
     observer: Option<&mut IterationObserverBox<'_>>,
@@ -266,11 +305,14 @@ fn run_stage(
     }
     let mut solver = SqpSolver::new(st);
     solver.eps_label = label;
+    solver.phase = phase;
     if let Some(obs) = observer {
-        solver.add_observer(|r: &crate::sqp::log::IterationRecord| obs.on_iteration(r));
+        solver.add_observer(|r: &IterationRecord| obs.on_iteration(r));
     }
     let res = solver.solve_from(nlp, x, lam);
     let summary = StageSummary {
+        phase,
+        duration: None,
         parameter,
         status: res.status,
         iterations: res.iterations,
@@ -287,13 +329,14 @@ fn run_stage(
     (res, summary)
 }
 
-/// The eps (or penalty) schedule with branch fixing (and, when piecewise, the piece solves).
+/// The eps (or penalty) schedule with branch fixing (and, when piecewise, the piece solves);
+/// also the last stage run and the schedule's length.
 fn solve_schedule(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
     deadline: Option<Instant>,
     mut observer: Option<&mut IterationObserverBox<'_>>,
-) -> MpccResult {
+) -> (MpccResult, (usize, usize)) {
     let t0 = Instant::now();
     let mut prog: Program = builder.build(settings.reformulation);
     let n0 = builder.num_vars();
@@ -315,8 +358,26 @@ fn solve_schedule(
     let mut best_piece: Option<MpccResult> = None;
     // The lowest MPCC-feasible piece that did not converge (iteration or time limit).
     let mut best_feasible: Option<MpccResult> = None;
+    let nstages = params.len();
+    let mut stage_run = (1, nstages);
     for (k, &par) in params.iter().enumerate() {
         let final_stage = k + 1 == params.len();
+        stage_run = (k + 1, nstages);
+        let phase = if !has_c {
+            Phase::Nlp
+        } else if settings.reformulation == Reformulation::Penalty {
+            Phase::PenaltyStage {
+                stage: k + 1,
+                stages: nstages,
+                rho: par,
+            }
+        } else {
+            Phase::Stage {
+                stage: k + 1,
+                stages: nstages,
+                eps: par,
+            }
+        };
         let mut st = settings.sqp.clone();
         let label = if settings.reformulation == Reformulation::Penalty {
             prog.set_penalty(par);
@@ -363,6 +424,7 @@ fn solve_schedule(
             deadline,
             par,
             label,
+            phase,
             &x,
             lam.as_deref(),
             observer.as_deref_mut(),
@@ -383,18 +445,20 @@ fn solve_schedule(
                 builder,
                 settings,
                 &x[..n0],
+                stage_run,
                 deadline,
                 observer.as_deref_mut(),
             );
             total_iter += pr.iterations;
             stages.extend(pr.stages.iter().cloned());
             if pr.status() == SqpStatus::Optimal {
-                return MpccResult {
+                let r = MpccResult {
                     stages,
                     iterations: total_iter,
                     time: t0.elapsed().as_secs_f64(),
                     ..pr
                 };
+                return (r, stage_run);
             }
             // An acceptable piece (KKT on its branch, flips undecided) is MPCC-feasible: the
             // lowest one is returned if no later stage ends optimal.
@@ -422,12 +486,13 @@ fn solve_schedule(
         .as_ref()
         .is_some_and(|r| r.status == SqpStatus::Optimal);
     if let Some(pr) = best_piece.filter(|_| !last_optimal) {
-        return MpccResult {
+        let r = MpccResult {
             stages,
             iterations: total_iter,
             time: t0.elapsed().as_secs_f64(),
             ..pr
         };
+        return (r, stage_run);
     }
     let last_feasible_below = |b: &MpccResult| {
         last.as_ref().is_some_and(|r| {
@@ -441,12 +506,13 @@ fn solve_schedule(
             "no piece converged; the lowest MPCC-feasible point found (a piece that ended: {})",
             pr.sqp.message
         );
-        return MpccResult {
+        let r = MpccResult {
             stages,
             iterations: total_iter,
             time: t0.elapsed().as_secs_f64(),
             ..pr
         };
+        return (r, stage_run);
     }
     let mut sqp = last.unwrap();
     if settings.branch_polish && settings.reformulation != Reformulation::Product && has_c {
@@ -454,7 +520,7 @@ fn solve_schedule(
         // are not strongly stationary (or the solve failed near them): fix the branch the
         // objective does not want (the other slack to 0) and re-solve the restricted, regular
         // problem from the current point. Accepted only if it is optimal and not worse.
-        for _round in 0..3 {
+        for round in 0..3 {
             if past(deadline) {
                 break;
             }
@@ -505,6 +571,7 @@ fn solve_schedule(
                 deadline,
                 0.0,
                 0.0,
+                Phase::Polish { round: round + 1 },
                 &trial_prog_x,
                 Some(&sqp.lambda),
                 observer.as_deref_mut(),
@@ -528,7 +595,7 @@ fn solve_schedule(
         }
     }
     let xo = sqp.x[..n0].to_vec();
-    MpccResult {
+    let r = MpccResult {
         objective: original_objective(builder, &sqp.x),
         complementarity: pair_residual(builder, &sqp.x),
         x: xo,
@@ -536,7 +603,9 @@ fn solve_schedule(
         stages,
         iterations: total_iter,
         time: t0.elapsed().as_secs_f64(),
-    }
+        log: Vec::new(),
+    };
+    (r, stage_run)
 }
 
 /// `max_i |min(G_i(x), H_i(x))|` over the pairs of `builder` (`x` may carry slacks after
@@ -566,11 +635,13 @@ struct Flip {
 /// whose fixed side's multiplier asks to leave zero (the objective decreases on the other
 /// branch), repeat. Each piece starts at the previous solution, which is feasible for the
 /// next piece too, so the objective never increases. Returns the last solved piece (its
-/// status `Optimal` only when no flip is left) or the failed solve.
+/// status `Optimal` only when no flip is left) or the failed solve. `(stage, stages)`: the
+/// stage of the schedule the branch at `x0` came from, for the records' [`Phase::Piece`].
 fn solve_pieces(
     builder: &ProgramBuilder,
     settings: &MpccSettings,
     x0: &[f64],
+    (stage, of): (usize, usize),
     deadline: Option<Instant>,
     mut observer: Option<&mut IterationObserverBox<'_>>,
 ) -> MpccResult {
@@ -601,6 +672,11 @@ fn solve_pieces(
             deadline,
             0.0,
             0.0,
+            Phase::Piece {
+                stage,
+                stages: of,
+                piece: round + 1,
+            },
             &x,
             lam.as_deref(),
             observer.as_deref_mut(),
@@ -706,6 +782,7 @@ fn solve_pieces(
             iterations: 0,
             time: 0.0,
             sqp: res,
+            log: Vec::new(),
         });
         if !optimal || flips.is_empty() {
             break;
@@ -779,7 +856,7 @@ mod tests {
         b.add_cost(&[x], Obj);
         b.add_complementarity(&[x.at(0)], Id, &[x.at(1)], Id);
         let st = MpccSettings::default();
-        let r = solve_pieces(&b, &st, &[0.0, 0.5], None, None);
+        let r = solve_pieces(&b, &st, &[0.0, 0.5], (1, 1), None, None);
         assert_eq!(r.status(), SqpStatus::Optimal, "{}", r.sqp.message);
         assert!(
             (r.x[0] - 1.0).abs() < 1e-6 && r.x[1].abs() < 1e-6,
@@ -798,7 +875,7 @@ mod tests {
             piece_rounds: 1,
             ..MpccSettings::default()
         };
-        let r1 = solve_pieces(&b, &one, &[0.0, 0.5], None, None);
+        let r1 = solve_pieces(&b, &one, &[0.0, 0.5], (1, 1), None, None);
         assert!((r1.objective - 2.0).abs() < 1e-6, "{}", r1.objective);
         assert_ne!(
             r1.status(),

@@ -51,6 +51,28 @@ fn the_least_effort_push_takes_the_longest_duration_with_or_without_the_hold() {
             "hold {hold}: objective {} against {best}",
             p.objective
         );
+        // The log holds every solve of both passes, each record tagged with its pass and
+        // phase: one record per iteration plus each solve's starting point, in the order of
+        // the stage summaries.
+        assert_eq!(p.log.len(), p.iterations + p.stages.len(), "hold {hold}");
+        let mut at = 0;
+        for s in &p.stages {
+            let recs = &p.log[at..at + s.iterations + 1];
+            assert_eq!(recs[0].iter, 0);
+            assert!(recs
+                .iter()
+                .all(|r| r.phase == s.phase && r.duration == s.duration));
+            at += s.iterations + 1;
+        }
+        let passes: Vec<_> = p.log.iter().map(|r| r.duration).collect();
+        if hold {
+            use optimizer::sqp::log::DurationPass::{Free, Held};
+            let first_free = passes.iter().position(|d| *d == Some(Free)).unwrap();
+            assert!(first_free > 0 && passes[..first_free].iter().all(|d| *d == Some(Held)));
+            assert!(passes[first_free..].iter().all(|d| *d == Some(Free)));
+        } else {
+            assert!(passes.iter().all(|d| d.is_none()));
+        }
         reached_held.push(p.stages.iter().any(|s| {
             s.status == optimizer::SqpStatus::Optimal && (s.objective - held).abs() < 1e-6 * held
         }));

@@ -18,7 +18,8 @@
 //!   contact forces of the interval ending at that knot (0.2 m per body weight).
 //! * `/scene/ground` (`foxglove.SceneUpdate`): the terrain, once.
 //! * `/metrics` (`ctopt.Metrics`): the validation report, once at t = 0.
-//! * `/solver/log` (`ctopt.IterationRecord`): the plan's SQP iteration records, at t = 0,
+//! * `/solver/log` (`ctopt.IterationRecord`): the plan's SQP iteration records (every stage,
+//!   piece and polish round, each with its phase), at t = 0,
 //!   sequence = record index.
 //!
 //! Log and publish times are simulated time in nanoseconds. One metadata record `ctopt` holds
@@ -720,5 +721,26 @@ fn iteration_record_schema() -> Value {
     props.insert("soc".into(), json!({"type": "boolean"}));
     props.insert("clipped".into(), json!({"type": "boolean"}));
     props.insert("qp_status".into(), json!({"type": ["string", "null"]}));
+    props.insert(
+        "phase".into(),
+        json!({
+            "type": "object",
+            "description": "What the SQP solve was (optimizer::sqp::log::Phase): a stage of the schedule, a piece NLP after a stage, a polish round",
+            "properties": {
+                "kind": {"type": "string", "enum": ["nlp", "stage", "penalty_stage", "piece", "polish"]},
+                "stage": {"type": "integer", "minimum": 1},
+                "stages": {"type": "integer", "minimum": 1},
+                "eps": {"type": "number"},
+                "rho": {"type": "number"},
+                "piece": {"type": "integer", "minimum": 1},
+                "round": {"type": "integer", "minimum": 1}
+            },
+            "required": ["kind"]
+        }),
+    );
+    props.insert(
+        "duration".into(),
+        json!({"type": "string", "enum": ["held", "free"], "description": "With the duration held first: which of the two solves"}),
+    );
     json!({"title": "ctopt.IterationRecord", "type": "object", "description": "One SQP iteration (optimizer::sqp::log::IterationRecord)", "properties": props})
 }

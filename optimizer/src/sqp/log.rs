@@ -2,6 +2,105 @@
 
 use super::qp::QpStatus;
 
+/// What an SQP solve is, in the MPCC driver's terms ([`crate::mpcc`]): every iteration record
+/// carries the phase it belongs to, so that progress can be told and the log read per phase.
+/// Stages, pieces and rounds are numbered from 1.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Phase {
+    /// A plain NLP solve, not driven by the MPCC driver.
+    Nlp,
+    /// Stage `stage` of `stages` of the relaxation schedule, with `alpha_i beta_i <= eps`
+    /// (slack form) or `G_i H_i <= eps` (product form).
+    Stage {
+        /// The stage, 1..=stages.
+        stage: usize,
+        /// Entries in the schedule.
+        stages: usize,
+        /// The relaxation of this stage.
+        eps: f64,
+    },
+    /// Stage `stage` of `stages` of the penalty schedule, `rho sum alpha_i beta_i` in the
+    /// objective.
+    PenaltyStage {
+        /// The stage, 1..=stages.
+        stage: usize,
+        /// Entries in the schedule.
+        stages: usize,
+        /// The penalty weight of this stage.
+        rho: f64,
+    },
+    /// A piece NLP (every pair fixed to one side) after stage `stage` of `stages`: piece 1
+    /// is the branch the stage identified, piece `j > 1` follows `j - 1` rounds of flips of
+    /// biactive pairs. After the last stage this is also the tightened polish.
+    Piece {
+        /// The stage the branch came from, 1..=stages.
+        stage: usize,
+        /// Entries in the schedule.
+        stages: usize,
+        /// The piece, 1..; `piece - 1` flip rounds precede it.
+        piece: usize,
+    },
+    /// Round `round` of the branch polish after the schedule: degenerate pairs whose
+    /// multipliers have the wrong sign fixed to the other side, at eps = 0.
+    Polish {
+        /// The round, 1..=3.
+        round: usize,
+    },
+}
+
+impl Phase {
+    /// The phase in words: `stage 2 of 4 (eps 1e-4)`, `piece 3 after stage 2 of 4 (flip
+    /// round 2)`, `polish round 1`.
+    pub fn describe(&self) -> String {
+        match *self {
+            Phase::Nlp => "NLP".into(),
+            Phase::Stage { stage, stages, eps } => {
+                format!("stage {stage} of {stages} (eps {})", short(eps))
+            }
+            Phase::PenaltyStage { stage, stages, rho } => {
+                format!("stage {stage} of {stages} (penalty {})", short(rho))
+            }
+            Phase::Piece {
+                stage,
+                stages,
+                piece,
+            } => {
+                if piece > 1 {
+                    format!(
+                        "piece {piece} after stage {stage} of {stages} (flip round {})",
+                        piece - 1
+                    )
+                } else {
+                    format!("piece 1 after stage {stage} of {stages}")
+                }
+            }
+            Phase::Polish { round } => format!("polish round {round}"),
+        }
+    }
+}
+
+/// A schedule parameter with as few digits as it needs (`0`, `1e-4`, `2.5e-1`).
+fn short(x: f64) -> String {
+    if x == 0.0 {
+        "0".into()
+    } else {
+        let s = format!("{x:e}");
+        s.strip_suffix("e0").map(str::to_string).unwrap_or(s)
+    }
+}
+
+/// Which of the two solves of a task with a free duration and `time.hold_duration_first`
+/// (`optimizer::transcription::plan`) a record belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DurationPass {
+    /// The first solve, with the step variables held at their guess.
+    Held,
+    /// The second solve, from the first one's solution, with the duration free.
+    Free,
+}
+
 /// One line of the iteration log.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct IterationRecord {
@@ -36,8 +135,13 @@ pub struct IterationRecord {
     pub clipped: bool,
     /// Whether the previous step used a second-order correction.
     pub soc: bool,
-    /// Elapsed seconds.
+    /// Seconds since this SQP solve (this phase) started.
     pub time: f64,
+    /// The phase of the MPCC solve this iteration belongs to.
+    pub phase: Phase,
+    /// With the duration held first: which of the two solves (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub duration: Option<DurationPass>,
 }
 
 /// Receives each iteration record.

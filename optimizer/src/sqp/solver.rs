@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use super::convexify::{on_bound, ActiveTerm, At, Bounds, JtjConvexification};
 use super::hessian::{self, variable_blocks, BlockBfgs, Convexifier};
-use super::log::{format_record, header, IterationObserver, IterationRecord};
+use super::log::{format_record, header, IterationObserver, IterationRecord, Phase};
 use super::merit::{dist, l1_violation, merit, predicted_reduction};
 use super::qp::{ClarabelQp, ClarabelQpSettings, ElasticQp, QpSolution, QpSolver, QpStatus};
 use super::{HessianMode, Residuals, SqpResult, SqpSettings, SqpStatus};
@@ -22,6 +22,9 @@ pub struct SqpSolver<'a> {
     observers: Vec<IterationObserverBox<'a>>,
     /// Label put in the log's `eps` column (set by the MPCC driver).
     pub eps_label: f64,
+    /// The phase put in every iteration record (set by the MPCC driver; [`Phase::Nlp`]
+    /// otherwise).
+    pub phase: Phase,
 }
 
 impl<'a> SqpSolver<'a> {
@@ -31,6 +34,7 @@ impl<'a> SqpSolver<'a> {
             settings,
             observers: Vec::new(),
             eps_label: f64::NAN,
+            phase: Phase::Nlp,
         }
     }
 
@@ -49,6 +53,7 @@ impl<'a> SqpSolver<'a> {
     /// Solves from `x0`, optionally warm-started with (unscaled) constraint multipliers.
     pub fn solve_from(&mut self, nlp: &dyn Nlp, x0: &[f64], lambda0: Option<&[f64]>) -> SqpResult {
         let mut s = Solve::start(nlp, x0, lambda0, &self.settings, self.eps_label);
+        s.phase = self.phase;
         loop {
             let exit = match s.failed_start.take() {
                 Some(exit) => exit,
@@ -240,6 +245,7 @@ struct Solve<'n> {
     st: SqpSettings,
     t0: Instant,
     eps_label: f64,
+    phase: Phase,
     warm: bool,
     /// A failure found before the first iteration.
     failed_start: Option<Exit>,
@@ -384,6 +390,7 @@ impl<'n> Solve<'n> {
         Self {
             t0,
             eps_label,
+            phase: Phase::Nlp,
             warm: lambda0.is_some(),
             failed_start,
             n,
@@ -543,6 +550,8 @@ impl<'n> Solve<'n> {
             soc: self.prev.soc,
             clipped: self.prev.clipped,
             time: self.t0.elapsed().as_secs_f64(),
+            phase: self.phase,
+            duration: None,
         };
         if self.st.verbose {
             if self.iter % 20 == 0 {

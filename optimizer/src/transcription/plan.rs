@@ -5,7 +5,7 @@ use super::build::Transcription;
 use super::task::{Convexify, LoadedTask, Strategy, TaskError};
 use crate::builder::{ProgramBuilder, VarBlock};
 use crate::mpcc::{solve_mpcc_observed, MpccResult, MpccSettings, StageSummary};
-use crate::sqp::log::IterationRecord;
+use crate::sqp::log::{DurationPass, IterationRecord};
 use crate::sqp::IterationObserverBox;
 use crate::sqp::SqpStatus;
 use robots::residual::{residual, KnotInputs, ResidualWorkspace};
@@ -98,7 +98,9 @@ pub struct Plan {
     /// Per-stage summaries of the eps schedule (written, not read back).
     #[serde(default, skip_deserializing)]
     pub stages: Vec<StageSummary>,
-    /// The SQP iteration log of the final stage (written, not read back).
+    /// The SQP iteration log of the whole solve: every stage, piece and polish round (and
+    /// both solves when the duration is held first), in order, each record tagged with its
+    /// phase (written, not read back).
     #[serde(default, skip_deserializing)]
     pub log: Vec<IterationRecord>,
 }
@@ -203,16 +205,33 @@ pub fn plan(
     p.qp_time_s = res.qp_time();
     p.eval_time_s = res.eval_time();
     p.stages = res.stages.clone();
-    p.log = res.sqp.log.clone();
+    p.log = res.log;
     Ok(p)
 }
 
-/// A borrowing observer that passes records on to `o` (one observer, two solves).
+/// A borrowing observer that passes records on to `o`, tagged with `pass` (one observer,
+/// two solves).
 fn forward<'a, 'b: 'a>(
     o: &'a mut Option<IterationObserverBox<'b>>,
+    pass: DurationPass,
 ) -> Option<IterationObserverBox<'a>> {
-    o.as_mut()
-        .map(|o| Box::new(move |r: &IterationRecord| o.on_iteration(r)) as IterationObserverBox<'a>)
+    o.as_mut().map(|o| {
+        Box::new(move |r: &IterationRecord| {
+            let mut r = r.clone();
+            r.duration = Some(pass);
+            o.on_iteration(&r)
+        }) as IterationObserverBox<'a>
+    })
+}
+
+/// The log and the stage summaries of `r` tagged with `pass`.
+fn tagged(r: &mut MpccResult, pass: DurationPass) {
+    for rec in &mut r.log {
+        rec.duration = Some(pass);
+    }
+    for s in &mut r.stages {
+        s.duration = Some(pass);
+    }
 }
 
 /// The MPCC solved with the step variables `hv` held at their guess, then again with them
@@ -231,7 +250,8 @@ fn solve_with_duration_held(
     );
     let h0 = b.initial_guess()[hv.range()].to_vec();
     b.set_bounds_vec(hv, &h0, &h0);
-    let mut held = solve_mpcc_observed(b, settings, forward(&mut observer));
+    let mut held = solve_mpcc_observed(b, settings, forward(&mut observer, DurationPass::Held));
+    tagged(&mut held, DurationPass::Held);
     b.set_bounds_vec(hv, &lo, &hi);
     let left = settings.sqp.time_limit - t0.elapsed().as_secs_f64();
     if held.x.iter().any(|v| !v.is_finite()) {
@@ -255,10 +275,13 @@ fn solve_with_duration_held(
     b.set_initial(all, &held.x);
     let mut rest = settings.clone();
     rest.sqp.time_limit = left;
-    let mut free = solve_mpcc_observed(b, &rest, forward(&mut observer));
+    let mut free = solve_mpcc_observed(b, &rest, forward(&mut observer, DurationPass::Free));
+    tagged(&mut free, DurationPass::Free);
     let iterations = held.iterations + free.iterations;
     let mut stages = std::mem::take(&mut held.stages);
     stages.append(&mut free.stages);
+    let mut log = std::mem::take(&mut held.log);
+    log.append(&mut free.log);
     let converged =
         |r: &MpccResult| matches!(r.status(), SqpStatus::Optimal | SqpStatus::Acceptable);
     let mut out = if converged(&free) || !converged(&held) {
@@ -275,6 +298,7 @@ fn solve_with_duration_held(
         held
     };
     out.stages = stages;
+    out.log = log;
     out.iterations = iterations;
     out.time = t0.elapsed().as_secs_f64();
     out
