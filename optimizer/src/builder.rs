@@ -69,11 +69,17 @@ pub struct ConstraintId(pub usize);
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ComplementarityId(pub usize);
 
+/// Names the elements of a variable block, a constraint or a complementarity pair for
+/// messages: element `i` -> e.g. `kinematics of interval 30 (knot 30 to 31), x`.
+pub type RowNames = Arc<dyn Fn(usize) -> String + Send + Sync>;
+
 /// A residual bound to global variable indices.
 #[derive(Clone)]
 pub struct Binding {
     /// Name for logs and inspection.
     pub name: String,
+    /// What each output is, for messages (without it, `name[i]`).
+    pub rows: Option<RowNames>,
     /// Global variable indices, in the order the residual sees them.
     pub vars: Vec<usize>,
     pub(crate) res: Arc<dyn AnyResidual>,
@@ -158,7 +164,9 @@ pub struct Constraint {
 /// One violated element, from [`ProgramBuilder::worst_violations`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Violation {
-    /// The bound, constraint or pair and the element index, e.g. `dynamics[13][2]`.
+    /// The bound, constraint or pair and the element, by the names the transcription gave
+    /// it (e.g. `dynamics of interval 13 (knot 13 to 14), hip`), else by index
+    /// (`dynamics[13][2]`).
     pub what: String,
     /// By how much it is violated (in the units of its residual).
     pub amount: f64,
@@ -183,6 +191,8 @@ enum Place {
 pub struct Complementarity {
     /// Name.
     pub name: String,
+    /// What each element is, for messages (without it, `name[i]`).
+    pub rows: Option<RowNames>,
     /// `G` bound to its variables.
     pub g: Binding,
     /// `H` bound to its variables.
@@ -197,6 +207,8 @@ pub struct Complementarity {
 pub struct ProgramBuilder {
     /// Variable block names and handles, in creation order.
     pub blocks: Vec<(String, VarBlock)>,
+    /// What each entry of a block is, for messages (parallel to `blocks`).
+    block_rows: Vec<Option<RowNames>>,
     xl: Vec<f64>,
     xu: Vec<f64>,
     x0: Vec<f64>,
@@ -231,6 +243,7 @@ impl ProgramBuilder {
         self.xu.extend(std::iter::repeat_n(f64::INFINITY, len));
         self.x0.extend(std::iter::repeat_n(0.0, len));
         self.blocks.push((name.to_string(), b));
+        self.block_rows.push(None);
         b
     }
     /// Sets the same bounds on every variable of a block.
@@ -262,6 +275,7 @@ impl ProgramBuilder {
     fn bind<R: Residual>(&self, name: &str, blocks: &[VarBlock], r: R) -> Binding {
         Binding {
             name: name.to_string(),
+            rows: None,
             vars: vars_of(blocks),
             res: erase(r),
         }
@@ -369,6 +383,7 @@ impl ProgramBuilder {
         let nh = vars_of(h_blocks).len();
         let c = Complementarity {
             name: name.to_string(),
+            rows: None,
             g_minus: erase(MinusSlack { r: g.clone(), ng }),
             h_minus: erase(MinusSlack {
                 r: h.clone(),
@@ -386,6 +401,39 @@ impl ProgramBuilder {
         ComplementarityId(self.complementarities.len() - 1)
     }
 
+    /// Names the entries of the block `b` (as added by [`Self::add_variables`]) in messages.
+    pub fn name_block_entries(
+        &mut self,
+        b: VarBlock,
+        names: impl Fn(usize) -> String + Send + Sync + 'static,
+    ) {
+        if let Some(k) = self.blocks.iter().position(|(_, x)| *x == b) {
+            self.block_rows[k] = Some(Arc::new(names));
+        }
+    }
+    /// Names the rows of the constraint `id` in messages.
+    pub fn name_constraint_rows(
+        &mut self,
+        id: ConstraintId,
+        names: impl Fn(usize) -> String + Send + Sync + 'static,
+    ) {
+        self.constraints[id.0].binding.rows = Some(Arc::new(names));
+    }
+    /// Names the elements of the pair `id` in messages (its sides add `side G` / `side H`).
+    pub fn name_pair_rows(
+        &mut self,
+        id: ComplementarityId,
+        names: impl Fn(usize) -> String + Send + Sync + 'static,
+    ) {
+        let names: RowNames = Arc::new(names);
+        let c = &mut self.complementarities[id.0];
+        // A piece NLP (crate::stationarity::piece) holds each side as a constraint.
+        let (g, h) = (names.clone(), names.clone());
+        c.g.rows = Some(Arc::new(move |i| format!("{}, side G", g(i))));
+        c.h.rows = Some(Arc::new(move |i| format!("{}, side H", h(i))));
+        c.rows = Some(names);
+    }
+
     /// The `count` largest violations at `x` of the bounds, the constraints and the
     /// complementarity pairs (a side below zero, or `min(G_i, H_i) > 0`), largest first, each
     /// named by its block, constraint or pair and the element index.
@@ -396,9 +444,24 @@ impl ProgramBuilder {
         all.into_iter()
             .map(|(amount, place, i)| {
                 let what = match place {
-                    Place::Bound(k) => format!("bound {}[{i}]", self.blocks[k].0),
-                    Place::Constraint(k) => format!("{}[{i}]", self.constraints[k].binding.name),
-                    Place::Pair(k) => format!("{}[{i}]", self.complementarities[k].name),
+                    Place::Bound(k) => match &self.block_rows[k] {
+                        Some(f) => format!("bound on {}", f(i)),
+                        None => format!("bound {}[{i}]", self.blocks[k].0),
+                    },
+                    Place::Constraint(k) => {
+                        let b = &self.constraints[k].binding;
+                        match &b.rows {
+                            Some(f) => f(i),
+                            None => format!("{}[{i}]", b.name),
+                        }
+                    }
+                    Place::Pair(k) => {
+                        let c = &self.complementarities[k];
+                        match &c.rows {
+                            Some(f) => f(i),
+                            None => format!("{}[{i}]", c.name),
+                        }
+                    }
                 };
                 Violation { what, amount }
             })
@@ -486,6 +549,7 @@ impl ProgramBuilder {
                     rows.push(Constraint {
                         binding: Binding {
                             name: format!("{}:G-alpha", c.name),
+                            rows: None,
                             vars: gvars,
                             res: c.g_minus.clone(),
                         },
@@ -495,6 +559,7 @@ impl ProgramBuilder {
                     rows.push(Constraint {
                         binding: Binding {
                             name: format!("{}:H-beta", c.name),
+                            rows: None,
                             vars: hvars,
                             res: c.h_minus.clone(),
                         },
@@ -504,6 +569,7 @@ impl ProgramBuilder {
                     for i in 0..p {
                         let b = Binding {
                             name: format!("{}:alpha*beta[{i}]", c.name),
+                            rows: None,
                             vars: vec![a0 + i, b0 + i],
                             res: erase(PairProduct),
                         };
@@ -543,6 +609,7 @@ impl ProgramBuilder {
                     rows.push(Constraint {
                         binding: Binding {
                             name: format!("{}:G*H", c.name),
+                            rows: None,
                             vars,
                             res: c.product.clone(),
                         },

@@ -53,6 +53,7 @@ impl Transcription {
         // Forces of the order of the robot's weight shared by its contacts are O(1) variables.
         let fscale = (m.total_mass() * m.gravity.max(1.0) / nc.max(1) as f64).max(1e-3);
         let mut b = ProgramBuilder::new();
+        let names = Names::of(m);
         let (h_fixed, h_var) = match (t.time.h, t.time.duration) {
             (Some(h), _) => (Some(h), None),
             (None, Some([lo, hi])) => {
@@ -175,12 +176,16 @@ impl Transcription {
             let (a, c) = (&knots[k], &knots[k + 1]);
             let mut blocks = vec![a.q, c.q, c.v];
             blocks.extend(h_of(k));
-            b.add_named_constraint(
+            let id = b.add_named_constraint(
                 &format!("kinematics[{k}]"),
                 &blocks,
                 Kinematics { n, h: h_fixed },
                 &vec![0.0; n],
                 &vec![0.0; n],
+            );
+            b.name_constraint_rows(
+                id,
+                names.each(&names.coordinates, interval("kinematics", k)),
             );
             let mut blocks = vec![a.v, c.q, c.v, c.u.unwrap(), c.contact.unwrap()];
             if let Some(l) = c.limits {
@@ -188,7 +193,7 @@ impl Transcription {
             }
             blocks.extend(c.clutch);
             blocks.extend(h_of(k));
-            b.add_named_constraint(
+            let id = b.add_named_constraint(
                 &format!("dynamics[{k}]"),
                 &blocks,
                 Dynamics {
@@ -202,6 +207,7 @@ impl Transcription {
                 &vec![0.0; n],
                 &vec![0.0; n],
             );
+            b.name_constraint_rows(id, names.each(&names.coordinates, interval("dynamics", k)));
         }
         // Clutches: binary engagement (eq. 41) as the pair 0 <= c _|_ 1 - c >= 0, and a switch
         // only with the clutched springs at rest (eq. 42).
@@ -213,16 +219,18 @@ impl Transcription {
             .collect();
         for (k, kv) in knots.iter().enumerate() {
             let Some(c) = kv.clutch else { continue };
-            b.add_named_complementarity(
+            let id = b.add_named_complementarity(
                 &format!("clutch[{k}] c _|_ 1 - c"),
                 &[c],
                 Identity { n: ncl },
                 &[c],
                 OneMinus { n: ncl },
             );
+            let what = format!("clutch c _|_ 1 - c at knot {k}");
+            b.name_pair_rows(id, names.each(&names.clutches, what));
             if k + 1 < big_n && !clutched.is_empty() {
                 let next = &knots[k + 1];
-                b.add_named_constraint(
+                let id = b.add_named_constraint(
                     &format!("clutch[{k}] switch at rest"),
                     &[next.q, c, next.clutch.expect("every knot has clutches")],
                     ClutchNeutral {
@@ -232,6 +240,12 @@ impl Transcription {
                     &vec![0.0; clutched.len()],
                     &vec![0.0; clutched.len()],
                 );
+                let els: Arc<[String]> = clutched
+                    .iter()
+                    .map(|&(e, _)| m.elements[e].name.clone())
+                    .collect();
+                let what = interval("clutch switch at rest", k);
+                b.name_constraint_rows(id, names.each(&els, what));
             }
         }
         // Contact and limit complementarity, eqs. 8-16 (and 17-19), at knots 1..N-1.
@@ -243,7 +257,7 @@ impl Transcription {
                 let lp = cb.slice(nc..2 * nc);
                 let lm = cb.slice(2 * nc..3 * nc);
                 let g = cb.slice(3 * nc..4 * nc);
-                b.add_named_complementarity(
+                let id = b.add_named_complementarity(
                     &format!("contact[{k}] phi _|_ lambda_z"),
                     &[kv.q],
                     Phi {
@@ -254,7 +268,9 @@ impl Transcription {
                     &[lz],
                     Identity { n: nc },
                 );
-                b.add_named_complementarity(
+                let what = format!("contact phi _|_ lambda_z at knot {k}");
+                b.name_pair_rows(id, names.each(&names.contacts, what));
+                let id = b.add_named_complementarity(
                     &format!("contact[{k}] gamma + psi _|_ lambda_x+"),
                     &[kv.q, kv.v, g],
                     GammaPsi {
@@ -264,7 +280,9 @@ impl Transcription {
                     &[lp],
                     Identity { n: nc },
                 );
-                b.add_named_complementarity(
+                let what = format!("contact gamma + psi _|_ lambda_x+ at knot {k}");
+                b.name_pair_rows(id, names.each(&names.contacts, what));
+                let id = b.add_named_complementarity(
                     &format!("contact[{k}] gamma - psi _|_ lambda_x-"),
                     &[kv.q, kv.v, g],
                     GammaPsi {
@@ -274,16 +292,20 @@ impl Transcription {
                     &[lm],
                     Identity { n: nc },
                 );
-                b.add_named_complementarity(
+                let what = format!("contact gamma - psi _|_ lambda_x- at knot {k}");
+                b.name_pair_rows(id, names.each(&names.contacts, what));
+                let id = b.add_named_complementarity(
                     &format!("contact[{k}] cone _|_ gamma"),
                     &[lz, lp, lm],
                     Cone { mu: mu.clone() },
                     &[g],
                     Identity { n: nc },
                 );
+                let what = format!("contact cone _|_ gamma at knot {k}");
+                b.name_pair_rows(id, names.each(&names.contacts, what));
             }
             if let Some(l) = kv.limits {
-                b.add_named_complementarity(
+                let id = b.add_named_complementarity(
                     &format!("limits[{k}] phi _|_ lambda"),
                     &[kv.q],
                     LimitPhi {
@@ -292,6 +314,8 @@ impl Transcription {
                     &[l],
                     Identity { n: nl },
                 );
+                let what = format!("joint limit phi _|_ lambda at knot {k}");
+                b.name_pair_rows(id, names.each(&names.limits, what));
             }
         }
         // Knot 0 has no impulses; when `initial.q` leaves a coordinate free, its start must
@@ -307,31 +331,34 @@ impl Transcription {
                     contacts: vec![],
                     scale: 1.0,
                 };
-                b.add_named_constraint(
+                let id = b.add_named_constraint(
                     "contact[0] phi",
                     &[knots[0].q],
                     r,
                     &vec![0.0; nc],
                     &vec![f64::INFINITY; nc],
                 );
+                b.name_constraint_rows(id, names.each(&names.contacts, "phi at knot 0".into()));
             }
             if limits_c {
                 let r = LimitPhi {
                     model: model.clone(),
                 };
-                b.add_named_constraint(
+                let id = b.add_named_constraint(
                     "limits[0] phi",
                     &[knots[0].q],
                     r,
                     &vec![0.0; nl],
                     &vec![f64::INFINITY; nl],
                 );
+                let what = "joint limit phi at knot 0".to_string();
+                b.name_constraint_rows(id, names.each(&names.limits, what));
             }
         }
         // Power split for the cost of transport (eq. 37).
-        for kv in knots.iter().skip(1) {
+        for (k, kv) in knots.iter().enumerate().skip(1) {
             if let Some(p) = kv.power {
-                b.add_named_constraint(
+                let id = b.add_named_constraint(
                     "power",
                     &[kv.u.unwrap(), kv.v, p],
                     PowerSplit {
@@ -340,8 +367,11 @@ impl Transcription {
                     &vec![0.0; nu],
                     &vec![0.0; nu],
                 );
+                let what = format!("power split at knot {k}");
+                b.name_constraint_rows(id, names.each(&names.actuators, what));
             }
         }
+        names.name_blocks(&mut b, &knots, h_var, per_step);
         let tr = Transcription {
             builder: b,
             knots,
@@ -629,13 +659,15 @@ impl Transcription {
                     contacts: vec![c],
                     scale: 1.0,
                 };
-                self.builder.add_named_constraint(
+                let id = self.builder.add_named_constraint(
                     &format!("clearance[{i}][{k}]"),
                     &[self.knots[k].q],
                     r,
                     &[cl.min],
                     &[f64::INFINITY],
                 );
+                let what = format!("clearance[{i}] at knot {k}, contact {}", cl.contact);
+                self.builder.name_constraint_rows(id, move |_| what.clone());
             }
         }
         for (i, r) in t.regions.iter().enumerate() {
@@ -645,13 +677,15 @@ impl Transcription {
                     model: self.model.clone(),
                     contact: c,
                 };
-                self.builder.add_named_constraint(
+                let id = self.builder.add_named_constraint(
                     &format!("region[{i}][{k}]"),
                     &[self.knots[k].q],
                     res,
                     &[r.x[0]],
                     &[r.x[1]],
                 );
+                let what = format!("region[{i}] at knot {k}, contact {}", r.contact);
+                self.builder.name_constraint_rows(id, move |_| what.clone());
             }
         }
         if let Some(p) = &t.periodic {
@@ -906,4 +940,106 @@ fn dynamics_row_scale(m: &robots::Model, q: &[f64]) -> Vec<f64> {
             }
         })
         .collect()
+}
+
+/// `"{what} of interval {k} (knot {k} to {k+1})"`.
+fn interval(what: &str, k: usize) -> String {
+    format!("{what} of interval {k} (knot {k} to {})", k + 1)
+}
+
+/// The model's names that the transcription's rows are named with in messages
+/// ([`ProgramBuilder::worst_violations`]): `kinematics of interval 30 (knot 30 to 31), x`.
+struct Names {
+    coordinates: Arc<[String]>,
+    actuators: Arc<[String]>,
+    contacts: Arc<[String]>,
+    /// `"JOINT lower"` / `"JOINT upper"`.
+    limits: Arc<[String]>,
+    clutches: Arc<[String]>,
+}
+
+impl Names {
+    fn of(m: &robots::Model) -> Names {
+        Names {
+            coordinates: m.coordinates().iter().map(|s| s.to_string()).collect(),
+            actuators: m.actuators.iter().map(|a| a.name.clone()).collect(),
+            contacts: m.contacts.iter().map(|c| c.name.clone()).collect(),
+            limits: m
+                .limits
+                .iter()
+                .map(|l| {
+                    let side = match l.side {
+                        robots::LimitSide::Lower => "lower",
+                        robots::LimitSide::Upper => "upper",
+                    };
+                    format!("{} {side}", m.joints[l.joint].name)
+                })
+                .collect(),
+            clutches: m.clutches.clone().into(),
+        }
+    }
+
+    /// Element `i` is `"{what}, {list[i]}"`.
+    fn each(
+        &self,
+        list: &Arc<[String]>,
+        what: String,
+    ) -> impl Fn(usize) -> String + Send + Sync + 'static {
+        let list = list.clone();
+        move |i| match list.get(i) {
+            Some(name) => format!("{what}, {name}"),
+            None => format!("{what}, element {i}"),
+        }
+    }
+
+    /// Names the entries of every variable block: `q at knot 3, x`, `lambda_z at knot 3,
+    /// contact c`, and so on.
+    fn name_blocks(
+        &self,
+        b: &mut ProgramBuilder,
+        knots: &[KnotVars],
+        h_var: Option<VarBlock>,
+        per_step: bool,
+    ) {
+        for (k, kv) in knots.iter().enumerate() {
+            b.name_block_entries(kv.q, self.each(&self.coordinates, format!("q at knot {k}")));
+            b.name_block_entries(kv.v, self.each(&self.coordinates, format!("v at knot {k}")));
+            if let Some(u) = kv.u {
+                let what = format!("u at knot {k} (held over interval {})", k - 1);
+                b.name_block_entries(u, self.each(&self.actuators, what));
+            }
+            if let Some(c) = kv.contact {
+                let contacts = self.contacts.clone();
+                let nc = contacts.len().max(1);
+                b.name_block_entries(c, move |i| {
+                    let part = ["lambda_z", "lambda_x+", "lambda_x-", "gamma"][(i / nc).min(3)];
+                    let name = contacts.get(i % nc).map(String::as_str).unwrap_or("?");
+                    format!("{part} at knot {k}, contact {name}")
+                });
+            }
+            if let Some(l) = kv.limits {
+                let what = format!("joint-limit impulse at knot {k}");
+                b.name_block_entries(l, self.each(&self.limits, what));
+            }
+            if let Some(p) = kv.power {
+                let acts = self.actuators.clone();
+                let na = acts.len().max(1);
+                b.name_block_entries(p, move |i| {
+                    let part = if i < na { "p+" } else { "p-" };
+                    let name = acts.get(i % na).map(String::as_str).unwrap_or("?");
+                    format!("power {part} at knot {k}, {name}")
+                });
+            }
+            if let Some(c) = kv.clutch {
+                b.name_block_entries(c, self.each(&self.clutches, format!("clutch at knot {k}")));
+            }
+        }
+        if let Some(h) = h_var {
+            if per_step {
+                b.name_block_entries(h, |i| format!("h of interval {i}"));
+            } else {
+                b.name_block_entries(h, |_| "h (every interval)".to_string());
+            }
+        }
+    }
 }
