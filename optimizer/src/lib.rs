@@ -14,7 +14,8 @@
 //! - [`sqp`]: the SQP method ([`SqpSolver`], [`SqpSettings`], [`SqpResult`]) and its QP seam
 //!   ([`sqp::qp::QpSolver`]).
 //! - [`transcription`]: task file -> NLP -> plan (the paper's method).
-//! - [`problems`]: Hock-Schittkowski, MacMPEC and synthetic test problems.
+//! - `problems` (feature `test-problems`, on by default): Hock-Schittkowski, MacMPEC and
+//!   synthetic test problems.
 //! - `ipopt` (feature `ipopt`): IPOPT on the same [`Nlp`]s, for side-by-side benchmarks.
 //!
 //! The defaults and the measurements behind them are in docs/solver.md (`sqp_bench compare`,
@@ -38,6 +39,7 @@ pub mod builder;
 pub mod ipopt;
 pub mod mpcc;
 pub mod nlp;
+#[cfg(feature = "test-problems")]
 pub mod problems;
 pub mod sqp;
 pub mod stationarity;
