@@ -80,6 +80,32 @@ pub struct LinkFrame {
     pub name: String,
     pub body: Option<usize>,
     pub offset: Frame,
+    /// The link's drawing geometry (its URDF `<visual>` elements, or its `<collision>`
+    /// elements when it has no visual), placed in the body frame. Used only for pictures;
+    /// what touches what is the model's contacts.
+    pub shapes: Vec<Shape>,
+}
+
+/// A URDF geometry seen in the model's x-z plane, placed by `frame` in its body's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shape {
+    /// The geometry's own frame in the body frame (the URDF element's origin).
+    pub frame: Frame,
+    /// Its outline.
+    pub kind: ShapeKind,
+}
+
+/// The planar outline of a URDF geometry (a mesh has none and is not kept).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ShapeKind {
+    /// A box: half its extent along the frame's x and z (URDF `size` x and z).
+    Rect { half: [f64; 2] },
+    /// A cylinder seen side on (axis along the frame's z): a rectangle of width `2 radius`.
+    Cylinder { radius: f64, length: f64 },
+    /// A capsule (axis along the frame's z): a `length` long segment, grown by `radius`.
+    Capsule { radius: f64, length: f64 },
+    /// A sphere: a disc.
+    Disc { radius: f64 },
 }
 
 /// An input: a generalized force `u * gain` on each listed coordinate (a column of B).

@@ -225,3 +225,37 @@ fn missing_files_and_unknown_builtins_are_errors_not_panics() {
     let e = robots::builtin("atlas").unwrap_err().to_string();
     assert!(e.contains("unknown built-in model 'atlas'"), "{e}");
 }
+
+#[test]
+fn link_geometry_is_read_into_the_body_frame() {
+    use robots::ShapeKind;
+    // The brick's box 0.4 x 0.1 x 0.2 (URDF x y z) is a 0.4 x 0.2 rectangle in x-z.
+    let b = robots::builtin("brick").unwrap();
+    let l = b.link("brick").unwrap();
+    assert_eq!(l.shapes.len(), 1);
+    assert_eq!(l.shapes[0].kind, ShapeKind::Rect { half: [0.2, 0.1] });
+    // The finger's proximal capsule is centred 0.085 m below its joint, on the proximal body.
+    let f = robots::builtin("finger").unwrap();
+    let p = f.link("proximal").unwrap();
+    assert_eq!(
+        p.shapes[0].kind,
+        ShapeKind::Capsule {
+            radius: 0.03,
+            length: 0.17
+        }
+    );
+    assert!((p.shapes[0].frame.xz[1] + 0.085).abs() < 1e-15 && p.shapes[0].frame.xz[0] == 0.0);
+    // A link without geometry has none; a negative size is an error naming the link.
+    assert!(robots::builtin("hopper")
+        .unwrap()
+        .links
+        .iter()
+        .all(|l| l.shapes.is_empty()));
+    let urdf = r#"<robot name="r"><link name="a"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+        <visual><geometry><sphere radius="-0.1"/></geometry></visual></link></robot>"#;
+    let e = err("name = \"r\"\nurdf = \"r.urdf\"\nbase = \"planar\"\n", urdf);
+    assert!(
+        e.contains("link 'a' visual 0") && e.contains("sphere radius = -0.1 is negative"),
+        "{e}"
+    );
+}

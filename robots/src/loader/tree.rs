@@ -3,7 +3,8 @@
 use super::Ctx;
 use crate::error::ModelError;
 use crate::model::{
-    Body, Frame, Joint, JointKind, JointLimit, LimitSide, LinkFrame, Model, Terrain,
+    Body, Frame, Joint, JointKind, JointLimit, LimitSide, LinkFrame, Model, Shape, ShapeKind,
+    Terrain,
 };
 use std::collections::HashMap;
 
@@ -125,10 +126,12 @@ pub fn build_tree(
         };
         let link = &robot.links[link_index[name]];
         add_inertial(&ctx, &mut model, link, body, &offset)?;
+        let shapes = link_shapes(&ctx, link, &offset)?;
         model.links.push(LinkFrame {
             name: name.to_string(),
             body,
             offset,
+            shapes,
         });
         for j in robot
             .joints
@@ -352,6 +355,68 @@ fn add_planar(
         None,
         link,
     )
+}
+
+/// A link's drawing geometry in its body frame: its `<visual>` elements, or its
+/// `<collision>` elements when it has no visual (meshes are skipped: they have no planar
+/// outline here).
+fn link_shapes(ctx: &Ctx, link: &urdf_rs::Link, offset: &Frame) -> Result<Vec<Shape>, ModelError> {
+    let (what, items): (&str, Vec<(&urdf_rs::Pose, &urdf_rs::Geometry)>) = if link.visual.is_empty()
+    {
+        (
+            "collision",
+            link.collision
+                .iter()
+                .map(|c| (&c.origin, &c.geometry))
+                .collect(),
+        )
+    } else {
+        (
+            "visual",
+            link.visual
+                .iter()
+                .map(|v| (&v.origin, &v.geometry))
+                .collect(),
+        )
+    };
+    let mut out = Vec::new();
+    for (k, (origin, geometry)) in items.into_iter().enumerate() {
+        let el = format!("link '{}' {what} {k}", link.name);
+        let frame = offset.compose(&planar_frame(ctx, &el, origin)?);
+        let size = |name: &str, v: f64| -> Result<f64, ModelError> {
+            let v = ctx.finite(&el, name, v)?;
+            if v < 0.0 {
+                return Err(ModelError::Invalid {
+                    file: ctx.file.into(),
+                    element: el.clone(),
+                    message: format!("{name} = {v} is negative"),
+                });
+            }
+            Ok(v)
+        };
+        let kind = match geometry {
+            urdf_rs::Geometry::Box { size: s } => ShapeKind::Rect {
+                half: [
+                    0.5 * size("box size x", s.0[0])?,
+                    0.5 * size("box size z", s.0[2])?,
+                ],
+            },
+            urdf_rs::Geometry::Cylinder { radius, length } => ShapeKind::Cylinder {
+                radius: size("cylinder radius", *radius)?,
+                length: size("cylinder length", *length)?,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => ShapeKind::Capsule {
+                radius: size("capsule radius", *radius)?,
+                length: size("capsule length", *length)?,
+            },
+            urdf_rs::Geometry::Sphere { radius } => ShapeKind::Disc {
+                radius: size("sphere radius", *radius)?,
+            },
+            urdf_rs::Geometry::Mesh { .. } => continue,
+        };
+        out.push(Shape { frame, kind });
+    }
+    Ok(out)
 }
 
 /// Merge a link's inertia into the body it is (or is welded to).
