@@ -1,8 +1,10 @@
 //! SVG plots of a plan: states, inputs, contact forces and the mode sequence (like the
-//! paper's Figures 6 and 8).
+//! paper's Figures 6 and 8). Axes carry units; inputs and contact forces are drawn as steps
+//! held over each interval; legends sit in a column right of the plot.
 
 use optimizer::transcription::Plan;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use robots::{ContactMode, LimitMode};
 use std::path::Path;
 
@@ -25,71 +27,98 @@ fn palette(i: usize) -> RGBColor {
     C[i % C.len()]
 }
 
-/// Line plot of several named series over time, written atomically.
+/// A series held constant over each interval `[t_k, t_k+1]` (zero-order hold): two points per
+/// interval, at its start and its end, `(t_k, u_k), (t_k+1, u_k)`.
+pub fn step_points(t: &[f64], u: &[f64]) -> Vec<(f64, f64)> {
+    u.iter()
+        .zip(t.windows(2))
+        .flat_map(|(&x, w)| [(w[0], x), (w[1], x)])
+        .collect()
+}
+
+/// Points `(t_k, x_k)` of a series sampled at the knots.
+fn knot_points(t: &[f64], x: &[f64]) -> Vec<(f64, f64)> {
+    t.iter().copied().zip(x.iter().copied()).collect()
+}
+
+/// Width of the legend column right of the plot area.
+const LEGEND_W: u32 = 190;
+
+/// Line plot of several named series (each a list of `(t, value)` points), with the legend in
+/// a column of its own right of the plot so it never covers a curve; written atomically.
 fn lines(
     path: &Path,
     title: &str,
     ylabel: &str,
-    t: &[f64],
-    series: &[(String, Vec<f64>)],
+    series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<(), String> {
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        let root = SVGBackend::with_string(&mut svg, (W + LEGEND_W, H)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (plot, side) = root.split_horizontally(W);
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut t0, mut t1) = (f64::INFINITY, f64::NEG_INFINITY);
         for (_, s) in series {
-            for &v in s.iter().filter(|v| v.is_finite()) {
+            for &(t, v) in s.iter().filter(|(t, v)| t.is_finite() && v.is_finite()) {
                 lo = lo.min(v);
                 hi = hi.max(v);
+                t0 = t0.min(t);
+                t1 = t1.max(t);
             }
         }
         if !lo.is_finite() {
             (lo, hi) = (-1.0, 1.0);
         }
+        if !t0.is_finite() {
+            (t0, t1) = (0.0, 1.0);
+        }
+        let t1 = t1.max(t0 + 1e-9);
         let pad = ((hi - lo) * 0.05).max(1e-6);
-        let (t0, t1) = (
-            t.first().copied().unwrap_or(0.0),
-            t.last().copied().unwrap_or(1.0).max(1e-9),
-        );
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(&plot)
             .caption(title, ("sans-serif", 18))
             .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(60)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
             .build_cartesian_2d(t0..t1, (lo - pad)..(hi + pad))
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
-            .x_desc("time (s)")
+            .x_desc("t (s)")
             .y_desc(ylabel)
             .draw()
             .map_err(|e| e.to_string())?;
-        for (i, (name, s)) in series.iter().enumerate() {
-            let c = palette(i);
+        for (i, (_, s)) in series.iter().enumerate() {
             chart
                 .draw_series(LineSeries::new(
-                    t.iter().copied().zip(s.iter().copied()),
-                    c.stroke_width(2),
+                    s.iter().copied(),
+                    palette(i).stroke_width(2),
                 ))
-                .map_err(|e| e.to_string())?
-                .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 16, y)], c.stroke_width(2))
-                });
+                .map_err(|e| e.to_string())?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
+        let font = ("sans-serif", 13).into_font();
+        for (i, (name, _)) in series.iter().enumerate() {
+            let y = 50 + 20 * i as i32;
+            side.draw(&PathElement::new(
+                vec![(4, y), (26, y)],
+                palette(i).stroke_width(3),
+            ))
             .map_err(|e| e.to_string())?;
+            side.draw(&Text::new(name.clone(), (32, y - 7), font.clone()))
+                .map_err(|e| e.to_string())?;
+        }
         root.present().map_err(|e| e.to_string())?;
     }
     crate::io::write_atomic(path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// One row per contact and joint limit, one coloured cell per interval (paper Fig. 6).
+/// Tolerance (m or rad) within which a coordinate counts as held at its joint limit.
+const AT_BOUND_TOL: f64 = 1e-6;
+
+/// One row per contact and joint limit, one coloured cell per interval (paper Fig. 6). A limit
+/// is black over an interval whose limit force is on (complementarity limits), grey where the
+/// coordinate sits at its limit at the interval's end with no force (a task's
+/// `joint_limits = "bounds"` holds it there by a bound), white where it is free.
 fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), String> {
     let rows: Vec<String> = model
         .contacts
@@ -106,43 +135,35 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
     let nk = p.modes.len();
     let mut svg = String::new();
     {
-        let height = 80 + 22 * rows.len() as u32;
+        let height = 90 + 22 * rows.len() as u32;
         let root = SVGBackend::with_string(&mut svg, (W, height.max(160))).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let t1 = p.t.last().copied().unwrap_or(1.0).max(1e-9);
-        // The left 30% of the x range holds the row names.
-        let x0 = -0.3 * t1;
+        let t0 = p.t.first().copied().unwrap_or(0.0);
+        let t1 = p.t.last().copied().unwrap_or(1.0).max(t0 + 1e-9);
+        let name_w = 12 + 8 * rows.iter().map(|r| r.len()).max().unwrap_or(4) as u32;
         let mut chart = ChartBuilder::on(&root)
-            .caption("mode sequence (separated white, sticking blue, sliding+ orange, sliding- red, at limit black, clutch engaged green)", ("sans-serif", 14))
+            .caption("mode sequence (separated white, sticking blue, sliding+ orange, sliding- red; limit force on black, held at bound grey; clutch engaged green)", ("sans-serif", 13))
             .margin(10)
-            .x_label_area_size(30)
-            .y_label_area_size(10)
-            .build_cartesian_2d(x0..t1, 0.0..rows.len() as f64)
+            .x_label_area_size(40)
+            .y_label_area_size(name_w)
+            .build_cartesian_2d(t0..t1, 0.0..rows.len().max(1) as f64)
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .disable_mesh()
-            .disable_y_axis()
-            .x_desc("time (s)")
-            .x_label_formatter(&|x| {
-                if *x >= 0.0 {
-                    format!("{x:.2}")
-                } else {
-                    String::new()
-                }
-            })
+            .y_labels(0)
+            .x_desc("t (s)")
             .draw()
             .map_err(|e| e.to_string())?;
-        chart
-            .draw_series(rows.iter().enumerate().map(|(i, name)| {
-                Text::new(
-                    name.clone(),
-                    (x0, i as f64 + 0.65),
-                    ("sans-serif", 13).into_font(),
-                )
-            }))
-            .map_err(|e| e.to_string())?;
+        let font = TextStyle::from(("sans-serif", 13).into_font())
+            .pos(Pos::new(HPos::Right, VPos::Center));
+        for (i, name) in rows.iter().enumerate() {
+            let (x, y) = chart.backend_coord(&(t0, i as f64 + 0.5));
+            root.draw(&Text::new(name.clone(), (x - 6, y), font.clone()))
+                .map_err(|e| e.to_string())?;
+        }
         let mut cells = Vec::new();
+        let mut phi_l = vec![0.0; model.n_limits()];
         for k in 0..nk {
             let (a, b) = (p.t[k], p.t[k + 1]);
             for (c, m) in p.modes[k].contacts.iter().enumerate() {
@@ -157,10 +178,18 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
                     col.filled(),
                 ));
             }
+            // Interval k's limit distances at knot k+1, where its dynamics are evaluated.
+            if let Some(q) = p.q.get(k + 1).filter(|q| q.len() == model.dof()) {
+                model.limit_distances(q, &mut phi_l);
+            } else {
+                phi_l.fill(f64::INFINITY);
+            }
             for (l, m) in p.modes[k].limits.iter().enumerate() {
                 let y = (model.n_contacts() + l) as f64;
                 let col = if *m == LimitMode::AtLimit {
                     BLACK
+                } else if phi_l.get(l).is_some_and(|d| *d <= AT_BOUND_TOL) {
+                    RGBColor(150, 150, 150)
                 } else {
                     WHITE
                 };
@@ -178,48 +207,103 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
             }
         }
         chart.draw_series(cells).map_err(|e| e.to_string())?;
+        // Row outlines, so a white (separated, free) row is visible.
+        chart
+            .draw_series((0..rows.len()).map(|i| {
+                Rectangle::new(
+                    [(t0, i as f64 + 0.1), (t1, i as f64 + 0.9)],
+                    RGBColor(200, 200, 200).stroke_width(1),
+                )
+            }))
+            .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }
     crate::io::write_atomic(path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Write states.svg, velocities.svg, inputs.svg, forces.svg and modes.svg into `out`.
+/// The unit of coordinate `i`: m for a prismatic joint, rad for a revolute one.
+fn unit(model: &robots::Model, i: usize) -> &'static str {
+    match model.joints.get(i).map(|j| j.kind) {
+        Some(robots::JointKind::Prismatic { .. }) => "m",
+        _ => "rad",
+    }
+}
+
+/// The unit of an actuator's input: N when it drives prismatic joints only, N m when it
+/// drives revolute joints only, "N, N m" when both.
+fn input_unit(model: &robots::Model, a: &robots::Actuator) -> &'static str {
+    let lin = a.gains.iter().any(|&(i, _)| unit(model, i) == "m");
+    let rot = a.gains.iter().any(|&(i, _)| unit(model, i) == "rad");
+    match (lin, rot) {
+        (true, true) => "N, N m",
+        (true, false) => "N",
+        _ => "N m",
+    }
+}
+
+/// Write states.svg, velocities.svg, inputs.svg, forces.svg and modes.svg into `out`. States
+/// are drawn through the knots; inputs and contact forces, which are held over each interval
+/// (the plan's `u[k]` and `lambda[k]` belong to `[t_k, t_k+1]`), as steps from `t_0`.
 pub fn plan_plots(model: &robots::Model, p: &Plan, out: &Path) -> Result<(), String> {
     let n = p.coordinates.len();
     let col = |rows: &[Vec<f64>], i: usize| rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
-    let qs: Vec<(String, Vec<f64>)> = (0..n)
-        .map(|i| (p.coordinates[i].clone(), col(&p.q, i)))
+    let qs: Vec<(String, Vec<(f64, f64)>)> = (0..n)
+        .map(|i| {
+            (
+                format!("{} ({})", p.coordinates[i], unit(model, i)),
+                knot_points(&p.t, &col(&p.q, i)),
+            )
+        })
         .collect();
-    lines(&out.join("states.svg"), "positions q", "q", &p.t, &qs)?;
-    let vs: Vec<(String, Vec<f64>)> = (0..n)
-        .map(|i| (p.coordinates[i].clone(), col(&p.v, i)))
+    lines(&out.join("states.svg"), "positions q", "q (m or rad)", &qs)?;
+    let vs: Vec<(String, Vec<(f64, f64)>)> = (0..n)
+        .map(|i| {
+            (
+                format!("{} ({}/s)", p.coordinates[i], unit(model, i)),
+                knot_points(&p.t, &col(&p.v, i)),
+            )
+        })
         .collect();
-    lines(&out.join("velocities.svg"), "velocities v", "v", &p.t, &vs)?;
-    let ti = &p.t[1..];
-    let us: Vec<(String, Vec<f64>)> = model
+    lines(
+        &out.join("velocities.svg"),
+        "velocities v",
+        "v (m/s or rad/s)",
+        &vs,
+    )?;
+    let us: Vec<(String, Vec<(f64, f64)>)> = model
         .actuators
         .iter()
         .enumerate()
-        .map(|(i, a)| (a.name.clone(), col(&p.u, i)))
+        .map(|(i, a)| {
+            (
+                format!("{} ({})", a.name, input_unit(model, a)),
+                step_points(&p.t, &col(&p.u, i)),
+            )
+        })
         .collect();
     lines(
         &out.join("inputs.svg"),
         "inputs u (held over each interval)",
-        "u",
-        ti,
+        "u (N or N m)",
         &us,
     )?;
-    let mut fs: Vec<(String, Vec<f64>)> = Vec::new();
+    let mut fs: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
     for (c, ct) in model.contacts.iter().enumerate() {
+        let series = |j: usize| p.lambda.iter().map(|l| l[c][j]).collect::<Vec<f64>>();
         fs.push((
-            format!("{} normal", ct.name),
-            p.lambda.iter().map(|l| l[c][0]).collect(),
+            format!("{} normal (N)", ct.name),
+            step_points(&p.t, &series(0)),
         ));
         fs.push((
-            format!("{} tangential", ct.name),
-            p.lambda.iter().map(|l| l[c][1]).collect(),
+            format!("{} tangential (N)", ct.name),
+            step_points(&p.t, &series(1)),
         ));
     }
-    lines(&out.join("forces.svg"), "contact forces", "N", ti, &fs)?;
+    lines(
+        &out.join("forces.svg"),
+        "contact forces (average over each interval)",
+        "force (N)",
+        &fs,
+    )?;
     modes_chart(&out.join("modes.svg"), model, p)
 }
