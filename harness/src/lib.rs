@@ -1,6 +1,7 @@
 //! The ctopt harness library: validation by replaying planned inputs in independent simulators.
 
 pub mod engines;
+pub mod pictures;
 pub mod plan_cmd;
 pub mod plots;
 pub mod regress;

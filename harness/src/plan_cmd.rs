@@ -86,6 +86,14 @@ pub fn solve_task(
     write_json(&out.join("plan.json"), &p)?;
     if plots {
         crate::plots::plan_plots(&lt.model, &p, out)?;
+        let motion = crate::pictures::Motion {
+            label: "plan".into(),
+            color: crate::pictures::PLAN_COLOR.into(),
+            t: &p.t,
+            q: &p.q,
+        };
+        let title = format!("{}: plan ({})", p.task, p.status);
+        crate::pictures::write_pictures(&lt.model, &[motion], &title, out, "")?;
     }
     Ok(p)
 }

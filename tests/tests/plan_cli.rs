@@ -75,7 +75,11 @@ fn the_point_brick_is_planned_optimally_and_its_plan_replays_in_both_engines() {
         "inputs.svg",
         "forces.svg",
         "modes.svg",
+        "filmstrip.svg",
+        "animation.svg",
         "validation.mcap",
+        "validation_filmstrip.svg",
+        "validation_animation.svg",
     ] {
         assert!(out.join(f).exists(), "{f} written");
     }

@@ -120,7 +120,10 @@ fn validate_a_stepper_plan_passes_and_writes_json_and_mcap() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 2, "{names:?}");
+    assert_eq!(names.len(), 4, "{names:?}");
+    for f in ["validation_filmstrip.svg", "validation_animation.svg"] {
+        assert!(names.iter().any(|n| n == f), "{f} written: {names:?}");
+    }
     // Engine selection and default output folder (the plan's).
     let o = run(
         &[

@@ -269,7 +269,7 @@ fn rgba(c: [f64; 4]) -> Value {
 
 /// The plan is blue; the engines take the palette's colours in registry order (lcp green,
 /// rapier orange); anything else is grey.
-fn source_color(src: &str) -> [f64; 4] {
+pub(crate) fn source_color(src: &str) -> [f64; 4] {
     const PLAN: [f64; 4] = [0.2, 0.45, 0.9, 1.0];
     const ENGINES: [[f64; 4]; 4] = [
         [0.15, 0.7, 0.3, 1.0],

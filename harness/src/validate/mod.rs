@@ -548,6 +548,34 @@ pub fn write_outputs(
     })
 }
 
+/// Write `validation_filmstrip.svg` and `validation_animation.svg` into `dir`: the plan and
+/// every completed replay overlaid, in their `validation.mcap` colours.
+pub fn write_pictures(dir: &Path, model: &Model, o: &Outcome) -> Result<(), String> {
+    let hex = |c: [f64; 4]| {
+        let b = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+        format!("#{:02x}{:02x}{:02x}", b(c[0]), b(c[1]), b(c[2]))
+    };
+    let motions: Vec<crate::pictures::Motion> = std::iter::once(&o.plan)
+        .chain(&o.replays)
+        .map(|tr| crate::pictures::Motion {
+            label: if std::ptr::eq(tr, &o.plan) {
+                "plan".into()
+            } else {
+                tr.engine.clone()
+            },
+            color: hex(mcap_out::source_color(if std::ptr::eq(tr, &o.plan) {
+                "plan"
+            } else {
+                &tr.engine
+            })),
+            t: &tr.t,
+            q: &tr.q,
+        })
+        .collect();
+    let title = format!("{}: plan and open-loop replays", o.report.task);
+    crate::pictures::write_pictures(model, &motions, &title, dir, "validation_")
+}
+
 /// One line per engine, e.g.
 /// `lcp: PASS drift max 1.2e-3 (rms 4.0e-4), final 1.1e-3, first > 0.05 never; modes 100.0% (edit 0); penetration 0.0e0; 3.1 ms`.
 /// `x` with `digits` decimals, or in scientific notation when that would print more than a
