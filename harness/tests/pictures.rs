@@ -313,3 +313,36 @@ fn the_inputs_plot_draws_each_input_as_a_step_from_the_first_knot() {
     let dx = path[1][0] - path[0][0];
     assert!(dx > 0.0 && (path[3][0] - path[2][0] - dx).abs() <= 1.0);
 }
+
+#[test]
+fn a_coordinate_held_at_its_bound_is_not_drawn_free() {
+    // The hopper with its leg at the lower stop r = 0.3 and no limit force, as a task with
+    // joint_limits = "bounds" leaves it: the r-lower row is grey (held at bound), not white.
+    let m = robots::builtin("hopper").unwrap();
+    let n = 4;
+    let q = vec![0.0, 0.3, 0.0, 0.0, 0.3];
+    let p = optimizer::transcription::Plan {
+        t: (0..n).map(|k| 0.05 * k as f64).collect(),
+        coordinates: m.coordinates().iter().map(|s| s.to_string()).collect(),
+        q: vec![q; n],
+        v: vec![vec![0.0; m.dof()]; n],
+        u: vec![vec![0.0; m.n_inputs()]; n - 1],
+        lambda: vec![vec![[0.0, 0.0]; m.n_contacts()]; n - 1],
+        lambda_l: vec![vec![0.0; m.n_limits()]; n - 1],
+        modes: vec![
+            optimizer::transcription::IntervalModes {
+                contacts: vec![robots::ContactMode::Separated; m.n_contacts()],
+                limits: vec![robots::LimitMode::Free; m.n_limits()],
+            };
+            n - 1
+        ],
+        ..Default::default()
+    };
+    let dir = std::env::temp_dir().join(format!("ctopt-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    harness::plots::plan_plots(&m, &p, &dir).unwrap();
+    let svg = std::fs::read_to_string(dir.join("modes.svg")).unwrap();
+    std::fs::remove_dir_all(&dir).ok();
+    // One grey cell per interval, for the one limit at its bound (r lower).
+    assert_eq!(svg.matches("fill=\"#969696\"").count(), n - 1, "{svg}");
+}
