@@ -41,6 +41,12 @@ fn quick_suite_matches_baselines_and_physics() {
     assert!(md.contains("6 of 6 tasks passed"), "{md}");
     // Every task was compared with a committed baseline (none missing).
     assert!(!md.contains("| baseline | **FAIL** |"), "{md}");
+    // Each task's folder has its plan's and its replays' pictures.
+    for task in ["brick_pt", "hopper", "clutch_bounce"] {
+        for f in ["filmstrip.svg", "animation.svg", "validation_filmstrip.svg"] {
+            assert!(dir.join(task).join(f).is_file(), "{task}/{f} missing");
+        }
+    }
 
     for (task, goal) in [
         ("brick_pt", vec![1.0, 0.0]),
