@@ -118,3 +118,57 @@ fn an_unfinished_solve_names_its_largest_violations() {
         "{msg}"
     );
 }
+
+/// The linear rows of periodicity (eq. 39) and stride (eq. 40) are named too: moving a
+/// coordinate of the last knot by d breaks its periodic row by d (and the dynamics around it);
+/// x is free, so its 0.45 m advance breaks no periodic row, only the 0.5 m stride, by 0.05.
+#[test]
+fn periodic_and_stride_rows_are_named() {
+    let text =
+        "model = \"brick_pt\"\nknots = 10\njoint_limits = \"bounds\"\neffort_limits = false\n\
+                [time]\nh = 0.05\n\n[initial]\nq = [0.0, 0.0]\n\n\
+                [periodic]\nfree = [\"x\"]\nstride = { coordinate = \"x\", min = 0.5 }\n\n\
+                [cost]\ninput = 1.0\n";
+    let lt = Task::parse(text, "periodic.toml", std::path::Path::new(".")).unwrap();
+    let tr = Transcription::with_guess(&lt).unwrap();
+    let mut x = vec![0.0; tr.builder.num_vars()];
+    // A steady slide at 1 m/s: every periodic row and the stride (0.45 m < 0.5 m) known.
+    let last = tr.knots.len() - 1;
+    for (k, kv) in tr.knots.iter().enumerate() {
+        x[at(kv.q, 0)] = 0.05 * k as f64;
+        x[at(kv.v, 0)] = 1.0;
+    }
+    let (dvz, dvx, dqz) = (0.25, 0.125, 0.0625);
+    x[at(tr.knots[last].v, 1)] += dvz;
+    x[at(tr.knots[last].v, 0)] += dvx;
+    x[at(tr.knots[last].q, 1)] += dqz;
+    let all = tr.builder.worst_violations(&x, usize::MAX);
+    let find = |name: &str| {
+        all.iter()
+            .find(|v| v.what == name)
+            .unwrap_or_else(|| panic!("no row named '{name}' in {all:?}"))
+    };
+    for (name, d) in [
+        (
+            "periodic (eq. 39): v z at the last knot against z at the first",
+            dvz,
+        ),
+        (
+            "periodic (eq. 39): v x at the last knot against x at the first",
+            dvx,
+        ),
+        (
+            "periodic (eq. 39): q z at the last knot against z at the first",
+            dqz,
+        ),
+    ] {
+        let v = find(name);
+        assert!((v.amount - d).abs() < 1e-12, "{v}");
+    }
+    let stride = find("stride (eq. 40): x");
+    assert!((stride.amount - 0.05).abs() < 1e-12, "{stride}");
+    // x is free: no periodic row on q x.
+    assert!(all
+        .iter()
+        .all(|v| !v.what.starts_with("periodic (eq. 39): q x")));
+}

@@ -68,7 +68,8 @@ impl Transcription {
                 if t.time.per_step {
                     // Each step may stretch or shrink by 2x around the mean; the total is bounded below.
                     b.set_bounds(hv, 0.5 * lo / steps, 2.0 * hi / steps);
-                    b.add_linear_constraint(&[hv], &vec![1.0; count], &[lo], &[hi]);
+                    let id = b.add_linear_constraint(&[hv], &vec![1.0; count], &[lo], &[hi]);
+                    b.name_constraint_rows(id, |_| "duration: the sum of the steps".into());
                 } else {
                     b.set_bounds(hv, lo / steps, hi / steps);
                 }
@@ -148,12 +149,21 @@ impl Transcription {
             let hv = h_var.unwrap();
             let mut j = 0;
             while 2 * j + 3 < big_n - 1 {
-                b.add_linear_constraint(
+                let id = b.add_linear_constraint(
                     &[hv.slice(2 * j..2 * j + 4)],
                     &[1.0, 1.0, -1.0, -1.0],
                     &[0.0],
                     &[0.0],
                 );
+                let first = 2 * j;
+                b.name_constraint_rows(id, move |_| {
+                    format!(
+                        "step pairs (eq. 35): intervals {first}, {} against {}, {}",
+                        first + 1,
+                        first + 2,
+                        first + 3
+                    )
+                });
                 j += 1;
             }
         }
@@ -705,28 +715,38 @@ impl Transcription {
                 .map(|f| lt.coordinate("periodic.free", f))
                 .collect::<Result<_, _>>()?;
             let (first, lastk) = (self.knots[0].clone(), self.knots[last].clone());
-            for (blk0, blk1) in [(first.q, lastk.q), (first.v, lastk.v)] {
+            let coords = m_coordinates(&self.model);
+            for (what, blk0, blk1) in [("q", first.q, lastk.q), ("v", first.v, lastk.v)] {
                 for i in 0..n {
                     if blk0 == first.q && free.contains(&i) {
                         continue;
                     }
-                    self.builder.add_linear_constraint(
+                    let id = self.builder.add_linear_constraint(
                         &[blk1.at(i), blk0.at(map[i])],
                         &[1.0, -1.0],
                         &[0.0],
                         &[0.0],
                     );
+                    let label = format!(
+                        "periodic (eq. 39): {what} {} at the last knot against {} at the first",
+                        coords[i], coords[map[i]]
+                    );
+                    self.builder
+                        .name_constraint_rows(id, move |_| label.clone());
                 }
             }
             if let Some(s) = &p.stride {
                 let i = lt.coordinate("periodic.stride", &s.coordinate)?;
                 // Eq. 40: x_N >= x_1 + d_min.
-                self.builder.add_linear_constraint(
+                let id = self.builder.add_linear_constraint(
                     &[lastk.q.at(i), first.q.at(i)],
                     &[1.0, -1.0],
                     &[s.min],
                     &[f64::INFINITY],
                 );
+                let label = format!("stride (eq. 40): {}", s.coordinate);
+                self.builder
+                    .name_constraint_rows(id, move |_| label.clone());
             }
         }
         Ok(())
@@ -943,6 +963,11 @@ fn dynamics_row_scale(m: &robots::Model, q: &[f64]) -> Vec<f64> {
 }
 
 /// `"{what} of interval {k} (knot {k} to {k+1})"`.
+/// The model's coordinate names, by index.
+fn m_coordinates(m: &robots::Model) -> Vec<String> {
+    m.coordinates().iter().map(|s| s.to_string()).collect()
+}
+
 fn interval(what: &str, k: usize) -> String {
     format!("{what} of interval {k} (knot {k} to {})", k + 1)
 }
