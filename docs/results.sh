@@ -16,6 +16,7 @@ target="${CARGO_TARGET_DIR:-target}"
 bin="$target/release"
 
 cargo build --release -q -p optimizer --bins
+$quick || cargo build --release -q -p harness --bin ctopt
 have_ipopt=false
 if ! $quick && pkg-config --exists ipopt 2>/dev/null; then
     cargo build --release -q -p optimizer --features ipopt --bin ipopt_bench && have_ipopt=true
@@ -64,6 +65,41 @@ $quick && exit 0
     echo "(of them by the active-set shortcut), the MPCC's strong-stationarity residual."
     echo
     cat "$tmp/tasks.md"
+    echo
+    echo "## Open-loop replays of every plan"
+    echo
+    echo "\`ctopt plan robots/tasks/NAME.toml\` then \`ctopt validate plan.json\` (default thresholds,"
+    echo "docs/harness.md): per engine the largest position drift, when it first exceeds 0.05, the"
+    echo "final drift, the smallest per-contact mode agreement, and whether every check passed."
+    echo
+    echo "| task | engine | drift max | first > 0.05 at (s) | final drift | modes (min) | checks |"
+    echo "|---|---|---|---|---|---|---|"
+    for t in "${tasks[@]}"; do
+        d="$tmp/plans/$t"
+        "$bin/ctopt" plan "robots/tasks/$t.toml" --out "$d" --no-plots >/dev/null 2>&1 || true
+        "$bin/ctopt" validate "$d/plan.json" --out "$d" >/dev/null 2>&1 || true
+        python3 - "$t" "$d/validation.json" <<'PY'
+import json, sys
+task, path = sys.argv[1], sys.argv[2]
+try:
+    report = json.load(open(path))
+except (OSError, ValueError) as e:
+    print(f"| {task} | - | no validation.json ({e.__class__.__name__}) | | | | |")
+    sys.exit(0)
+for e in report["engines"]:
+    if e["error"]:
+        print(f"| {task} | {e['engine']} | failed: {e['error'][:80]} | | | | fail |")
+        continue
+    d = e["drift"]
+    first = d["first_exceed_time"]
+    first = "never" if first is None else f"{first:.2f}"
+    print(f"| {task} | {e['engine']} | {d['position']['max']:.1e} | {first} | "
+          f"{d['final_position_error']:.1e} | {100 * e['modes']['min']:.0f}% | "
+          f"{'pass' if e['pass'] else 'fail'} |")
+for s in report["skipped"]:
+    print(f"| {task} | {s['engine']} | skipped: {s.get('reason', '')} | | | | |")
+PY
+    done
     echo
     echo "## SQP on the Hock-Schittkowski and MacMPEC problems"
     echo
