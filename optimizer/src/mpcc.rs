@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 pub use crate::builder::Reformulation;
 use crate::builder::{Program, ProgramBuilder};
 use crate::nlp::Nlp;
-use crate::sqp::log::{IterationRecord, Phase};
+use crate::sqp::log::{DurationPass, IterationRecord, Phase};
 use crate::sqp::{IterationObserverBox, SqpResult, SqpSettings, SqpSolver, SqpStatus};
 use crate::stationarity::{branches_at, piece, single_variables, Branch};
 
@@ -71,6 +71,9 @@ pub struct MpccSettings {
     pub strong_tol: f64,
     /// Settings of each SQP solve (the final one uses `sqp.tol`).
     pub sqp: SqpSettings,
+    /// Which solve of a duration held first this is, put in every iteration record and stage
+    /// summary (set by the transcription). Default `None`.
+    pub duration: Option<DurationPass>,
 }
 
 impl Default for MpccSettings {
@@ -88,6 +91,7 @@ impl Default for MpccSettings {
             piece_rounds: 40,
             strong_tol: 1e-5,
             sqp: SqpSettings::default(),
+            duration: None,
         }
     }
 }
@@ -100,7 +104,7 @@ pub struct StageSummary {
     pub phase: Phase,
     /// With the duration held first: which of the two solves (absent otherwise).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub duration: Option<crate::sqp::log::DurationPass>,
+    pub duration: Option<DurationPass>,
     /// Relaxation eps (or penalty rho for the penalty form); 0 for pieces and polish rounds.
     pub parameter: f64,
     /// SQP status.
@@ -199,7 +203,7 @@ pub fn solve_mpcc_observed(
     let mut log: Vec<IterationRecord> = Vec::new();
     let mut res = {
         let mut collect: IterationObserverBox<'_> = Box::new(|r: &IterationRecord| {
-            log.push(r.clone());
+            log.push(*r);
             if let Some(o) = user.as_mut() {
                 o.on_iteration(r);
             }
@@ -295,6 +299,7 @@ fn run_stage(
     parameter: f64,
     label: f64,
     phase: Phase,
+    duration: Option<DurationPass>,
     x: &[f64],
     lam: Option<&[f64]>,
     observer: Option<&mut IterationObserverBox<'_>>,
@@ -306,13 +311,14 @@ fn run_stage(
     let mut solver = SqpSolver::new(st);
     solver.eps_label = label;
     solver.phase = phase;
+    solver.duration = duration;
     if let Some(obs) = observer {
         solver.add_observer(|r: &IterationRecord| obs.on_iteration(r));
     }
     let res = solver.solve_from(nlp, x, lam);
     let summary = StageSummary {
         phase,
-        duration: None,
+        duration,
         parameter,
         status: res.status,
         iterations: res.iterations,
@@ -425,6 +431,7 @@ fn solve_schedule(
             par,
             label,
             phase,
+            settings.duration,
             &x,
             lam.as_deref(),
             observer.as_deref_mut(),
@@ -572,6 +579,7 @@ fn solve_schedule(
                 0.0,
                 0.0,
                 Phase::Polish { round: round + 1 },
+                settings.duration,
                 &trial_prog_x,
                 Some(&sqp.lambda),
                 observer.as_deref_mut(),
@@ -677,6 +685,7 @@ fn solve_pieces(
                 stages: of,
                 piece: round + 1,
             },
+            settings.duration,
             &x,
             lam.as_deref(),
             observer.as_deref_mut(),

@@ -102,7 +102,7 @@ pub enum DurationPass {
 }
 
 /// One line of the iteration log.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize)]
 pub struct IterationRecord {
     /// Iteration number (0 is the starting point).
     pub iter: usize,

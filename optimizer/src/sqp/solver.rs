@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use super::convexify::{on_bound, ActiveTerm, At, Bounds, JtjConvexification};
 use super::hessian::{self, variable_blocks, BlockBfgs, Convexifier};
-use super::log::{format_record, header, IterationObserver, IterationRecord, Phase};
+use super::log::{format_record, header, DurationPass, IterationObserver, IterationRecord, Phase};
 use super::merit::{dist, l1_violation, merit, predicted_reduction};
 use super::qp::{ClarabelQp, ClarabelQpSettings, ElasticQp, QpSolution, QpSolver, QpStatus};
 use super::{HessianMode, Residuals, SqpResult, SqpSettings, SqpStatus};
@@ -35,6 +35,9 @@ pub struct SqpSolver<'a> {
     /// The phase put in every iteration record (set by the MPCC driver; [`Phase::Nlp`]
     /// otherwise).
     pub phase: Phase,
+    /// The duration pass put in every iteration record (set by the transcription's
+    /// duration-held solve; `None` otherwise).
+    pub duration: Option<DurationPass>,
 }
 
 impl<'a> SqpSolver<'a> {
@@ -45,6 +48,7 @@ impl<'a> SqpSolver<'a> {
             observers: Vec::new(),
             eps_label: f64::NAN,
             phase: Phase::Nlp,
+            duration: None,
         }
     }
 
@@ -64,22 +68,20 @@ impl<'a> SqpSolver<'a> {
     pub fn solve_from(&mut self, nlp: &dyn Nlp, x0: &[f64], lambda0: Option<&[f64]>) -> SqpResult {
         let mut s = Solve::start(nlp, x0, lambda0, &self.settings, self.eps_label);
         s.phase = self.phase;
-        loop {
-            let exit = match s.failed_start.take() {
-                Some(exit) => exit,
-                None => {
-                    let kkt = s.evaluate();
-                    let record = s.record(&kkt);
-                    for o in self.observers.iter_mut() {
-                        o.on_iteration(&record);
-                    }
-                    match s.iterate(&kkt) {
-                        ControlFlow::Continue(()) => continue,
-                        ControlFlow::Break(exit) => exit,
-                    }
-                }
-            };
+        s.duration = self.duration;
+        if let Some(exit) = s.failed_start.take() {
             return s.finish(exit);
+        }
+        loop {
+            let kkt = s.evaluate();
+            s.record(&kkt);
+            let record = s.log.last().expect("just recorded");
+            for o in self.observers.iter_mut() {
+                o.on_iteration(record);
+            }
+            if let ControlFlow::Break(exit) = s.iterate(&kkt) {
+                return s.finish(exit);
+            }
         }
     }
 }
@@ -203,6 +205,7 @@ struct Solve<'n> {
     t0: Instant,
     eps_label: f64,
     phase: Phase,
+    duration: Option<DurationPass>,
     warm: bool,
     /// A failure found before the first iteration.
     failed_start: Option<Exit>,
@@ -348,6 +351,7 @@ impl<'n> Solve<'n> {
             t0,
             eps_label,
             phase: Phase::Nlp,
+            duration: None,
             warm: lambda0.is_some(),
             failed_start,
             n,
@@ -486,9 +490,9 @@ impl<'n> Solve<'n> {
         }
     }
 
-    /// The log record of the current point (with the last step's columns); printed when
-    /// verbose.
-    fn record(&mut self, kkt: &Kkt) -> IterationRecord {
+    /// Appends the log record of the current point (with the last step's columns); printed
+    /// when verbose.
+    fn record(&mut self, kkt: &Kkt) {
         let r = kkt.residuals;
         let rec = IterationRecord {
             iter: self.iter,
@@ -508,7 +512,7 @@ impl<'n> Solve<'n> {
             clipped: self.prev.clipped,
             time: self.t0.elapsed().as_secs_f64(),
             phase: self.phase,
-            duration: None,
+            duration: self.duration,
         };
         if self.st.verbose {
             if self.iter % 20 == 0 {
@@ -516,8 +520,7 @@ impl<'n> Solve<'n> {
             }
             eprintln!("{}", format_record(&rec));
         }
-        self.log.push(rec.clone());
-        rec
+        self.log.push(rec);
     }
 
     /// Optimal when the scaled KKT residuals are below `tol`; acceptable after

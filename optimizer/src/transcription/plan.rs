@@ -209,29 +209,12 @@ pub fn plan(
     Ok(p)
 }
 
-/// A borrowing observer that passes records on to `o`, tagged with `pass` (one observer,
-/// two solves).
+/// A borrowing observer that passes records on to `o` (one observer, two solves).
 fn forward<'a, 'b: 'a>(
     o: &'a mut Option<IterationObserverBox<'b>>,
-    pass: DurationPass,
 ) -> Option<IterationObserverBox<'a>> {
-    o.as_mut().map(|o| {
-        Box::new(move |r: &IterationRecord| {
-            let mut r = r.clone();
-            r.duration = Some(pass);
-            o.on_iteration(&r)
-        }) as IterationObserverBox<'a>
-    })
-}
-
-/// The log and the stage summaries of `r` tagged with `pass`.
-fn tagged(r: &mut MpccResult, pass: DurationPass) {
-    for rec in &mut r.log {
-        rec.duration = Some(pass);
-    }
-    for s in &mut r.stages {
-        s.duration = Some(pass);
-    }
+    o.as_mut()
+        .map(|o| Box::new(move |r: &IterationRecord| o.on_iteration(r)) as IterationObserverBox<'a>)
 }
 
 /// The MPCC solved with the step variables `hv` held at their guess, then again with them
@@ -250,8 +233,11 @@ fn solve_with_duration_held(
     );
     let h0 = b.initial_guess()[hv.range()].to_vec();
     b.set_bounds_vec(hv, &h0, &h0);
-    let mut held = solve_mpcc_observed(b, settings, forward(&mut observer, DurationPass::Held));
-    tagged(&mut held, DurationPass::Held);
+    let held_settings = MpccSettings {
+        duration: Some(DurationPass::Held),
+        ..settings.clone()
+    };
+    let mut held = solve_mpcc_observed(b, &held_settings, forward(&mut observer));
     b.set_bounds_vec(hv, &lo, &hi);
     let left = settings.sqp.time_limit - t0.elapsed().as_secs_f64();
     if held.x.iter().any(|v| !v.is_finite()) {
@@ -273,10 +259,12 @@ fn solve_with_duration_held(
         len: b.num_vars(),
     };
     b.set_initial(all, &held.x);
-    let mut rest = settings.clone();
+    let mut rest = MpccSettings {
+        duration: Some(DurationPass::Free),
+        ..settings.clone()
+    };
     rest.sqp.time_limit = left;
-    let mut free = solve_mpcc_observed(b, &rest, forward(&mut observer, DurationPass::Free));
-    tagged(&mut free, DurationPass::Free);
+    let mut free = solve_mpcc_observed(b, &rest, forward(&mut observer));
     let iterations = held.iterations + free.iterations;
     let mut stages = std::mem::take(&mut held.stages);
     stages.append(&mut free.stages);

@@ -74,8 +74,9 @@ impl Solve<'_> {
                         info.clipped = true;
                     }
                     if info.term.rho == 0.0 {
-                        let diag = self.qp.diag_slot.clone();
-                        info.delta = factor.convexify(&mut self.qp.p_vals, &diag, self.delta_floor);
+                        let qp = &mut self.qp;
+                        info.delta =
+                            factor.convexify(&mut qp.p_vals, &qp.diag_slot, self.delta_floor);
                     }
                 }
             }
