@@ -8,7 +8,7 @@
 //! radius}` per contact; `joint_limits`, one `{coordinate, side, value}` per unilateral limit
 //! (`side` is `lower`: q >= value, or `upper`: q <= value); `springs` and `clutches` (counts),
 //! `total_mass` (kg) and `gravity` (m/s^2).
-use robots::{JointKind, LimitSide, Model, Surface};
+use robots::{JointKind, Model, Surface};
 use serde_json::json;
 use std::process::ExitCode;
 
@@ -70,7 +70,7 @@ pub fn summary(model: &Model) -> serde_json::Value {
         .map(|l| {
             json!({
                 "coordinate": model.joints[l.joint].name,
-                "side": match l.side { LimitSide::Lower => "lower", LimitSide::Upper => "upper" },
+                "side": l.side.name(),
                 "value": l.value,
             })
         })

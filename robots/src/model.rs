@@ -179,6 +179,13 @@ impl LimitSide {
             LimitSide::Upper => -1.0,
         }
     }
+    /// `"lower"` or `"upper"`, as messages, reports and files name it.
+    pub fn name(self) -> &'static str {
+        match self {
+            LimitSide::Lower => "lower",
+            LimitSide::Upper => "upper",
+        }
+    }
 }
 
 /// A unilateral joint limit, paper eqs. 17-19: `phi = q - lower >= 0` or `upper - q >= 0`.

@@ -273,21 +273,7 @@ pub fn replay_clutched(
 
 fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), EngineError> {
     for (k, u) in inputs.iter().enumerate() {
-        if u.len() != model.n_inputs() {
-            return Err(EngineError::BadLength {
-                what: format!("inputs[{k}]"),
-                expected: model.n_inputs(),
-                got: u.len(),
-            });
-        }
-        for (j, &x) in u.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(EngineError::NotFinite {
-                    what: format!("inputs[{k}][{j}]"),
-                    value: x,
-                });
-            }
-        }
+        check_vec(&format!("inputs[{k}]"), u, model.n_inputs())?;
     }
     Ok(())
 }
@@ -958,11 +944,11 @@ impl<'m> RapierSim<'m> {
         let mut imp_t = vec![0.0; nc];
         let mut at_limit = vec![false; nl];
         let mut phi = vec![0.0; nl];
-        let mut phi_after = vec![0.0; nl];
+        let mut tau = vec![0.0; bu.len()];
         for sub in 0..self.settings.substeps {
             let time = (knot as f64) * h + (sub + 1) as f64 * dt;
             self.ws.update(model, &self.q);
-            let mut tau = bu.clone();
+            tau.copy_from_slice(&bu);
             model.add_passive_forces(&self.ws, &self.q, &self.v, &self.clutch, &mut tau);
             model.limit_distances(&self.q, &mut phi);
             self.apply_generalized_forces(&tau);
@@ -1020,7 +1006,6 @@ impl<'m> RapierSim<'m> {
                 }
             }
             // Limits.
-            model.limit_distances(&self.q, &mut phi_after);
             for (k, l) in model.limits.iter().enumerate() {
                 let dphi = match l.side {
                     LimitSide::Lower => self.v[l.joint],

@@ -453,7 +453,6 @@ pub fn run_task(
         )
         .map_err(|e| e.0)?;
         validate::write_outputs(out, &model, &v, &raw)?;
-        validate::write_pictures(out, &model, &v)?;
         let mut s = Summary::of(name, &plan, &v.report);
         s.task = file.display().to_string();
         Ok(s)

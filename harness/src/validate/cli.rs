@@ -154,7 +154,6 @@ fn validate_inner(
         .map_err(|e| format!("{plan_file}: model '{model_name}': {e}"))?;
     let o = validate(&model, plan, plan_file, &opts).map_err(|e| e.0)?;
     write_outputs(out, &model, &o, raw)?;
-    super::write_pictures(out, &model, &o)?;
     for l in summary_lines(&o.report) {
         println!("{l}");
     }

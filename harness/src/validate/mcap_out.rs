@@ -450,17 +450,7 @@ fn write_source(
     let lnames: Vec<String> = model
         .limits
         .iter()
-        .map(|l| {
-            format!(
-                "{}_{}",
-                model.joints[l.joint].name,
-                if l.side == robots::LimitSide::Lower {
-                    "lower"
-                } else {
-                    "upper"
-                }
-            )
-        })
+        .map(|l| format!("{}_{}", model.joints[l.joint].name, l.side.name()))
         .collect();
     for k in 0..tr.q.len() {
         let t = tr.t.get(k).copied().unwrap_or(0.0);

@@ -212,10 +212,7 @@ pub fn mode_agreement(model: &Model, p: &Trajectory, r: &Trajectory) -> ModeAgre
     for (l, lim) in model.limits.iter().enumerate() {
         let a: Vec<_> = p.limit_modes[..n].iter().map(|m| m[l]).collect();
         let b: Vec<_> = r.limit_modes[..n].iter().map(|m| m[l]).collect();
-        let side = match lim.side {
-            robots::LimitSide::Lower => "lower",
-            robots::LimitSide::Upper => "upper",
-        };
+        let side = lim.side.name();
         columns.push(ModeColumn {
             name: format!("{}_{side}", model.joints[lim.joint].name),
             kind: "limit".into(),

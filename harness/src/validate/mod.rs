@@ -5,7 +5,8 @@
 //! ([`metrics`]) are computed for the plan itself (its constraint violations recomputed with
 //! [`optimizer::transcription::evaluate`], energy, work, cost of transport) and for every
 //! replay (drift from the plan, penetration and joint-limit violation from the replayed q,
-//! mode agreement, energy). [`write_outputs`] writes `validation.json` and `validation.mcap`.
+//! mode agreement, energy). [`write_outputs`] writes `validation.json`, `validation.mcap` and
+//! the validation pictures.
 
 pub mod cli;
 pub mod mcap_out;
@@ -415,11 +416,7 @@ pub fn validate(
     }
     for (l, lim) in model.limits.iter().enumerate() {
         let seq: Vec<_> = ptr.limit_modes.iter().map(|m| m[l]).collect();
-        let side = if lim.side == robots::LimitSide::Lower {
-            "lower"
-        } else {
-            "upper"
-        };
+        let side = lim.side.name();
         mode_runs.push((
             format!("{}_{side}", model.joints[lim.joint].name),
             modes::named_runs(&seq),
@@ -524,8 +521,8 @@ pub fn validate(
     })
 }
 
-/// Write `dir/validation.json` and `dir/validation.mcap` (both atomically). `raw` is the plan
-/// as JSON (its `stages` and `log` go to the MCAP file).
+/// Write `dir/validation.json`, `dir/validation.mcap` (both atomically) and the pictures of
+/// [`write_pictures`]. `raw` is the plan as JSON (its `stages` and `log` go to the MCAP file).
 pub fn write_outputs(
     dir: &Path,
     model: &Model,
@@ -545,7 +542,8 @@ pub fn write_outputs(
             "{}: cannot write: {e}",
             dir.join("validation.mcap").display()
         )
-    })
+    })?;
+    write_pictures(dir, model, o)
 }
 
 /// Write `validation_filmstrip.svg` and `validation_animation.svg` into `dir`: the plan and

@@ -715,7 +715,7 @@ impl Transcription {
                 .map(|f| lt.coordinate("periodic.free", f))
                 .collect::<Result<_, _>>()?;
             let (first, lastk) = (self.knots[0].clone(), self.knots[last].clone());
-            let coords = m_coordinates(&self.model);
+            let coords = self.model.coordinates();
             for (what, blk0, blk1) in [("q", first.q, lastk.q), ("v", first.v, lastk.v)] {
                 for i in 0..n {
                     if blk0 == first.q && free.contains(&i) {
@@ -963,11 +963,6 @@ fn dynamics_row_scale(m: &robots::Model, q: &[f64]) -> Vec<f64> {
 }
 
 /// `"{what} of interval {k} (knot {k} to {k+1})"`.
-/// The model's coordinate names, by index.
-fn m_coordinates(m: &robots::Model) -> Vec<String> {
-    m.coordinates().iter().map(|s| s.to_string()).collect()
-}
-
 fn interval(what: &str, k: usize) -> String {
     format!("{what} of interval {k} (knot {k} to {})", k + 1)
 }
@@ -992,13 +987,7 @@ impl Names {
             limits: m
                 .limits
                 .iter()
-                .map(|l| {
-                    let side = match l.side {
-                        robots::LimitSide::Lower => "lower",
-                        robots::LimitSide::Upper => "upper",
-                    };
-                    format!("{} {side}", m.joints[l.joint].name)
-                })
+                .map(|l| format!("{} {}", m.joints[l.joint].name, l.side.name()))
                 .collect(),
             clutches: m.clutches.clone().into(),
         }
