@@ -137,9 +137,9 @@ PY
         echo "Not run: IPOPT is not installed (\`apt-get install coinor-libipopt-dev\`)."
     fi
     echo
-    echo "## Dynamics, LCP, time-stepper and replay benches"
+    echo "## Dynamics, LCP, time-stepper, replay and sweep benches"
     echo
-    for b in "robots dynamics" "simulator lcp" "simulator stepper" "harness rapier" "harness validate"; do
+    for b in "robots dynamics" "simulator lcp" "simulator stepper" "harness rapier" "harness validate" "harness sweep"; do
         set -- $b
         echo "\`cargo bench -p $1 --bench $2\`"
         echo

@@ -5,6 +5,7 @@ pub mod pictures;
 pub mod plan_cmd;
 pub mod plots;
 pub mod regress;
+pub mod sweep;
 pub mod validate;
 
 mod io;

@@ -44,6 +44,9 @@ enum Command {
     Run(harness::validate::cli::RunArgs),
     /// Plan and validate every task of a suite, compare with the baselines, write report.md.
     Regress(harness::regress::RegressArgs),
+    /// Sweep task parameters and multi-start guesses: plan and validate every job on all
+    /// cores (or as a Slurm job array), write summary.csv and report.md.
+    Sweep(harness::sweep::cli::SweepArgs),
 }
 
 #[derive(Subcommand)]
@@ -104,9 +107,14 @@ fn main() -> ExitCode {
         Command::Plan(args) => plan_cmd::run(&args),
         Command::Validate(args) => harness::validate::cli::run_validate(&args),
         Command::Run(args) => harness::validate::cli::run_task(&args),
+        Command::Sweep(args) => harness::sweep::cli::run(&args),
         Command::Regress(args) => {
             harness::regress::run(&args, &|task: &std::path::Path, out: &std::path::Path| {
-                plan_cmd::solve_task(task, None, out, false, true)
+                let o = plan_cmd::SolveOptions {
+                    plots: true,
+                    ..Default::default()
+                };
+                plan_cmd::solve_task(task, out, &o)
             })
         }
     }

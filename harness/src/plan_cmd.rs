@@ -37,6 +37,7 @@ pub fn progress_line(r: &IterationRecord, elapsed: f64, limit: f64) -> String {
 struct Progress {
     tty: bool,
     verbose: bool,
+    quiet: bool,
     limit: f64,
     t0: Instant,
     phase: Option<(Phase, Option<DurationPass>)>,
@@ -44,6 +45,9 @@ struct Progress {
 
 impl Progress {
     fn on_record(&mut self, r: &IterationRecord) {
+        if self.quiet {
+            return;
+        }
         let key = (r.phase, r.duration);
         let changed = self.phase != Some(key);
         self.phase = Some(key);
@@ -83,15 +87,25 @@ pub struct PlanArgs {
     pub guess: Option<PathBuf>,
 }
 
-/// Solve a task (from the trajectory `guess` when given) and write its plan; returns the plan
-/// (also on solver failure) or a message.
-pub fn solve_task(
-    task: &Path,
-    guess: Option<&Path>,
-    out: &Path,
-    verbose: bool,
-    plots: bool,
-) -> Result<Plan, String> {
+/// How [`solve_task`] solves and what it writes besides plan.json.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SolveOptions<'a> {
+    /// Start from this trajectory file instead of the task's `[guess]` (`--guess`).
+    pub guess: Option<&'a Path>,
+    /// The SQP's full iteration log on stderr.
+    pub verbose: bool,
+    /// The SVG plots and pictures of the plan.
+    pub plots: bool,
+    /// No progress lines on stderr (the jobs of a sweep run side by side).
+    pub quiet: bool,
+    /// Threads of the Hessian evaluation (`MpccSettings::threads`; `None`: the default).
+    pub threads: Option<usize>,
+}
+
+/// Solve a task and write its plan (and, with `plots`, its pictures) into `out`; returns the
+/// plan (also on solver failure) or a message.
+pub fn solve_task(task: &Path, out: &Path, o: &SolveOptions) -> Result<Plan, String> {
+    let (guess, verbose, plots) = (o.guess, o.verbose, o.plots);
     let mut lt = Task::load(task).map_err(|e| e.to_string())?;
     if let Some(g) = guess {
         // Resolved here, relative to the working directory, not to the task file.
@@ -115,10 +129,12 @@ pub fn solve_task(
     }
     let mut settings = settings_for(&lt);
     settings.sqp.verbose = verbose;
-    let tty = std::io::stderr().is_terminal();
+    settings.threads = o.threads;
+    let tty = std::io::stderr().is_terminal() && !o.quiet;
     let mut progress = Progress {
         tty,
         verbose,
+        quiet: o.quiet,
         limit: settings.sqp.time_limit,
         t0: Instant::now(),
         phase: None,
@@ -144,7 +160,13 @@ pub fn solve_task(
 }
 
 pub fn run(a: &PlanArgs) -> ExitCode {
-    match solve_task(&a.task, a.guess.as_deref(), &a.out, a.verbose, !a.no_plots) {
+    let o = SolveOptions {
+        guess: a.guess.as_deref(),
+        verbose: a.verbose,
+        plots: !a.no_plots,
+        ..SolveOptions::default()
+    };
+    match solve_task(&a.task, &a.out, &o) {
         Ok(p) => {
             println!(
                 "{}: {} in {} SQP iterations, {:.3} s (QP {:.0}%); objective {:.6}; residuals: dynamics {:.1e}, complementarity {:.1e}, penetration {:.1e}; wrote {}",

@@ -52,6 +52,19 @@ fn lines(
     ylabel: &str,
     series: &[(String, Vec<(f64, f64)>)],
 ) -> Result<(), String> {
+    lines_xy(path, title, "t (s)", ylabel, series, false)
+}
+
+/// [`lines`] against any x (labelled `xlabel`), each point also marked by a dot when
+/// `markers` (sweep results against a parameter).
+pub fn lines_xy(
+    path: &Path,
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[(String, Vec<(f64, f64)>)],
+    markers: bool,
+) -> Result<(), String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (W + LEGEND_W, H)).into_drawing_area();
@@ -84,7 +97,7 @@ fn lines(
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
-            .x_desc("t (s)")
+            .x_desc(xlabel)
             .y_desc(ylabel)
             .draw()
             .map_err(|e| e.to_string())?;
@@ -95,6 +108,15 @@ fn lines(
                     palette(i).stroke_width(2),
                 ))
                 .map_err(|e| e.to_string())?;
+            if markers {
+                chart
+                    .draw_series(
+                        s.iter()
+                            .filter(|(x, y)| x.is_finite() && y.is_finite())
+                            .map(|&p| Circle::new(p, 4, palette(i).filled())),
+                    )
+                    .map_err(|e| e.to_string())?;
+            }
         }
         let font = ("sans-serif", 13).into_font();
         for (i, (name, _)) in series.iter().enumerate() {

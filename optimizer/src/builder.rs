@@ -218,6 +218,8 @@ pub struct ProgramBuilder {
     pub constraints: Vec<Constraint>,
     /// Complementarity constraints.
     pub complementarities: Vec<Complementarity>,
+    /// Threads the built [`Program`] evaluates its Hessian on (`None`: its default).
+    pub threads: Option<usize>,
 }
 
 fn vars_of(blocks: &[VarBlock]) -> Vec<usize> {
@@ -619,7 +621,7 @@ impl ProgramBuilder {
                 }
             }
         }
-        Program::assemble(
+        let mut p = Program::assemble(
             xl,
             xu,
             x0,
@@ -629,7 +631,11 @@ impl ProgramBuilder {
             penalty_costs,
             self.complementarities.clone(),
             comps,
-        )
+        );
+        if let Some(t) = self.threads {
+            p.threads = t.max(1);
+        }
+        p
     }
 }
 

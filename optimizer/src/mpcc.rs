@@ -74,6 +74,10 @@ pub struct MpccSettings {
     /// Which solve of a duration held first this is, put in every iteration record and stage
     /// summary (set by the transcription). Default `None`.
     pub duration: Option<DurationPass>,
+    /// Threads the Lagrangian Hessian is evaluated on ([`crate::builder::ProgramBuilder`]'s
+    /// `threads`), applied by [`crate::transcription::plan`]; `None` keeps the builder's
+    /// default. `ctopt sweep` sets 1: its jobs already fill the cores.
+    pub threads: Option<usize>,
 }
 
 impl Default for MpccSettings {
@@ -92,6 +96,7 @@ impl Default for MpccSettings {
             strong_tol: 1e-5,
             sqp: SqpSettings::default(),
             duration: None,
+            threads: None,
         }
     }
 }

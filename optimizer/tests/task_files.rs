@@ -189,6 +189,7 @@ fn the_documented_task_format_parses() {
     assert_eq!((t.model.as_str(), t.knots), ("hopper", 40));
     assert!(t.periodic.is_some() && !t.regions.is_empty() && t.cost.transport.is_some());
     assert_eq!(t.cost.track.len(), 1);
+    assert!(t.mu.is_some() && t.guess.perturb.is_some());
 }
 
 /// The README's "Writing a task" example is a whole task: it loads and transcribes.
@@ -306,4 +307,85 @@ fn a_free_start_stays_outside_the_surfaces() {
         "{}",
         p.residuals.penetration
     );
+}
+
+/// `[guess.perturb]`: the same seed gives the same guess; the offsets stay within the scale
+/// (and the bounds), move every interior knot and leave the first and last knots alone.
+#[test]
+fn a_perturbed_guess_is_seeded_bounded_and_keeps_the_boundary_knots() {
+    let good = std::fs::read_to_string(task_path("brick_blk.toml")).unwrap();
+    let dir = task_path("");
+    let guess = |extra: &str| {
+        let text = good.replace("[guess]\n", &format!("[guess]\n{extra}\n"));
+        let lt = Task::parse(&text, "brick_blk.toml", &dir).unwrap();
+        let tr = Transcription::with_guess(&lt).unwrap();
+        let x = tr.builder.initial_guess().to_vec();
+        let (lo, hi) = (
+            tr.builder.bounds().0.to_vec(),
+            tr.builder.bounds().1.to_vec(),
+        );
+        (tr.knots, x, lo, hi)
+    };
+    let (knots, x0, _, _) = guess("");
+    let (_, xa, lo, hi) = guess("perturb = { seed = 3, q = 0.1, v = 0.2 }");
+    let (_, xb, _, _) = guess("perturb = { seed = 3, q = 0.1, v = 0.2 }");
+    let (_, xc, _, _) = guess("perturb = { seed = 4, q = 0.1, v = 0.2 }");
+    assert_eq!(xa, xb, "the same seed, the same guess");
+    assert_ne!(xa, xc, "another seed, another guess");
+    let last = knots.len() - 1;
+    for (k, kv) in knots.iter().enumerate() {
+        for (block, scale) in [(kv.q, 0.1), (kv.v, 0.2)] {
+            for j in block.range() {
+                let d = xa[j] - x0[j];
+                if k == 0 || k == last {
+                    assert_eq!(d, 0.0, "knot {k} moved");
+                } else {
+                    assert!(
+                        d.abs() <= scale + 1e-15,
+                        "knot {k}: offset {d} beyond {scale}"
+                    );
+                    assert!(
+                        xa[j] >= lo[j] && xa[j] <= hi[j],
+                        "knot {k}: outside the bounds"
+                    );
+                }
+            }
+        }
+        if k > 0 && k < last {
+            assert!(
+                kv.q.range().any(|j| xa[j] != x0[j]),
+                "knot {k} was not perturbed"
+            );
+        }
+    }
+    // The offsets are spread over the range, not a constant shift: their mean is near 0.
+    let offs: Vec<f64> = (1..last)
+        .flat_map(|k| knots[k].q.range())
+        .map(|j| xa[j] - x0[j])
+        .collect();
+    let mean = offs.iter().sum::<f64>() / offs.len() as f64;
+    assert!(mean.abs() < 0.03, "mean offset {mean}");
+    let err = Task::parse(
+        &good.replace("[guess]\n", "[guess]\nperturb = { seed = 1, q = -1.0 }\n"),
+        "brick_blk.toml",
+        &dir,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("guess.perturb.q"), "{err}");
+}
+
+/// `mu` overrides every contact's friction coefficient; a negative one names the key.
+#[test]
+fn the_task_mu_overrides_every_contact() {
+    let good = std::fs::read_to_string(task_path("brick_blk.toml")).unwrap();
+    let dir = task_path("");
+    let text = good.replace("knots = 30\n", "knots = 30\nmu = 0.25\n");
+    let lt = Task::parse(&text, "brick_blk.toml", &dir).unwrap();
+    assert!(lt.model.contacts.len() >= 2 && lt.model.contacts.iter().all(|c| c.mu == 0.25));
+    let bad = good.replace("knots = 30\n", "knots = 30\nmu = -1.0\n");
+    let err = Task::parse(&bad, "brick_blk.toml", &dir)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("brick_blk.toml: mu:"), "{err}");
 }

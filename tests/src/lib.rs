@@ -63,3 +63,66 @@ pub fn plan_ok(task: &Path, out: &Path, extra: &[&OsStr]) -> serde_json::Value {
     assert_eq!(o.status.code(), Some(0), "{}\n{stderr}", p["message"]);
     p
 }
+
+/// The rows of a CSV file (RFC 4180: quoted fields may hold commas, quotes and newlines), each
+/// as column name -> text.
+pub fn read_csv(path: &Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut rows: Vec<Vec<String>> = Vec::new();
+    let (mut row, mut field) = (Vec::new(), String::new());
+    let (mut quoted, mut chars) = (false, text.chars().peekable());
+    while let Some(c) = chars.next() {
+        match (quoted, c) {
+            (true, '"') if chars.peek() == Some(&'"') => {
+                chars.next();
+                field.push('"');
+            }
+            (true, '"') => quoted = false,
+            (true, c) => field.push(c),
+            (false, '"') => quoted = true,
+            (false, ',') => row.push(std::mem::take(&mut field)),
+            (false, '\n') => {
+                row.push(std::mem::take(&mut field));
+                rows.push(std::mem::take(&mut row));
+            }
+            (false, c) => field.push(c),
+        }
+    }
+    assert!(
+        field.is_empty() && row.is_empty(),
+        "{}: no newline at the end",
+        path.display()
+    );
+    let head = rows.remove(0);
+    rows.into_iter()
+        .map(|r| {
+            assert_eq!(
+                r.len(),
+                head.len(),
+                "{}: a row of {} fields",
+                path.display(),
+                r.len()
+            );
+            head.iter().cloned().zip(r).collect()
+        })
+        .collect()
+}
+
+/// The repository's root folder.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// CSV rows without the columns that depend on the machine's speed (`*time_s`).
+pub fn without_times(
+    rows: &[std::collections::BTreeMap<String, String>],
+) -> Vec<std::collections::BTreeMap<String, String>> {
+    rows.iter()
+        .map(|r| {
+            r.iter()
+                .filter(|(k, _)| !k.ends_with("time_s"))
+                .map(|(k, v)| (k.clone(), v.clone()))
+                .collect()
+        })
+        .collect()
+}

@@ -67,7 +67,8 @@ impl Default for Limits {
 }
 
 impl Limits {
-    fn apply(mut self, t: &TaskThresholds) -> Limits {
+    /// These limits with the keys `t` sets replaced.
+    pub fn apply(mut self, t: &TaskThresholds) -> Limits {
         if let Some(e) = &t.engines {
             self.engines = e.clone();
         }

@@ -199,13 +199,13 @@ pub fn run_task(args: &RunArgs) -> ExitCode {
         eprintln!("ctopt run: {e}");
         return ExitCode::from(2);
     }
-    let plan = match crate::plan_cmd::solve_task(
-        &a.task,
-        a.guess.as_deref(),
-        &a.out,
-        a.verbose,
-        !a.no_plots,
-    ) {
+    let o = crate::plan_cmd::SolveOptions {
+        guess: a.guess.as_deref(),
+        verbose: a.verbose,
+        plots: !a.no_plots,
+        ..Default::default()
+    };
+    let plan = match crate::plan_cmd::solve_task(&a.task, &a.out, &o) {
         Ok(p) => p,
         Err(e) => {
             eprintln!("ctopt run: {e}");

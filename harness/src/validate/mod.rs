@@ -228,6 +228,16 @@ pub fn plan_model(name: &str, p: &Plan) -> Result<Model, String> {
         }
         m.gravity = g;
     }
+    if let Some(mu) = p.mu {
+        if !(mu >= 0.0 && mu.is_finite()) {
+            return Err(format!(
+                "the plan's friction coefficient mu = {mu} is not a finite non-negative number"
+            ));
+        }
+        for c in &mut m.contacts {
+            c.mu = mu;
+        }
+    }
     Ok(m)
 }
 

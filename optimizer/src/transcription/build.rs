@@ -2,8 +2,9 @@
 //! the contact and joint-limit complementarity constraints, costs, bounds and the guess.
 
 use super::residuals::*;
-use super::task::{LoadedTask, Quantity, TaskError};
+use super::task::{LoadedTask, PerturbSpec, Quantity, TaskError};
 use crate::builder::{ProgramBuilder, VarBlock};
+use rand_chacha::rand_core::{RngCore, SeedableRng};
 use std::sync::Arc;
 
 /// The decision variables of one knot.
@@ -813,6 +814,29 @@ impl Transcription {
             self.builder.set_initial(self.knots[k].v, &v);
         }
         Ok(())
+    }
+
+    /// Perturb the guess of the interior knots (`[guess.perturb]`, [`PerturbSpec`]): offsets
+    /// uniform in `[-q, q]` on positions and `[-v, v]` on velocities, from a ChaCha8 stream
+    /// seeded by `seed`, then clipped to the variable bounds.
+    pub fn perturb_guess(&mut self, p: &PerturbSpec) {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
+        let x = self.builder.initial_guess().to_vec();
+        let (lo, hi) = self.builder.bounds();
+        let (lo, hi) = (lo.to_vec(), hi.to_vec());
+        for k in 1..self.knots.len() - 1 {
+            for (block, scale) in [(self.knots[k].q, p.q), (self.knots[k].v, p.v)] {
+                let values: Vec<f64> = block
+                    .range()
+                    .map(|j| {
+                        // 53 random bits to a uniform in [-1, 1).
+                        let unit = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+                        (x[j] + scale * (2.0 * unit - 1.0)).max(lo[j]).min(hi[j])
+                    })
+                    .collect();
+                self.builder.set_initial(block, &values);
+            }
+        }
     }
 
     /// Set the guess from a trajectory: q and v per sample, u optionally per step (the input

@@ -57,6 +57,10 @@ pub struct Plan {
     /// (e.g. `finger_nogravity`); a replay must use the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gravity: Option<f64>,
+    /// The friction coefficient of every contact, when the task overrides the model's (`mu`);
+    /// a replay must use the same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mu: Option<f64>,
     /// Why the solve stopped (`"optimal"`, `"acceptable"`, `"locally_infeasible"`,
     /// `"iteration_limit"`, `"time_limit"`, `"numerical_failure"`); optimal or acceptable also
     /// when the MPCC's own stationarity certificate holds where the NLP's test failed.
@@ -159,12 +163,14 @@ pub fn plan(
     observer: Option<IterationObserverBox<'_>>,
 ) -> Result<Plan, TaskError> {
     let mut tr = Transcription::with_guess(lt)?;
+    tr.builder.threads = settings.threads;
     let res = match tr.h_var.filter(|_| lt.task.time.hold_duration_first) {
         Some(hv) => solve_with_duration_held(&mut tr.builder, hv, settings, observer),
         None => solve_mpcc_observed(&tr.builder, settings, observer),
     };
     let mut p = tr.extract(&res.x);
     p.task = lt.file.clone();
+    p.mu = lt.task.mu;
     if robots::builtin(&lt.task.model).is_err() {
         let f = lt.dir.join(&lt.task.model);
         p.model_file = Some(std::fs::canonicalize(&f).unwrap_or(f).display().to_string());
@@ -434,6 +440,9 @@ impl Transcription {
                     .map_err(|m| lt.invalid("guess.file", format!("{}: {m}", path.display())))?;
             }
             _ => tr.set_interpolated_guess(lt)?,
+        }
+        if let Some(p) = &lt.task.guess.perturb {
+            tr.perturb_guess(p);
         }
         Ok(tr)
     }

@@ -261,6 +261,24 @@ pub struct GuessSpec {
     /// Velocities of an interpolated guess: "zero" (default) or "differences".
     #[serde(default = "zero")]
     pub velocities: String,
+    /// A seeded random perturbation of the guess (multi-start, `ctopt sweep` `starts`).
+    pub perturb: Option<PerturbSpec>,
+}
+
+/// `[guess.perturb]`: after the guess is built, each position of the interior knots
+/// 1..N-2 gets an offset drawn uniformly from `[-q, q]`, each velocity one from `[-v, v]`
+/// (the coordinate's unit: m or rad, per second), then clipped to the variable's bounds.
+/// The knots 0 and N-1 are left alone, so that the boundary conditions keep holding. The
+/// offsets are a ChaCha8 stream seeded by `seed`, drawn knot by knot, coordinate by
+/// coordinate: the same seed gives the same guess on every machine.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PerturbSpec {
+    pub seed: u64,
+    #[serde(default)]
+    pub q: f64,
+    #[serde(default)]
+    pub v: f64,
 }
 
 fn interp() -> String {
@@ -276,6 +294,7 @@ impl Default for GuessSpec {
             kind: interp(),
             file: None,
             velocities: zero(),
+            perturb: None,
         }
     }
 }
@@ -351,6 +370,8 @@ pub struct Task {
     pub time: TimeSpec,
     /// Override the model's gravity (e.g. 0 for `finger_nogravity`).
     pub gravity: Option<f64>,
+    /// Override every contact's Coulomb friction coefficient.
+    pub mu: Option<f64>,
     /// "complementarity" (default: limit impulses, eqs. 17-19) or "bounds" (plain bounds on q).
     pub joint_limits: Option<String>,
     /// Bound |u| by the model's effort limits (default true).
@@ -448,6 +469,18 @@ impl Task {
                 });
             }
             model.gravity = g;
+        }
+        if let Some(mu) = task.mu {
+            if !(mu >= 0.0 && mu.is_finite()) {
+                return Err(TaskError::Invalid {
+                    file: file.into(),
+                    key: "mu".into(),
+                    message: format!("{mu} is not a finite non-negative number"),
+                });
+            }
+            for c in &mut model.contacts {
+                c.mu = mu;
+            }
         }
         let lt = LoadedTask {
             task,
@@ -918,6 +951,15 @@ impl LoadedTask {
                     "guess.kind",
                     format!("'{o}' is neither 'interpolate' nor 'file'"),
                 ))
+            }
+        }
+        if let Some(p) = &t.guess.perturb {
+            for (key, x) in [("guess.perturb.q", p.q), ("guess.perturb.v", p.v)] {
+                if !(x >= 0.0 && x.is_finite()) {
+                    return Err(
+                        self.invalid(key, format!("{x} is not a finite non-negative number"))
+                    );
+                }
             }
         }
         if let Some(s) = &t.solver {
