@@ -389,3 +389,28 @@ fn the_task_mu_overrides_every_contact() {
         .to_string();
     assert!(err.contains("brick_blk.toml: mu:"), "{err}");
 }
+
+/// `[terrain]` replaces the model's; a profile whose x decreases names the key and the point.
+#[test]
+fn the_task_terrain_overrides_the_models() {
+    let good = std::fs::read_to_string(task_path("brick_blk.toml")).unwrap();
+    let dir = task_path("");
+    let step = "[terrain]\ntype = \"profile\"\npoints = [[-1.0, 0.0], [2.0, 0.0], [2.0, 0.3]]\n";
+    let lt = Task::parse(&format!("{good}{step}"), "brick_blk.toml", &dir).unwrap();
+    assert_eq!(
+        lt.model.terrain,
+        robots::Terrain::Profile {
+            points: vec![[-1.0, 0.0], [2.0, 0.0], [2.0, 0.3]]
+        }
+    );
+    let bad = "[terrain]\ntype = \"profile\"\npoints = [[1.0, 0.0], [0.0, 0.0]]\n";
+    let err = Task::parse(&format!("{good}{bad}"), "brick_blk.toml", &dir)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("brick_blk.toml: terrain: points[1] has x = 0"),
+        "{err}"
+    );
+    let odd = "[terrain]\ntype = \"hills\"\n";
+    assert!(Task::parse(&format!("{good}{odd}"), "brick_blk.toml", &dir).is_err());
+}

@@ -117,17 +117,49 @@ pub struct Actuator {
     pub effort_limit: Option<f64>,
 }
 
-/// The ground the robot stands on: flat, or a polyline profile (steps, gaps).
-#[derive(Clone, Debug, PartialEq)]
+/// The ground the robot stands on: flat, or a polyline profile (steps, gaps). Serialised as
+/// the model file's `[terrain]` table: `{ type = "flat", height = 0.0 }` or
+/// `{ type = "profile", points = [[x, z], ...] }`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Terrain {
     Flat {
+        #[serde(default)]
         height: f64,
     },
     /// Vertices `(x, z)` with non-decreasing x, traversed left to right; solid below.
     /// Vertical segments (equal x) make steps; beyond the ends the terrain continues flat.
-    Profile {
-        points: Vec<[f64; 2]>,
-    },
+    Profile { points: Vec<[f64; 2]> },
+}
+
+impl Terrain {
+    /// Why the terrain cannot be used, if it cannot: a value that is not finite, a profile
+    /// without points or whose x decreases.
+    pub fn check(&self) -> Result<(), String> {
+        match self {
+            Terrain::Flat { height } if !height.is_finite() => {
+                Err(format!("height = {height} is not finite"))
+            }
+            Terrain::Flat { .. } => Ok(()),
+            Terrain::Profile { points } => {
+                if points.is_empty() {
+                    return Err("a profile needs at least one point".into());
+                }
+                for (i, p) in points.iter().enumerate() {
+                    if !(p[0].is_finite() && p[1].is_finite()) {
+                        return Err(format!("points[{i}] = [{}, {}] is not finite", p[0], p[1]));
+                    }
+                    if i > 0 && p[0] < points[i - 1][0] {
+                        return Err(format!(
+                            "points[{i}] has x = {} < x of the point before it",
+                            p[0]
+                        ));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
 }
 
 /// The surface a contact point touches.

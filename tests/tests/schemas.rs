@@ -162,12 +162,16 @@ fn assert_whole_log(name: &str, p: &serde_json::Value) {
 #[test]
 fn plan_and_validation_files_match_their_schemas() {
     let dir = temp_dir("schemas");
-    // brick_pt with a time limit, so that the progress lines show the budget.
-    let brick = robots_file("tasks/brick_pt.toml").replace(
-        "max_iterations = 100",
-        "max_iterations = 100\ntime_limit = 60.0",
-    );
-    assert!(brick.contains("time_limit = 60.0"));
+    // brick_pt with a time limit, so that the progress lines show the budget, and the model's
+    // friction and ground given as task overrides, so that plan.json records both.
+    let brick = robots_file("tasks/brick_pt.toml")
+        .replace(
+            "max_iterations = 100",
+            "max_iterations = 100\ntime_limit = 60.0",
+        )
+        .replace("knots = 30\n", "knots = 30\nmu = 0.5\n")
+        + "\n[terrain]\ntype = \"flat\"\nheight = 0.0\n";
+    assert!(brick.contains("time_limit = 60.0") && brick.contains("mu = 0.5"));
     let (brick_out, stderr) = plan_and_validate(&dir, "brick_pt", &brick);
     // Its model file is named relative to the task file: point it at the shipped one.
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/models/");
@@ -179,6 +183,8 @@ fn plan_and_validation_files_match_their_schemas() {
     // solver's terms, with the elapsed time against the limit.
     let p = read_json(&brick_out.join("plan.json"));
     assert_whole_log("brick_pt", &p);
+    assert_eq!(p["mu"].as_f64(), Some(0.5));
+    assert_eq!(p["terrain"]["type"].as_str(), Some("flat"));
     assert_whole_log("clutch_bounce", &read_json(&clutch_out.join("plan.json")));
     let lines: Vec<&str> = stderr.lines().collect();
     assert!(

@@ -137,6 +137,45 @@ fn a_friction_sweep_costs_more_with_mu_and_replays_with_the_plans_mu() {
     assert!(f(&rows[1], "objective") < f(&rows[2], "objective"));
 }
 
+#[test]
+fn raising_the_ground_with_the_brick_changes_nothing_and_the_replays_use_the_plans_terrain() {
+    let dir = e2e::temp_dir("sweep-terrain");
+    // `set` gives the base task a terrain; one [[vary]] moves the ground, the start and the
+    // goal together (three keys, one value).
+    let file = write_sweep(
+        &dir,
+        "ground.toml",
+        "task = \"TASKS/brick_pt.toml\"\nset = { \"terrain.type\" = \"flat\" }\n[[vary]]\nkey = [\"terrain.height\", \"initial.q.z\", \"final.q.z\"]\nname = \"ground\"\nvalues = [0.0, 0.5]\n[validate]\nengines = [\"lcp\", \"rapier\"]\n",
+    );
+    let out = dir.join("out");
+    ok(&sweep(&file, &out, &[]));
+    let rows = e2e::read_csv(&out.join("summary.csv"));
+    assert_eq!(rows.len(), 2);
+    let (a, b) = (&rows[0], &rows[1]);
+    assert_eq!((a["ground"].as_str(), b["ground"].as_str()), ("0.0", "0.5"));
+    // Physics is invariant under a vertical shift of everything.
+    let (fa, fb) = (f(a, "objective"), f(b, "objective"));
+    assert!((fa - fb).abs() <= 1e-9 * fa, "{fa} vs {fb}");
+    assert_eq!(b["feasible_optimum"], "true");
+    // Both engines replay on the plan's ground: on the model's own (z = 0) the brick would
+    // fall 0.5 m.
+    for e in ["lcp", "rapier"] {
+        let (da, db) = (
+            f(a, &format!("{e}_drift_max")),
+            f(b, &format!("{e}_drift_max")),
+        );
+        assert!(
+            (da - db).abs() < 1e-6,
+            "{e}: drift {da} on the ground, {db} raised"
+        );
+        assert_eq!(f(b, &format!("{e}_mode_agreement")), 1.0, "{e}");
+    }
+    let p: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("jobs/0001/plan.json")).unwrap())
+            .unwrap();
+    assert_eq!(p["terrain"]["height"].as_f64(), Some(0.5));
+}
+
 fn results(out: &Path, n: usize) -> BTreeMap<usize, Vec<u8>> {
     (0..n)
         .filter_map(|i| {
@@ -313,4 +352,14 @@ fn bad_keys_and_values_name_the_sweep_file_and_the_key() {
         e.contains("validate.engines") && e.contains("bullet"),
         "{e}"
     );
+    // A folder that holds something else is not written into.
+    let file = write_sweep(&dir, "good.toml", "task = \"TASKS/brick_pt.toml\"\n");
+    let o = sweep(&file, &dir, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("is not a sweep folder") && err.contains("good.toml"),
+        "{err}"
+    );
+    assert!(!dir.join("sweep.json").exists() && !dir.join("jobs").exists());
 }

@@ -44,6 +44,10 @@ pub struct SweepFile {
     /// Scales of the multi-start perturbation (`[guess.perturb]` `q` and `v`).
     #[serde(default)]
     pub perturb: PerturbScales,
+    /// Key paths set to one value in every job, before the varied ones (e.g.
+    /// `"terrain.type" = "flat"` where the base task has no terrain).
+    #[serde(default)]
+    pub set: toml::Table,
     #[serde(default, rename = "vary")]
     pub vary: Vec<VarySpec>,
     /// Validation engines and thresholds, as in a suite's `[defaults]`.
@@ -85,14 +89,45 @@ impl Default for PerturbScales {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VarySpec {
-    /// A key path into the task file ([`keys`]): `final.q.x`, `cost.track.0.target`, `mu`.
-    pub key: String,
+    /// A key path into the task file ([`keys`]): `final.q.x`, `cost.track.0.target`, `mu`; or
+    /// a list of key paths that all take the value (the two vertices of a terrain step).
+    pub key: KeyPaths,
+    /// The parameter's name in summary.csv, the report and the plots (default: the key, or
+    /// the keys joined by ` & `).
+    pub name: Option<String>,
     /// The values, in order (any TOML values the key accepts).
     pub values: Option<Vec<toml::Value>>,
     /// `count` evenly spaced values from `from` to `to`, both included.
     pub range: Option<RangeSpec>,
     /// `count` values drawn uniformly from `[lower, upper)`, seeded by the sweep's `seed`.
     pub random: Option<RandomSpec>,
+}
+
+/// One key path or several.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(untagged)]
+pub enum KeyPaths {
+    One(String),
+    Many(Vec<String>),
+}
+
+impl KeyPaths {
+    /// The key paths, in order.
+    pub fn list(&self) -> Vec<&str> {
+        match self {
+            KeyPaths::One(k) => vec![k.as_str()],
+            KeyPaths::Many(ks) => ks.iter().map(String::as_str).collect(),
+        }
+    }
+}
+
+impl VarySpec {
+    /// The parameter's name: `name`, or the key paths joined by ` & `.
+    pub fn label(&self) -> String {
+        self.name
+            .clone()
+            .unwrap_or_else(|| self.key.list().join(" & "))
+    }
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -179,6 +214,10 @@ impl Sweep {
         let mut table: toml::Table = toml::from_str(&base_text)
             .map_err(|e| err(path, format!("task {}: {e}", task_path.display())))?;
         keys::absolutize_paths(&mut table, &task_dir);
+        for (key, value) in &f.set {
+            keys::set(&mut table, key, value.clone(), &base.model)
+                .map_err(|m| err(path, format!("set: key '{key}': {m}")))?;
+        }
         if f.starts == 0 {
             return Err(err(path, "starts: must be at least 1"));
         }
@@ -220,8 +259,10 @@ impl Sweep {
             }
             let mut t = table.clone();
             for (i, (v, value)) in f.vary.iter().zip(&params).enumerate() {
-                keys::set(&mut t, &v.key, value.clone(), &base.model)
-                    .map_err(|m| err(path, format!("vary[{i}] key '{}': {m}", v.key)))?;
+                for key in v.key.list() {
+                    keys::set(&mut t, key, value.clone(), &base.model)
+                        .map_err(|m| err(path, format!("vary[{i}] key '{key}': {m}")))?;
+                }
             }
             for start in 0..f.starts {
                 // 63 bits: a TOML integer is an i64.
@@ -238,7 +279,7 @@ impl Sweep {
                         .vary
                         .iter()
                         .zip(&params)
-                        .map(|(v, x)| format!("{} = {x}", v.key))
+                        .map(|(v, x)| format!("{} = {x}", v.label()))
                         .collect();
                     err(path, format!("job {id} ({}): {e}", at.join(", ")))
                 })?;
@@ -258,7 +299,7 @@ impl Sweep {
                 sweep_file: sweep_file.display().to_string(),
                 task: task_path.display().to_string(),
                 description: f.description.clone(),
-                keys: f.vary.iter().map(|v| v.key.clone()).collect(),
+                keys: f.vary.iter().map(VarySpec::label).collect(),
                 starts: f.starts,
                 seed: f.seed,
                 perturb: f.perturb.clone(),
@@ -285,15 +326,24 @@ fn expand_values(
     samples.set_stream(SAMPLES_STREAM);
     let mut out = Vec::new();
     for (i, v) in f.vary.iter().enumerate() {
-        let at = |m: String| err(path, format!("vary[{i}] key '{}': {m}", v.key));
-        if v.key.trim().is_empty() {
-            return Err(at("the key is empty".into()));
+        let at = |m: String| err(path, format!("vary[{i}] key '{}': {m}", v.label()));
+        let list = v.key.list();
+        if list.is_empty() || list.iter().any(|k| k.trim().is_empty()) {
+            return Err(at("a key is empty".into()));
         }
-        if f.vary[..i].iter().any(|w| w.key == v.key) {
-            return Err(at("is varied twice".into()));
+        let earlier: Vec<&str> = f.vary[..i].iter().flat_map(|w| w.key.list()).collect();
+        if let Some(k) = list
+            .iter()
+            .enumerate()
+            .find(|(j, k)| earlier.contains(k) || list[..*j].contains(k))
+        {
+            return Err(at(format!("'{}' is varied twice", k.1)));
+        }
+        if f.vary[..i].iter().any(|w| w.label() == v.label()) {
+            return Err(at("two [[vary]] entries have this name".into()));
         }
         // An integer key (e.g. `knots`) keeps integer values where a range lands on them.
-        let integer = matches!(keys::get(table, &v.key), Some(toml::Value::Integer(_)));
+        let integer = matches!(keys::get(table, list[0]), Some(toml::Value::Integer(_)));
         let number = |x: f64| {
             if integer && x.fract() == 0.0 && x.abs() < 9e15 {
                 toml::Value::Integer(x as i64)
@@ -403,6 +453,23 @@ pub fn prepare(sweep: &Sweep, dir: &Path) -> Result<(), String> {
         ));
     }
     let mpath = dir.join("sweep.json");
+    if dir.is_dir() && !mpath.exists() {
+        // Only a folder this command left half-made (jobs/ without the manifest) is reused.
+        let foreign: Vec<String> = std::fs::read_dir(dir)
+            .map_err(|e| format!("--out {}: {e}", dir.display()))?
+            .filter_map(|e| e.ok())
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n != "jobs" && !n.ends_with(".tmp"))
+            .collect();
+        if !foreign.is_empty() {
+            return Err(format!(
+                "--out {}: exists and is not a sweep folder (it holds {}); give a new or empty folder",
+                dir.display(),
+                foreign.join(", ")
+            ));
+        }
+    }
+    remove_temporaries(dir);
     if mpath.exists() {
         let old = Manifest::read(dir)?;
         let same = old.jobs == sweep.manifest.jobs
@@ -431,4 +498,17 @@ pub fn prepare(sweep: &Sweep, dir: &Path) -> Result<(), String> {
     }
     // The manifest last: a folder without it is rewritten in full on the next run.
     crate::io::write_json(&mpath, &sweep.manifest)
+}
+
+/// Remove the temporary files of writes that a killed run did not finish (`.NAME.PID.tmp`,
+/// `io::write_atomic`) from the sweep folder.
+fn remove_temporaries(dir: &Path) {
+    if let Ok(entries) = std::fs::read_dir(dir) {
+        for e in entries.flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            if name.starts_with('.') && name.ends_with(".tmp") && e.path().is_file() {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
 }

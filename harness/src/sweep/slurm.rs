@@ -65,9 +65,10 @@ pub fn script(dir: &Path, ids: &[usize], o: &SlurmOptions) -> Result<String, Str
             .to_string(),
     };
     let dir_s = dir.display().to_string();
-    if dir_s.contains(['\n', '%']) {
+    // `#SBATCH --output=` takes the path up to the first blank, and `%` is its pattern sign.
+    if dir_s.contains(|c: char| c.is_whitespace() || c == '%') {
         return Err(format!(
-            "{dir_s}: a sweep folder for Slurm may not contain a newline or '%'"
+            "{dir_s}: a sweep folder for Slurm may not contain whitespace or '%'"
         ));
     }
     let name = dir

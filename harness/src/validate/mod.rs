@@ -217,7 +217,8 @@ pub fn load_plan(path: &Path) -> Result<(Plan, serde_json::Value), BadInput> {
 }
 
 /// The model a plan was made with: `name` resolved (built-in or file), with the plan's
-/// gravity when it records one (a task may override the model's).
+/// gravity, friction coefficient and terrain when it records them (a task may override the
+/// model's).
 /// The plan's own model (`name == p.model`) comes from its `model_file` when it has one.
 pub fn plan_model(name: &str, p: &Plan) -> Result<Model, String> {
     let file = p.model_file.as_deref().filter(|_| name == p.model);
@@ -237,6 +238,10 @@ pub fn plan_model(name: &str, p: &Plan) -> Result<Model, String> {
         for c in &mut m.contacts {
             c.mu = mu;
         }
+    }
+    if let Some(t) = &p.terrain {
+        t.check().map_err(|e| format!("the plan's terrain: {e}"))?;
+        m.terrain = t.clone();
     }
     Ok(m)
 }

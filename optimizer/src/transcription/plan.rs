@@ -61,6 +61,10 @@ pub struct Plan {
     /// a replay must use the same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mu: Option<f64>,
+    /// The terrain, when the task overrides the model's (`[terrain]`); a replay must use the
+    /// same.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terrain: Option<robots::Terrain>,
     /// Why the solve stopped (`"optimal"`, `"acceptable"`, `"locally_infeasible"`,
     /// `"iteration_limit"`, `"time_limit"`, `"numerical_failure"`); optimal or acceptable also
     /// when the MPCC's own stationarity certificate holds where the NLP's test failed.
@@ -171,6 +175,7 @@ pub fn plan(
     let mut p = tr.extract(&res.x);
     p.task = lt.file.clone();
     p.mu = lt.task.mu;
+    p.terrain = lt.task.terrain.clone();
     if robots::builtin(&lt.task.model).is_err() {
         let f = lt.dir.join(&lt.task.model);
         p.model_file = Some(std::fs::canonicalize(&f).unwrap_or(f).display().to_string());

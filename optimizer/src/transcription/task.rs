@@ -372,6 +372,9 @@ pub struct Task {
     pub gravity: Option<f64>,
     /// Override every contact's Coulomb friction coefficient.
     pub mu: Option<f64>,
+    /// Override the model's terrain (what every ground contact touches), in the model file's
+    /// `[terrain]` format.
+    pub terrain: Option<robots::Terrain>,
     /// "complementarity" (default: limit impulses, eqs. 17-19) or "bounds" (plain bounds on q).
     pub joint_limits: Option<String>,
     /// Bound |u| by the model's effort limits (default true).
@@ -481,6 +484,14 @@ impl Task {
             for c in &mut model.contacts {
                 c.mu = mu;
             }
+        }
+        if let Some(t) = &task.terrain {
+            t.check().map_err(|message| TaskError::Invalid {
+                file: file.into(),
+                key: "terrain".into(),
+                message,
+            })?;
+            model.terrain = t.clone();
         }
         let lt = LoadedTask {
             task,

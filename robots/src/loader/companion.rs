@@ -262,35 +262,25 @@ fn home(ctx: &Ctx, model: &Model, h: &HomeSpec) -> Result<Vec<f64>, ModelError> 
 }
 
 fn terrain(ctx: &Ctx, t: &TerrainSpec) -> Result<Terrain, ModelError> {
-    match t.kind.as_str() {
-        "flat" => Ok(Terrain::Flat {
-            height: ctx.finite("terrain", "height", t.height.unwrap_or(0.0))?,
-        }),
-        "profile" => {
-            let pts = t
+    let terrain = match t.kind.as_str() {
+        "flat" => Terrain::Flat {
+            height: t.height.unwrap_or(0.0),
+        },
+        "profile" => Terrain::Profile {
+            points: t
                 .points
                 .clone()
-                .ok_or_else(|| ctx.invalid("terrain", "a profile needs 'points'"))?;
-            if pts.is_empty() {
-                return Err(ctx.invalid("terrain", "a profile needs at least one point"));
-            }
-            for (i, p) in pts.iter().enumerate() {
-                ctx.finite("terrain", &format!("points[{i}]"), p[0])?;
-                ctx.finite("terrain", &format!("points[{i}]"), p[1])?;
-                if i > 0 && p[0] < pts[i - 1][0] {
-                    return Err(ctx.invalid(
-                        "terrain",
-                        format!("points[{i}] has x = {} < x of the point before it", p[0]),
-                    ));
-                }
-            }
-            Ok(Terrain::Profile { points: pts })
+                .ok_or_else(|| ctx.invalid("terrain", "a profile needs 'points'"))?,
+        },
+        other => {
+            return Err(ctx.invalid(
+                "terrain",
+                format!("type '{other}' is neither 'flat' nor 'profile'"),
+            ))
         }
-        other => Err(ctx.invalid(
-            "terrain",
-            format!("type '{other}' is neither 'flat' nor 'profile'"),
-        )),
-    }
+    };
+    terrain.check().map_err(|m| ctx.invalid("terrain", m))?;
+    Ok(terrain)
 }
 
 fn actuator(ctx: &Ctx, model: &Model, a: &ActuatorSpec) -> Result<Actuator, ModelError> {
