@@ -1,28 +1,46 @@
 #!/usr/bin/env bash
 # A one-node Slurm cluster on this machine, for the end-to-end test of `ctopt sweep --slurm`
 # (tests/tests/sweep_slurm.rs): installs Debian's slurm-wlm and munge where missing, writes a
-# slurm.conf for localhost with this machine's CPUs, and starts munged, slurmctld and one
-# slurmd. Run as root. Idempotent: a running cluster that answers `sinfo` is left alone.
+# slurm.conf for localhost with this machine's CPUs, and starts munged (unless one already
+# answers), slurmctld and one slurmd. Run as root. Idempotent: a running cluster that answers
+# `sinfo` is left alone. Only the daemons this script started (their pids are kept in
+# /run/ctopt-local-cluster.pids) are ever stopped, and only a slurm.conf it wrote is rewritten.
 #
 #   tests/slurm/local-cluster.sh          # start (or check) the cluster
-#   tests/slurm/local-cluster.sh stop     # stop the daemons
+#   tests/slurm/local-cluster.sh stop     # stop the daemons it started
 set -euo pipefail
 
 CONF_DIR=/etc/slurm
 LOG_DIR=/var/log/slurm
+PIDS=/run/ctopt-local-cluster.pids
+MARK='# Written by tests/slurm/local-cluster.sh'
 
 stop() {
-    pkill -x slurmd 2>/dev/null || true
-    pkill -x slurmctld 2>/dev/null || true
-    pkill -x munged 2>/dev/null || true
+    [ -f "$PIDS" ] || return 0
+    local pids
+    pids=$(cat "$PIDS")
+    for p in $pids; do kill "$p" 2>/dev/null || true; done
     for _ in $(seq 1 50); do
-        if ! pgrep -x slurmd >/dev/null && ! pgrep -x slurmctld >/dev/null \
-            && ! pgrep -x munged >/dev/null; then
-            return 0
-        fi
+        local alive=0
+        for p in $pids; do kill -0 "$p" 2>/dev/null && alive=1; done
+        [ "$alive" = 0 ] && break
         sleep 0.2
     done
-    for p in slurmd slurmctld munged; do pkill -9 -x "$p" 2>/dev/null || true; done
+    for p in $pids; do kill -9 "$p" 2>/dev/null || true; done
+    rm -f "$PIDS"
+}
+
+# The pid a daemon wrote to its pid file, appended to $PIDS.
+remember() {
+    for _ in $(seq 1 50); do
+        if [ -s "$1" ]; then
+            cat "$1" >>"$PIDS"
+            return 0
+        fi
+        sleep 0.1
+    done
+    echo "local-cluster.sh: $1 did not appear" >&2
+    return 1
 }
 
 if [ "${1:-}" = "stop" ]; then
@@ -47,7 +65,7 @@ if sinfo -h -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then
     exit 0
 fi
 # Never overwrite a configuration this script did not write (a real cluster's node).
-if [ -f "$CONF_DIR/slurm.conf" ] && ! grep -q '^# Written by tests/slurm/local-cluster.sh' "$CONF_DIR/slurm.conf"; then
+if [ -f "$CONF_DIR/slurm.conf" ] && ! grep -qF "$MARK" "$CONF_DIR/slurm.conf"; then
     echo "local-cluster.sh: $CONF_DIR/slurm.conf exists and was not written by this script; not touching it" >&2
     exit 1
 fi
@@ -65,7 +83,7 @@ node="NodeName=$host ${node#NodeName=* }"
 mkdir -p "$CONF_DIR" "$LOG_DIR" /var/spool/slurmctld /var/spool/slurmd /run/munge \
     /var/lib/munge /var/log/munge
 cat > "$CONF_DIR/slurm.conf" <<CONF
-# Written by tests/slurm/local-cluster.sh: a one-node cluster for the sweep test.
+$MARK: a one-node cluster for the sweep test.
 ClusterName=ctopt-local
 SlurmctldHost=$host
 SlurmUser=root
@@ -92,15 +110,24 @@ $node State=UNKNOWN
 PartitionName=local Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 
-if [ ! -s /etc/munge/munge.key ]; then
-    dd if=/dev/urandom bs=1 count=1024 of=/etc/munge/munge.key 2>/dev/null
+if munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
+    echo "local-cluster.sh: using the munged that is running"
+else
+    if [ ! -s /etc/munge/munge.key ]; then
+        dd if=/dev/urandom bs=1 count=1024 of=/etc/munge/munge.key 2>/dev/null
+    fi
+    chown -R munge:munge /etc/munge /run/munge /var/lib/munge /var/log/munge
+    chmod 0700 /etc/munge
+    chmod 0400 /etc/munge/munge.key
+    rm -f /run/munge/munged.pid
+    runuser -u munge -- munged || { echo "local-cluster.sh: munged did not start" >&2; exit 1; }
+    remember /run/munge/munged.pid
 fi
-chown -R munge:munge /etc/munge /run/munge /var/lib/munge /var/log/munge 2>/dev/null || true
-chmod 0700 /etc/munge
-chmod 0400 /etc/munge/munge.key
-runuser -u munge -- munged || { echo "local-cluster.sh: munged did not start" >&2; exit 1; }
+rm -f /run/slurmctld.pid /run/slurmd.pid
 slurmctld || { echo "local-cluster.sh: slurmctld did not start; see $LOG_DIR/slurmctld.log" >&2; exit 1; }
+remember /run/slurmctld.pid
 slurmd || { echo "local-cluster.sh: slurmd did not start; see $LOG_DIR/slurmd.log" >&2; exit 1; }
+remember /run/slurmd.pid
 
 for _ in $(seq 1 60); do
     if sinfo -h -o '%T' 2>/dev/null | grep -qE '^(idle|mixed|allocated)'; then

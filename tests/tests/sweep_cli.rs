@@ -218,10 +218,13 @@ fn a_killed_sweep_resumes_with_exactly_the_missing_jobs() {
         before.len() < n,
         "every job finished before the kill: the test needs more or longer jobs"
     );
-    // Nothing half-written: every file a job left is whole JSON.
-    for (i, b) in &before {
-        serde_json::from_slice::<serde_json::Value>(b)
-            .unwrap_or_else(|e| panic!("job {i}: result.json is not JSON: {e}"));
+    // Nothing half-written: a finished job's plan and validation are whole JSON.
+    for i in before.keys() {
+        for f in ["plan.json", "validation.json"] {
+            let p = out.join(format!("jobs/{i:04}/{f}"));
+            serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(&p).unwrap())
+                .unwrap_or_else(|e| panic!("{}: not JSON: {e}", p.display()));
+        }
     }
     let text = ok(&sweep(&file, &out, &["--jobs", "2"]));
     let ran = n - before.len();
@@ -239,6 +242,21 @@ fn a_killed_sweep_resumes_with_exactly_the_missing_jobs() {
     }
     let rows = e2e::read_csv(&out.join("summary.csv"));
     assert!(rows.iter().all(|r| r["status"] == "optimal"), "{rows:?}");
+    // The killed run's temporary files are gone.
+    let mut stack = vec![out.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let name = e.file_name().to_string_lossy().to_string();
+            assert!(
+                !name.ends_with(".tmp"),
+                "left behind: {}",
+                e.path().display()
+            );
+            if e.path().is_dir() {
+                stack.push(e.path());
+            }
+        }
+    }
     // A third run has nothing to do.
     let text = ok(&sweep(&file, &out, &[]));
     assert!(
@@ -277,6 +295,20 @@ fn a_seeded_multi_start_is_reproducible() {
         task(&oc, 1),
         "another seed, another perturbation"
     );
+    // The guesses differ, not only the seed lines: the first record of each solve's log (the
+    // starting point's objective and infeasibility) differs between the starts.
+    let first = |o: &Path, i: usize| {
+        let log = std::fs::read_to_string(o.join(format!("jobs/{i:04}/log.txt"))).unwrap();
+        // The first record: iteration 0 of the first phase.
+        let at = log
+            .lines()
+            .position(|l| l.trim_start().starts_with("iter"))
+            .unwrap();
+        log.lines().nth(at + 1).unwrap().to_string()
+    };
+    assert_ne!(first(&oa, 0), first(&oa, 1));
+    assert_ne!(first(&oa, 1), first(&oa, 2));
+    assert_eq!(first(&oa, 1), first(&ob, 1));
     let (ra, rb) = (
         e2e::read_csv(&oa.join("summary.csv")),
         e2e::read_csv(&ob.join("summary.csv")),
@@ -330,7 +362,10 @@ fn bad_keys_and_values_name_the_sweep_file_and_the_key() {
         "unknown.toml",
         &format!("{head}key = \"cost.nonsense\"\nvalues = [1.0]\n"),
     );
-    assert!(e.contains("cost.nonsense") && e.contains("nonsense"), "{e}");
+    assert!(
+        e.contains("(cost.nonsense = 1.0)") && e.contains("unknown field `nonsense`"),
+        "{e}"
+    );
     let e = fails(
         &dir,
         "range.toml",
@@ -362,4 +397,76 @@ fn bad_keys_and_values_name_the_sweep_file_and_the_key() {
         "{err}"
     );
     assert!(!dir.join("sweep.json").exists() && !dir.join("jobs").exists());
+}
+
+/// `--slurm --no-submit` prepares the folder and the batch script without running anything;
+/// `run-one` leaves a job whose lock another process holds, runs it once the lock is free, and
+/// leaves it alone once it has finished.
+#[test]
+fn run_one_respects_another_runners_lock_and_a_finished_job() {
+    let dir = e2e::temp_dir("sweep-lock");
+    let file = write_sweep(
+        &dir,
+        "push.toml",
+        "task = \"TASKS/brick_pt.toml\"\n[[vary]]\nkey = \"final.q.x\"\nvalues = [0.5, 1.0]\n[validate]\nengines = [\"lcp\"]\n",
+    );
+    let out = dir.join("out");
+    let text = ok(&sweep(&file, &out, &["--slurm", "--no-submit"]));
+    assert!(text.contains("2 array tasks: 0-1"), "{text}");
+    let script = std::fs::read_to_string(out.join("sweep.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=0-1\n") && script.contains("sweep run-one"));
+    assert!(!out.join("jobs/0000/result.json").exists(), "nothing ran");
+    let lock = out.join("jobs/0000/.lock");
+    // -o: the lock stays with flock itself (not its sleep), so killing flock frees it.
+    let mut holder = std::process::Command::new("flock")
+        .arg("-o")
+        .arg(&lock)
+        .args(["sleep", "60"])
+        .spawn()
+        .expect("run flock (util-linux)");
+    let t0 = std::time::Instant::now();
+    while std::process::Command::new("flock")
+        .args(["-n"])
+        .arg(&lock)
+        .arg("true")
+        .status()
+        .unwrap()
+        .success()
+    {
+        assert!(t0.elapsed().as_secs() < 10, "the lock was never taken");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    let run_one = || {
+        ok(&e2e::ctopt()
+            .args(["sweep", "run-one"])
+            .arg(&out)
+            .arg("0")
+            .output()
+            .unwrap())
+    };
+    let text = run_one();
+    assert!(text.contains("another process is running it"), "{text}");
+    assert!(!out.join("jobs/0000/result.json").exists());
+    holder.kill().unwrap();
+    holder.wait().unwrap();
+    let text = run_one();
+    assert!(
+        text.contains("job 0000 (final.q.x = 0.5): optimal"),
+        "{text}"
+    );
+    assert!(out.join("jobs/0000/result.json").exists());
+    let text = run_one();
+    assert!(text.starts_with("already finished"), "{text}");
+    // collect: one of two finished, exit 1, the missing one named.
+    let o = e2e::ctopt()
+        .args(["sweep", "collect"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("1 of 2 jobs finished") && text.contains("unfinished: 1"),
+        "{text}"
+    );
 }

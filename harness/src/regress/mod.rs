@@ -415,6 +415,24 @@ pub fn options_for(lim: &Limits) -> Options {
     }
 }
 
+/// Validate `plan` (written as `out/plan.json`) with the engines and thresholds of `lim`,
+/// write the validation files into `out`, and summarise the plan and its replays as `name`;
+/// also whether every validation check passed.
+pub fn validate_into(
+    name: &str,
+    plan: &Plan,
+    out: &Path,
+    lim: &Limits,
+) -> Result<(Summary, bool), String> {
+    let model = validate::plan_model(&plan.model, plan)
+        .map_err(|e| format!("model '{}': {e}", plan.model))?;
+    let raw = serde_json::to_value(plan).unwrap_or(serde_json::Value::Null);
+    let plan_file = out.join("plan.json").display().to_string();
+    let v = validate::validate(&model, plan, &plan_file, &options_for(lim)).map_err(|e| e.0)?;
+    validate::write_outputs(out, &model, &v, &raw)?;
+    Ok((Summary::of(name, plan, &v.report), v.report.pass))
+}
+
 /// Run one task: plan with `planner` into `out`, validate, compare.
 pub fn run_task(
     name: &str,
@@ -443,18 +461,7 @@ pub fn run_task(
     }
     let res = (|| -> Result<Summary, String> {
         let plan = planner(file, out)?;
-        let model = validate::plan_model(&plan.model, &plan)
-            .map_err(|e| format!("model '{}': {e}", plan.model))?;
-        let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
-        let v = validate::validate(
-            &model,
-            &plan,
-            &out.join("plan.json").display().to_string(),
-            &options_for(lim),
-        )
-        .map_err(|e| e.0)?;
-        validate::write_outputs(out, &model, &v, &raw)?;
-        let mut s = Summary::of(name, &plan, &v.report);
+        let (mut s, _) = validate_into(name, &plan, out, lim)?;
         s.task = file.display().to_string();
         Ok(s)
     })();

@@ -20,8 +20,8 @@ pub struct SweepArgs {
     #[arg(long, required = true)]
     pub out: Option<PathBuf>,
     /// Jobs run at once [default: the available cores]; each solve is single-threaded.
-    #[arg(long)]
-    pub jobs: Option<usize>,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
     /// Instead of running here, write DIR/sweep.sbatch (a Slurm job array of the unfinished
     /// jobs) and submit it with sbatch.
     #[arg(long)]
@@ -36,8 +36,8 @@ pub struct SweepArgs {
     #[arg(long, requires = "slurm")]
     pub time: Option<String>,
     /// With --slurm: at most N array tasks at once (`--array=...%N`).
-    #[arg(long, requires = "slurm", value_name = "N")]
-    pub throttle: Option<usize>,
+    #[arg(long, requires = "slurm", value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub throttle: Option<u32>,
     /// With --slurm: memory per array task (`#SBATCH --mem`, e.g. 2G).
     #[arg(long, requires = "slurm")]
     pub mem: Option<String>,
@@ -97,11 +97,10 @@ fn open(sweep: &Path, out: &Path) -> Result<(Sweep, PathBuf), String> {
     Ok((s, dir))
 }
 
-fn run_local(sweep: &Path, out: &Path, jobs: Option<usize>) -> Result<bool, String> {
+fn run_local(sweep: &Path, out: &Path, jobs: Option<u32>) -> Result<bool, String> {
     let (s, dir) = open(sweep, out)?;
     let threads = match jobs {
-        Some(0) => return Err("--jobs must be at least 1".into()),
-        Some(n) => n,
+        Some(n) => n as usize,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let m = &s.manifest;
@@ -112,6 +111,12 @@ fn run_local(sweep: &Path, out: &Path, jobs: Option<usize>) -> Result<bool, Stri
         eprintln!("ctopt sweep: job {id:04} could not run: {e}");
     }
     let missing = c.missing();
+    if !st.elsewhere.is_empty() {
+        eprintln!(
+            "ctopt sweep: jobs {} are being run by another process; left to it",
+            slurm::id_ranges(&st.elsewhere)
+        );
+    }
     println!(
         "{}: {} jobs ({} points x {} starts): {} had finished, {} ran now on {threads} threads in {:.1} s ({} not at a strictly feasible optimum){}; wrote {} and {}",
         sweep.display(),
@@ -147,7 +152,7 @@ fn submit(sweep: &Path, out: &Path, a: &SweepArgs) -> Result<bool, String> {
     let o = SlurmOptions {
         partition: a.partition.clone(),
         time: a.time.clone(),
-        throttle: a.throttle,
+        throttle: a.throttle.map(|n| n as usize),
         mem: a.mem.clone(),
         ctopt: a.ctopt.clone(),
     };
@@ -188,8 +193,12 @@ fn run_one(dir: &Path, id: usize, force: bool) -> Result<bool, String> {
             return Ok(true);
         }
     }
-    let r = job::run(dir, &m, j)?;
-    println!("{}", local::describe(&m, &r));
+    match job::run(dir, &m, j, force)? {
+        Some(r) => println!("{}", local::describe(&m, &r)),
+        None => println!(
+            "job {id:04}: another process is running it (or has just finished it); skipped"
+        ),
+    }
     Ok(true)
 }
 

@@ -4,9 +4,8 @@
 
 use super::{job_dir, JobSpec, Manifest};
 use crate::plan_cmd::{solve_task, SolveOptions};
-use crate::regress::{options_for, Summary};
-use crate::validate;
-use optimizer::sqp::log::{format_record, header};
+use crate::regress::{validate_into, Summary};
+use optimizer::sqp::log::{format_record, header, DurationPass};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::time::Instant;
@@ -47,9 +46,18 @@ impl JobResult {
     pub fn read(dir: &Path, id: usize) -> Result<Option<JobResult>, String> {
         let f = job_dir(dir, id).join("result.json");
         match std::fs::read_to_string(&f) {
-            Ok(t) => serde_json::from_str(&t)
-                .map(Some)
-                .map_err(|e| format!("{}: not a job result: {e}", f.display())),
+            Ok(t) => {
+                let r: JobResult = serde_json::from_str(&t)
+                    .map_err(|e| format!("{}: not a job result: {e}", f.display()))?;
+                if r.id != id {
+                    return Err(format!(
+                        "{}: the result of job {}, not of job {id}",
+                        f.display(),
+                        r.id
+                    ));
+                }
+                Ok(Some(r))
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
             Err(e) => Err(format!("{}: cannot read: {e}", f.display())),
         }
@@ -66,10 +74,59 @@ fn host() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
+/// An exclusive lock on one job's folder (`jobs/NNNN/.lock`, `flock`), held while the job
+/// runs, so that two runners on one sweep folder (a local run beside a Slurm array, an array
+/// submitted twice) never run the same job at once. Released when dropped.
+struct JobLock {
+    _file: std::fs::File,
+}
+
+impl JobLock {
+    /// The lock, or None when another process holds it.
+    fn try_acquire(jd: &Path) -> Result<Option<JobLock>, String> {
+        let f = jd.join(".lock");
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&f)
+            .map_err(|e| format!("{}: cannot open: {e}", f.display()))?;
+        #[cfg(unix)]
+        {
+            use std::os::unix::io::AsRawFd;
+            // SAFETY: flock on a descriptor this function owns; no memory is shared.
+            let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
+            if rc != 0 {
+                let e = std::io::Error::last_os_error();
+                return match e.raw_os_error() {
+                    Some(libc::EWOULDBLOCK) => Ok(None),
+                    _ => Err(format!("{}: cannot lock: {e}", f.display())),
+                };
+            }
+        }
+        Ok(Some(JobLock { _file: file }))
+    }
+}
+
+/// The text of a panic's payload.
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    p.downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| p.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "a panic without a message".into())
+}
+
 /// Run job `j` of the sweep in `dir`: plan (single-threaded, quiet), write `log.txt` (the SQP
 /// iteration log), validate into the job's folder, then write `result.json`. What was there
-/// from an interrupted run is removed first, but for `task.toml`.
-pub fn run(dir: &Path, m: &Manifest, j: &JobSpec) -> Result<JobResult, String> {
+/// from an interrupted run is removed first, but for `task.toml`. `Ok(None)`: another process
+/// is running the job, or (unless `force`) it finished before this one got to it. A panic in
+/// planning or validation is the job's error, not the runner's end.
+pub fn run(
+    dir: &Path,
+    m: &Manifest,
+    j: &JobSpec,
+    force: bool,
+) -> Result<Option<JobResult>, String> {
     let t0 = Instant::now();
     let jd = job_dir(dir, j.id);
     let task = jd.join("task.toml");
@@ -79,9 +136,15 @@ pub fn run(dir: &Path, m: &Manifest, j: &JobSpec) -> Result<JobResult, String> {
             task.display()
         ));
     }
+    let Some(_lock) = JobLock::try_acquire(&jd)? else {
+        return Ok(None);
+    };
+    if !force && JobResult::read(dir, j.id)?.is_some() {
+        return Ok(None);
+    }
     for e in std::fs::read_dir(&jd).map_err(|e| format!("{}: {e}", jd.display()))? {
         let e = e.map_err(|e| format!("{}: {e}", jd.display()))?;
-        if e.file_name() != "task.toml" && e.path().is_file() {
+        if e.file_name() != "task.toml" && e.file_name() != ".lock" && e.path().is_file() {
             std::fs::remove_file(e.path()).map_err(|x| format!("{}: {x}", e.path().display()))?;
         }
     }
@@ -103,27 +166,32 @@ pub fn run(dir: &Path, m: &Manifest, j: &JobSpec) -> Result<JobResult, String> {
         wall_time_s: 0.0,
         host: host(),
     };
-    let outcome = (|| -> Result<(Summary, bool, String), String> {
+    let work = || -> Result<(Summary, bool, String), String> {
         let plan = solve_task(&task, &jd, &opts)?;
-        let mut log = header();
-        log.push('\n');
+        // One heading and column header per phase (stage, piece, polish), as `--verbose`.
+        let mut log = String::new();
+        let mut phase = None;
         for rec in &plan.log {
+            if phase != Some((rec.phase, rec.duration)) {
+                phase = Some((rec.phase, rec.duration));
+                let pass = match rec.duration {
+                    Some(DurationPass::Held) => "duration held: ",
+                    Some(DurationPass::Free) => "duration free: ",
+                    None => "",
+                };
+                log.push_str(&format!("# {pass}{}\n{}\n", rec.phase.describe(), header()));
+            }
             log.push_str(&format_record(rec));
             log.push('\n');
         }
         crate::io::write_atomic(&jd.join("log.txt"), log.as_bytes())
             .map_err(|e| format!("{}: cannot write: {e}", jd.join("log.txt").display()))?;
-        let model = validate::plan_model(&plan.model, &plan)
-            .map_err(|e| format!("model '{}': {e}", plan.model))?;
-        let plan_file = jd.join("plan.json").display().to_string();
-        let v = validate::validate(&model, &plan, &plan_file, &options_for(&m.limits))
-            .map_err(|e| e.0)?;
-        let raw = serde_json::to_value(&plan).unwrap_or(serde_json::Value::Null);
-        validate::write_outputs(&jd, &model, &v, &raw)?;
-        let mut s = Summary::of(&format!("{:04}", j.id), &plan, &v.report);
+        let (mut s, pass) = validate_into(&format!("{:04}", j.id), &plan, &jd, &m.limits)?;
         s.task = task.display().to_string();
-        Ok((s, v.report.pass, mode_runs(&plan)))
-    })();
+        Ok((s, pass, mode_runs(&plan)))
+    };
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(work))
+        .unwrap_or_else(|p| Err(format!("panicked: {}", panic_text(&*p))));
     match outcome {
         Ok((s, pass, modes)) => {
             r.summary = Some(s);
@@ -134,7 +202,7 @@ pub fn run(dir: &Path, m: &Manifest, j: &JobSpec) -> Result<JobResult, String> {
     }
     r.wall_time_s = t0.elapsed().as_secs_f64();
     crate::io::write_json(&jd.join("result.json"), &r)?;
-    Ok(r)
+    Ok(Some(r))
 }
 
 /// The plan's contact modes per contact, run-length encoded.

@@ -34,11 +34,17 @@ fn kind(v: &toml::Value) -> &'static str {
     }
 }
 
-/// The index of list entry `seg` of the list at `path` (`len` entries): a number, or a
-/// coordinate name of `model`.
+/// The index of list entry `seg` of the list at `path` (`len` entries): a number, or, in a
+/// state list (`initial.q`, `final.v`, `waypoint.0.q`), a coordinate name of `model`.
 fn index(seg: &str, path: &str, len: usize, model: &Model) -> Result<usize, String> {
+    let state = path.ends_with(".q") || path.ends_with(".v");
     let i = match seg.parse::<usize>() {
         Ok(i) => i,
+        Err(_) if !state => {
+            return Err(format!(
+                "'{path}' is a list: give an index (0..{len}), not '{seg}'"
+            ))
+        }
         Err(_) => model.coordinate(seg).ok_or_else(|| {
             format!(
                 "'{path}' is a list: give an index (0..{len}) or a coordinate name of the \
@@ -52,6 +58,33 @@ fn index(seg: &str, path: &str, len: usize, model: &Model) -> Result<usize, Stri
         return Err(format!("'{path}' has {len} entries; there is no entry {i}"));
     }
     Ok(i)
+}
+
+/// The leaves of a table as `(dotted key path, value)`: nested tables are walked, lists and
+/// scalars are leaves.
+pub fn leaves(t: &toml::Table) -> Vec<(String, toml::Value)> {
+    let mut out = Vec::new();
+    for (k, v) in t {
+        match v {
+            toml::Value::Table(inner) if !inner.is_empty() => out.extend(
+                leaves(inner)
+                    .into_iter()
+                    .map(|(kk, vv)| (format!("{k}.{kk}"), vv)),
+            ),
+            other => out.push((k.clone(), other.clone())),
+        }
+    }
+    out
+}
+
+/// A value a sweep may set: no NaN or infinity anywhere in it (they have no JSON form).
+pub fn check_finite(v: &toml::Value) -> Result<(), String> {
+    match v {
+        toml::Value::Float(x) if !x.is_finite() => Err(format!("{x} is not a finite number")),
+        toml::Value::Array(a) => a.iter().try_for_each(check_finite),
+        toml::Value::Table(t) => t.values().try_for_each(check_finite),
+        _ => Ok(()),
+    }
 }
 
 /// Set the value at `key`, creating missing tables on the way.
@@ -181,5 +214,29 @@ mod tests {
         assert!(e.contains("'knots' is an integer"), "{e}");
         let e = set(&mut t, "final..q", 1.0.into(), &m).unwrap_err();
         assert!(e.contains("none of them empty"), "{e}");
+        // Coordinate names only in state lists.
+        let mut t = table("[[cost.track]]\ntarget = 1.0\n");
+        let e = set(&mut t, "cost.track.x.target", 1.0.into(), &m).unwrap_err();
+        assert!(e.contains("give an index (0..1), not 'x'"), "{e}");
+    }
+
+    #[test]
+    fn set_tables_are_walked_to_their_leaves() {
+        let t = table("[set]\nsolver.penalty = 10.0\n\"terrain.type\" = \"flat\"\n");
+        let set = t["set"].as_table().unwrap();
+        let mut l = leaves(set);
+        l.sort_by(|a, b| a.0.cmp(&b.0));
+        assert_eq!(
+            l[0],
+            ("solver.penalty".to_string(), toml::Value::Float(10.0))
+        );
+        assert_eq!(
+            l[1],
+            (
+                "terrain.type".to_string(),
+                toml::Value::String("flat".into())
+            )
+        );
+        assert!(check_finite(&toml::Value::Array(vec![f64::NAN.into()])).is_err());
     }
 }

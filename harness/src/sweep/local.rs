@@ -18,6 +18,8 @@ pub struct RunStats {
     pub skipped: usize,
     /// Jobs this run ran.
     pub ran: Vec<usize>,
+    /// Jobs another process was running (or had just finished): left to it.
+    pub elsewhere: Vec<usize>,
     /// Of those, the ones that did not end at a strictly feasible optimum (or failed).
     pub failed: usize,
     /// Jobs that could not be run at all (their folder is broken), with the reason.
@@ -80,18 +82,27 @@ pub fn run(dir: &Path, m: &Manifest, threads: usize, progress: bool) -> Result<R
     status(&bar);
     let max_res = m.limits.max_residual;
     let errors = Mutex::new(Vec::new());
+    let ran = Mutex::new(Vec::new());
+    let elsewhere = Mutex::new(Vec::new());
     pool.install(|| {
         todo.par_iter().with_max_len(1).for_each(|&id| {
             running.fetch_add(1, Ordering::SeqCst);
             status(&bar);
-            let res = job::run(dir, m, &m.jobs[id]);
+            let res = job::run(dir, m, &m.jobs[id], false);
             running.fetch_sub(1, Ordering::SeqCst);
             let line = match &res {
-                Ok(r) => {
+                Ok(Some(r)) => {
+                    ran.lock().expect("no panics hold it").push(id);
                     if !r.feasible_optimum(max_res) {
                         failed.fetch_add(1, Ordering::SeqCst);
                     }
                     describe(m, r)
+                }
+                Ok(None) => {
+                    elsewhere.lock().expect("no panics hold it").push(id);
+                    format!(
+                        "job {id:04}: another process runs it (or just finished it); left to it"
+                    )
                 }
                 Err(e) => {
                     failed.fetch_add(1, Ordering::SeqCst);
@@ -117,7 +128,9 @@ pub fn run(dir: &Path, m: &Manifest, threads: usize, progress: bool) -> Result<R
         })
     });
     bar.finish_and_clear();
-    stats.ran = todo;
+    stats.ran = ran.into_inner().expect("no panics hold it");
+    stats.ran.sort_unstable();
+    stats.elsewhere = elsewhere.into_inner().expect("no panics hold it");
     stats.failed = failed.load(Ordering::SeqCst);
     stats.errors = errors.into_inner().expect("no panics hold it");
     stats.wall_time_s = t0.elapsed().as_secs_f64();

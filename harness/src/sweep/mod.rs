@@ -213,9 +213,10 @@ impl Sweep {
             .map_err(|e| err(path, format!("task: {e}")))?;
         let mut table: toml::Table = toml::from_str(&base_text)
             .map_err(|e| err(path, format!("task {}: {e}", task_path.display())))?;
-        keys::absolutize_paths(&mut table, &task_dir);
-        for (key, value) in &f.set {
-            keys::set(&mut table, key, value.clone(), &base.model)
+        // `[set] solver.penalty = 10` reads as a nested table: set its leaves, not the table.
+        for (key, value) in keys::leaves(&f.set) {
+            keys::check_finite(&value).map_err(|m| err(path, format!("set: key '{key}': {m}")))?;
+            keys::set(&mut table, &key, value, &base.model)
                 .map_err(|m| err(path, format!("set: key '{key}': {m}")))?;
         }
         if f.starts == 0 {
@@ -230,17 +231,23 @@ impl Sweep {
             }
         }
         let values = expand_values(path, &f, &table)?;
-        let points: usize = values.iter().map(Vec::len).product();
-        let total = points.saturating_mul(f.starts);
-        if total > MAX_JOBS {
-            return Err(err(
-                path,
-                format!(
-                    "{points} points x {} starts = {total} jobs; at most {MAX_JOBS} are supported",
-                    f.starts
-                ),
-            ));
-        }
+        let total = values
+            .iter()
+            .map(Vec::len)
+            .try_fold(f.starts, |acc, n| acc.checked_mul(n))
+            .filter(|&t| t <= MAX_JOBS)
+            .ok_or_else(|| {
+                let sizes: Vec<String> = values.iter().map(|v| v.len().to_string()).collect();
+                err(
+                    path,
+                    format!(
+                        "{} values x {} starts: more than the {MAX_JOBS} jobs a sweep may have",
+                        sizes.join(" x "),
+                        f.starts
+                    ),
+                )
+            })?;
+        let points = total / f.starts;
         let limits = Limits::default().apply(&f.validate);
         for e in &limits.engines {
             crate::engines::by_name(e).map_err(|u| err(path, format!("validate.engines: {u}")))?;
@@ -271,6 +278,8 @@ impl Sweep {
                 if let Some(s) = seed {
                     keys::set_perturbation(&mut ts, s, &f.perturb);
                 }
+                // After the sweep's own values, which may name files too.
+                keys::absolutize_paths(&mut ts, &task_dir);
                 let text = toml::to_string(&ts)
                     .map_err(|e| err(path, format!("point {point}: cannot write its task: {e}")))?;
                 let id = jobs.len();
@@ -355,7 +364,21 @@ fn expand_values(
         if given.iter().filter(|g| **g).count() != 1 {
             return Err(at("give exactly one of values, range and random".into()));
         }
+        let count = v
+            .range
+            .as_ref()
+            .map(|r| r.count)
+            .or(v.random.as_ref().map(|r| r.count))
+            .unwrap_or(0);
+        if count > MAX_JOBS {
+            return Err(at(format!(
+                "count {count}: more than the {MAX_JOBS} jobs a sweep may have"
+            )));
+        }
         let vs: Vec<toml::Value> = if let Some(list) = &v.values {
+            for x in list {
+                keys::check_finite(x).map_err(at)?;
+            }
             list.clone()
         } else if let Some(r) = &v.range {
             if !(r.from.is_finite() && r.to.is_finite()) {
@@ -472,7 +495,14 @@ pub fn prepare(sweep: &Sweep, dir: &Path) -> Result<(), String> {
     remove_temporaries(dir);
     if mpath.exists() {
         let old = Manifest::read(dir)?;
-        let same = old.jobs == sweep.manifest.jobs
+        // Job identities and task texts; the values are in the texts (and floats read back
+        // from JSON are not compared).
+        let ident = |j: &JobSpec| (j.id, j.point, j.start, j.seed);
+        let same = old
+            .jobs
+            .iter()
+            .map(ident)
+            .eq(sweep.manifest.jobs.iter().map(ident))
             && old.keys == sweep.manifest.keys
             && old.limits == sweep.manifest.limits
             && (0..sweep.tasks.len()).all(|i| {
@@ -507,7 +537,15 @@ fn remove_temporaries(dir: &Path) {
         for e in entries.flatten() {
             let name = e.file_name().to_string_lossy().to_string();
             if name.starts_with('.') && name.ends_with(".tmp") && e.path().is_file() {
-                let _ = std::fs::remove_file(e.path());
+                // `.NAME.PID.tmp`: a file of a process that is still writing stays.
+                let pid = name
+                    .trim_end_matches(".tmp")
+                    .rsplit('.')
+                    .next()
+                    .unwrap_or("");
+                if !Path::new("/proc").join(pid).exists() || pid.is_empty() {
+                    let _ = std::fs::remove_file(e.path());
+                }
             }
         }
     }

@@ -103,10 +103,6 @@ fn num(x: Option<f64>) -> String {
     x.map(|x| format!("{x:?}")).unwrap_or_default()
 }
 
-/// The columns of `summary.csv` whose values depend on the machine's speed (left out when two
-/// runs of a sweep are compared).
-pub const TIME_COLUMNS: [&str; 2] = ["solve_time_s", "wall_time_s"];
-
 /// `summary.csv`: one row per job of the manifest (unfinished ones with status `missing`).
 pub fn summary_csv(c: &Collected) -> String {
     let m = &c.manifest;
@@ -258,10 +254,11 @@ fn plots(c: &Collected, dir: &Path) -> Result<Vec<String>, String> {
             let p = point_params[&pb.point];
             let x = as_f64(&p[k]).expect("checked numeric");
             let label = others(p);
-            objective
-                .entry(label.clone())
-                .or_default()
-                .push((x, pb.objective.unwrap_or(f64::NAN)));
+            // A point without a strictly feasible optimum has no objective to draw.
+            let line = objective.entry(label.clone()).or_default();
+            if let Some(f) = pb.objective {
+                line.push((x, f));
+            }
             if pb.finished > 0 {
                 success
                     .entry(label)

@@ -65,10 +65,11 @@ pub fn script(dir: &Path, ids: &[usize], o: &SlurmOptions) -> Result<String, Str
             .to_string(),
     };
     let dir_s = dir.display().to_string();
-    // `#SBATCH --output=` takes the path up to the first blank, and `%` is its pattern sign.
-    if dir_s.contains(|c: char| c.is_whitespace() || c == '%') {
+    // `#SBATCH --output=` takes the path up to the first blank, drops quotes and
+    // backslashes, and reads `%` as a pattern.
+    if dir_s.contains(|c: char| c.is_whitespace() || "%'\"\\".contains(c)) {
         return Err(format!(
-            "{dir_s}: a sweep folder for Slurm may not contain whitespace or '%'"
+            "{dir_s}: a sweep folder for Slurm may not contain whitespace, quotes, backslashes or '%'"
         ));
     }
     let name = dir
