@@ -95,3 +95,46 @@ fn the_least_cost_of_transport_periodic_slide_is_steady() {
         "the stride is the least"
     );
 }
+
+/// `[periodic] speed`: the mean speed bound binds where the unbounded optimum is slower. A
+/// 1 m push from rest to rest (the periodicity ties the last velocity to the first, at rest;
+/// the stride asks for 1 m) with a free duration and the effort per second `sum u^2 h` as
+/// cost. In continuous time a slide of `tau` seconds costs at least `(mu g)^2 tau + 12 d^2 /
+/// tau^3` (friction all along it, the least squared acceleration), least at `tau* = (36 d^2 /
+/// (mu g)^2)^(1/4) = 1.106 s`, and sticking costs nothing: the unbounded push takes at least
+/// about 1.1 s. With a mean speed of at least 1.2 m/s the bound is active: `x / T = 1.2`.
+#[test]
+fn the_mean_speed_bound_binds_the_duration() {
+    let n = 30;
+    let task = |speed: &str| {
+        let head = brick_pt("", n, "duration = [0.5, 3.0]\nduration_guess = 1.5");
+        format!(
+            "{head}[periodic]\nfree = [\"x\"]\nstride = {{ coordinate = \"x\", min = 1.0 }}\n{speed}\n\
+             [cost]\ninput = 1.0\ninput_dt = true\nfriction = 1e-6\n\n\
+             [guess]\nkind = \"interpolate\"\nvelocities = \"differences\"\n\n\
+             [solver]\neps_schedule = [1e-2, 1e-4, 1e-6, 0.0]\n"
+        )
+    };
+    let free = plan_text(&task(""), "brick_free_speed.toml");
+    assert_eq!(free.status.as_str(), "optimal", "{}", free.message);
+    let t_free = free.t[n - 1];
+    assert!(
+        t_free >= 1.0,
+        "unbounded: T = {t_free}, the continuous slide alone takes 1.106 s"
+    );
+    let bound = plan_text(
+        &task("speed = { coordinate = \"x\", min = 1.2 }"),
+        "brick_speed.toml",
+    );
+    assert_eq!(bound.status.as_str(), "optimal", "{}", bound.message);
+    let t = bound.t[n - 1];
+    let x = bound.q[n - 1][0] - bound.q[0][0];
+    // Active: exactly 1.2 m/s on average (the push may go farther than the stride's 1 m, in
+    // more time: the effort per second trades distance for acceleration).
+    assert!(
+        x >= 1.0 - 1e-9 && (x / t - 1.2).abs() < 1e-7,
+        "T = {t}, x = {x}"
+    );
+    assert!(t < 1.0, "the bound shortened the push: T = {t}");
+    assert!(bound.objective > free.objective, "a bound that binds costs");
+}

@@ -749,6 +749,29 @@ impl Transcription {
                 self.builder
                     .name_constraint_rows(id, move |_| label.clone());
             }
+            if let Some(s) = &p.speed {
+                let i = lt.coordinate("periodic.speed", &s.coordinate)?;
+                // x_N - x_1 - min T >= 0, T the sum of the steps.
+                let (mut vars, mut coefs) = (vec![lastk.q.at(i), first.q.at(i)], vec![1.0, -1.0]);
+                let mut lower = 0.0;
+                match (self.h_var, self.per_step) {
+                    (Some(hv), true) => {
+                        vars.push(hv);
+                        coefs.extend(std::iter::repeat_n(-s.min, hv.len));
+                    }
+                    (Some(hv), false) => {
+                        vars.push(hv);
+                        coefs.push(-s.min * last as f64);
+                    }
+                    (None, _) => lower = s.min * last as f64 * self.h_fixed.unwrap_or(0.0),
+                }
+                let id =
+                    self.builder
+                        .add_linear_constraint(&vars, &coefs, &[lower], &[f64::INFINITY]);
+                let label = format!("mean speed: {}", s.coordinate);
+                self.builder
+                    .name_constraint_rows(id, move |_| label.clone());
+            }
         }
         Ok(())
     }
@@ -811,6 +834,30 @@ impl Transcription {
             } else {
                 vec![0.0; n]
             };
+            self.builder.set_initial(self.knots[k].v, &v);
+        }
+        Ok(())
+    }
+
+    /// Set the guess from the task's `[guess.gait]` sketch ([`super::gait::sketch`]): the
+    /// knots' configurations by inverse kinematics, velocities their finite differences over
+    /// the step guess (the first knot's equal to the second's), inputs and forces zero.
+    pub fn set_gait_guess(&mut self, lt: &LoadedTask) -> Result<(), TaskError> {
+        let g = lt
+            .task
+            .guess
+            .gait
+            .as_ref()
+            .expect("checked: kind gait has a gait");
+        let qs = super::gait::sketch(&self.model, g, self.knots.len())
+            .map_err(|m| lt.invalid("guess.gait", m))?;
+        let x0 = self.builder.initial_guess().to_vec();
+        let n = self.model.dof();
+        for k in 0..qs.len() {
+            self.builder.set_initial(self.knots[k].q, &qs[k]);
+            let (a, b) = if k == 0 { (0, 1) } else { (k - 1, k) };
+            let h = self.h_at(&x0, a);
+            let v: Vec<f64> = (0..n).map(|i| (qs[b][i] - qs[a][i]) / h).collect();
             self.builder.set_initial(self.knots[k].v, &v);
         }
         Ok(())

@@ -10,6 +10,7 @@
 //! * [`plan`]: solving, and the [`Plan`] with recomputed residuals and modes.
 
 pub mod build;
+pub mod gait;
 pub mod plan;
 pub mod residuals;
 pub mod task;

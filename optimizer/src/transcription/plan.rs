@@ -444,6 +444,7 @@ impl Transcription {
                 tr.set_trajectory_guess(&q, &v, u.as_deref(), t.as_deref())
                     .map_err(|m| lt.invalid("guess.file", format!("{}: {m}", path.display())))?;
             }
+            "gait" => tr.set_gait_guess(lt)?,
             _ => tr.set_interpolated_guess(lt)?,
         }
         if let Some(p) = &lt.task.guess.perturb {

@@ -155,6 +155,9 @@ pub struct PeriodicSpec {
     #[serde(default)]
     pub free: Vec<String>,
     pub stride: Option<StrideSpec>,
+    /// The mean speed: `q_N-1[coordinate] - q_0[coordinate] >= min T` over the duration `T`
+    /// (linear in the knots and the step).
+    pub speed: Option<StrideSpec>,
 }
 
 #[derive(Clone, Debug, Deserialize)]
@@ -263,6 +266,43 @@ pub struct GuessSpec {
     pub velocities: String,
     /// A seeded random perturbation of the guess (multi-start, `ctopt sweep` `starts`).
     pub perturb: Option<PerturbSpec>,
+    /// The sketch of a gait (`kind = "gait"`).
+    pub gait: Option<GaitSpec>,
+}
+
+/// `[guess.gait]`: a person's sketch of a gait, made into knots by inverse kinematics. The
+/// named `coordinates` (the base, say) move linearly from their first to their second value
+/// over the knots; every foot's contacts follow their foot (linear in x from its first to its
+/// second value, on the ground, lifted by `lift sin(pi s)` at phase `s` in [0, 1]); the other
+/// coordinates (the joints) are solved for, knot by knot, by damped least squares on the
+/// contact positions within the joint limits, from `start` at the first knot and from the
+/// previous knot's solution after it. Velocities are the finite differences of the knots,
+/// inputs and forces zero.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GaitSpec {
+    /// Coordinates moved linearly: `{ base_x = [0.0, 0.57], base_z = [0.8, 0.8] }`.
+    #[serde(default)]
+    pub coordinates: BTreeMap<String, [f64; 2]>,
+    #[serde(default, rename = "foot")]
+    pub feet: Vec<FootSpec>,
+    /// The solved coordinates' values where the first knot's solve starts (the branch of a
+    /// knee); default the model's home pose.
+    #[serde(default)]
+    pub start: BTreeMap<String, f64>,
+}
+
+/// One foot of a [`GaitSpec`]: its contacts keep their offsets from the first one at the
+/// model's home pose (a foot flat on flat ground at home stays flat).
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FootSpec {
+    pub contacts: Vec<String>,
+    /// World x of the first contact at the first and at the last knot (m).
+    pub x: [f64; 2],
+    /// Height of the swing arc at mid-phase (m); 0 for a stance foot. Default 0.
+    #[serde(default)]
+    pub lift: f64,
 }
 
 /// `[guess.perturb]`: after the guess is built, each position of the interior knots
@@ -295,6 +335,7 @@ impl Default for GuessSpec {
             file: None,
             velocities: zero(),
             perturb: None,
+            gait: None,
         }
     }
 }
@@ -815,6 +856,55 @@ impl LoadedTask {
         Ok(())
     }
 
+    /// `[guess.gait]`: names that resolve, finite values, each contact in one foot only.
+    fn check_gait(&self) -> Result<(), TaskError> {
+        let g = self.task.guess.gait.as_ref().ok_or_else(|| {
+            self.invalid("guess.gait", "kind = \"gait\" needs a [guess.gait] table")
+        })?;
+        for (name, v) in &g.coordinates {
+            let key = format!("guess.gait.coordinates.{name}");
+            self.coordinate(&key, name)?;
+            for x in v {
+                self.finite(&key, *x)?;
+            }
+        }
+        for (name, v) in &g.start {
+            let key = format!("guess.gait.start.{name}");
+            self.coordinate(&key, name)?;
+            self.finite(&key, *v)?;
+        }
+        let mut seen: Vec<&str> = Vec::new();
+        for (i, f) in g.feet.iter().enumerate() {
+            let key = format!("guess.gait.foot[{i}]");
+            if f.contacts.is_empty() {
+                return Err(self.invalid(&key, "a foot needs at least one contact"));
+            }
+            for c in &f.contacts {
+                self.contact(&format!("{key}.contacts"), c)?;
+                if seen.contains(&c.as_str()) {
+                    return Err(self.invalid(&key, format!("contact '{c}' is in two feet")));
+                }
+                seen.push(c);
+            }
+            for x in f.x {
+                self.finite(&format!("{key}.x"), x)?;
+            }
+            if !(f.lift >= 0.0 && f.lift.is_finite()) {
+                return Err(self.invalid(
+                    &format!("{key}.lift"),
+                    format!("{} is not a finite non-negative number", f.lift),
+                ));
+            }
+        }
+        if g.feet.is_empty() {
+            return Err(self.invalid(
+                "guess.gait",
+                "a gait needs at least one [[guess.gait.foot]]",
+            ));
+        }
+        Ok(())
+    }
+
     fn check(&self) -> Result<(), TaskError> {
         self.check_clutch()?;
         let t = &self.task;
@@ -957,12 +1047,22 @@ impl LoadedTask {
             "interpolate" => {}
             "file" if t.guess.file.is_some() => {}
             "file" => return Err(self.invalid("guess.file", "a file guess needs 'file'")),
+            "gait" => self.check_gait()?,
             o => {
                 return Err(self.invalid(
                     "guess.kind",
-                    format!("'{o}' is neither 'interpolate' nor 'file'"),
+                    format!("'{o}' is none of 'interpolate', 'file' and 'gait'"),
                 ))
             }
+        }
+        if t.guess.gait.is_some() && t.guess.kind != "gait" {
+            return Err(self.invalid(
+                "guess.gait",
+                format!(
+                    "a gait is given but guess.kind is '{}' (set kind = \"gait\")",
+                    t.guess.kind
+                ),
+            ));
         }
         if let Some(p) = &t.guess.perturb {
             for (key, x) in [("guess.perturb.q", p.q), ("guess.perturb.v", p.v)] {
