@@ -825,3 +825,39 @@ fn pushed_point_brick_slides_with_coulomb_friction() {
         .iter()
         .all(|r| r[0] == ContactMode::Sticking));
 }
+
+/// Both engines check a replay's input the same way (`ReplayInput::check`): the element at
+/// fault is named, NaN and wrong lengths alike, before any step is taken.
+#[test]
+fn both_engines_refuse_the_same_bad_inputs() {
+    let m = builtin("flamingo").unwrap();
+    let n = m.dof();
+    let mut q0 = m.home();
+    q0[1] += 0.01;
+    let v0 = vec![0.0; n];
+    let u = vec![vec![0.0; 6]; 3];
+    let mut nan_u = u.clone();
+    nan_u[2][3] = f64::NAN;
+    let mut inf_v = v0.clone();
+    inf_v[4] = f64::INFINITY;
+    let short_q = &q0[..n - 1];
+    let cases: [(&[f64], &[f64], &[Vec<f64>], f64, &str); 4] = [
+        (short_q, &v0, &u, 0.01, "q0"),
+        (&q0, &inf_v, &u, 0.01, "v0[4]"),
+        (&q0, &v0, &nan_u, 0.01, "inputs[2][3]"),
+        (&q0, &v0, &u, -0.01, "knot length h = -0.01"),
+    ];
+    for e in harness::engines::all() {
+        for (q, v, inputs, h, what) in &cases {
+            let input = harness::engines::ReplayInput {
+                q0: q,
+                v0: v,
+                inputs,
+                clutch: &[],
+                h: *h,
+            };
+            let err = e.replay(&m, &input, 1).unwrap_err().to_string();
+            assert!(err.contains(what), "{}: {err} should name {what}", e.name());
+        }
+    }
+}

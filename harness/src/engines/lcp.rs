@@ -119,39 +119,15 @@ pub fn replay_clutched(
     substeps: usize,
     settings: &StepperSettings,
 ) -> Result<(Trajectory, Rollout), EngineError> {
+    ReplayInput {
+        q0,
+        v0,
+        inputs,
+        clutch,
+        h,
+    }
+    .check(model)?;
     let k = substeps.max(1);
-    if !clutch.is_empty() && clutch.len() != inputs.len() {
-        return Err(EngineError::BadInput(format!(
-            "the clutch schedule has {} rows for {} knot intervals",
-            clutch.len(),
-            inputs.len()
-        )));
-    }
-    if let Some((i, c)) = clutch
-        .iter()
-        .enumerate()
-        .find(|(_, c)| c.len() != model.clutches.len())
-    {
-        return Err(EngineError::BadInput(format!(
-            "clutch[{i}] has {} values; the model has {} clutches",
-            c.len(),
-            model.clutches.len()
-        )));
-    }
-    if !(h.is_finite() && h > 0.0) {
-        return Err(EngineError::BadInput(format!(
-            "knot length h = {h} must be positive"
-        )));
-    }
-    for (i, u) in inputs.iter().enumerate() {
-        if u.len() != model.n_inputs() {
-            return Err(EngineError::BadInput(format!(
-                "u[{i}] has {} values; the model has {} inputs",
-                u.len(),
-                model.n_inputs()
-            )));
-        }
-    }
     let per_step: Vec<Vec<f64>> = inputs
         .iter()
         .flat_map(|u| std::iter::repeat_n(u.clone(), k))

@@ -103,6 +103,56 @@ pub struct ReplayInput<'a> {
     pub h: f64,
 }
 
+impl ReplayInput<'_> {
+    /// Check the input against `model`: every length, every value finite, `h` positive.
+    /// Both engines check their input with it before they step.
+    pub fn check(&self, model: &Model) -> Result<(), EngineError> {
+        let n = model.dof();
+        check_vec("q0", self.q0, n)?;
+        check_vec("v0", self.v0, n)?;
+        for (k, u) in self.inputs.iter().enumerate() {
+            check_vec(&format!("inputs[{k}]"), u, model.n_inputs())?;
+        }
+        if !self.clutch.is_empty() && self.clutch.len() != self.inputs.len() {
+            return Err(EngineError::BadLength {
+                what: "clutch schedule (one row per knot interval)".into(),
+                expected: self.inputs.len(),
+                got: self.clutch.len(),
+            });
+        }
+        for (k, c) in self.clutch.iter().enumerate() {
+            check_vec(&format!("clutch[{k}]"), c, model.clutches.len())?;
+        }
+        if !(self.h.is_finite() && self.h > 0.0) {
+            return Err(EngineError::BadSetting(format!(
+                "knot length h = {} must be positive",
+                self.h
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// `x` has `n` finite values, or the error naming `name` and the first bad entry.
+pub(crate) fn check_vec(name: &str, x: &[f64], n: usize) -> Result<(), EngineError> {
+    if x.len() != n {
+        return Err(EngineError::BadLength {
+            what: name.into(),
+            expected: n,
+            got: x.len(),
+        });
+    }
+    for (i, &y) in x.iter().enumerate() {
+        if !y.is_finite() {
+            return Err(EngineError::NotFinite {
+                what: format!("{name}[{i}]"),
+                value: y,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// A replay engine.
 pub trait Engine: std::fmt::Debug + Send + Sync {
     /// The engine's name in reports, on the command line and in suites (e.g. `"lcp"`).

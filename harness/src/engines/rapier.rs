@@ -85,7 +85,7 @@
 //! * Multibody dynamics use a semi-implicit Coriolis term: accurate to O(dt) (see the tests:
 //!   about 1e-4 against RK4 over 0.2 s at dt = 0.5 ms), not momentum-exact at coarse steps.
 
-use super::{Engine, EngineError, ReplayInput, Settings, Trajectory};
+use super::{check_vec, Engine, EngineError, ReplayInput, Settings, Trajectory};
 use rapier2d_f64::geometry::NEW_CONTACT_BIT;
 use rapier2d_f64::prelude::*;
 use robots::{
@@ -221,22 +221,14 @@ pub fn replay_clutched(
     h: f64,
     settings: &RapierSettings,
 ) -> Result<Trajectory, EngineError> {
-    check_inputs(model, inputs)?;
-    if !clutch.is_empty() && clutch.len() != inputs.len() {
-        return Err(EngineError::BadLength {
-            what: "clutch schedule (one row per knot interval)".into(),
-            expected: inputs.len(),
-            got: clutch.len(),
-        });
+    ReplayInput {
+        q0,
+        v0,
+        inputs,
+        clutch,
+        h,
     }
-    for (k, c) in clutch.iter().enumerate() {
-        check_vec(&format!("clutch[{k}]"), c, model.clutches.len())?;
-    }
-    if !(h.is_finite() && h > 0.0) {
-        return Err(EngineError::BadSetting(format!(
-            "knot length h = {h} must be positive"
-        )));
-    }
+    .check(model)?;
     let mut sim = RapierSim::new(model, q0, v0, settings)?;
     let n = inputs.len();
     let mut tr = Trajectory {
@@ -269,32 +261,6 @@ pub fn replay_clutched(
         tr.limit_modes.push(rec.limit_modes);
     }
     Ok(tr)
-}
-
-fn check_inputs(model: &robots::Model, inputs: &[Vec<f64>]) -> Result<(), EngineError> {
-    for (k, u) in inputs.iter().enumerate() {
-        check_vec(&format!("inputs[{k}]"), u, model.n_inputs())?;
-    }
-    Ok(())
-}
-
-fn check_vec(name: &str, x: &[f64], n: usize) -> Result<(), EngineError> {
-    if x.len() != n {
-        return Err(EngineError::BadLength {
-            what: name.into(),
-            expected: n,
-            got: x.len(),
-        });
-    }
-    for (i, &y) in x.iter().enumerate() {
-        if !y.is_finite() {
-            return Err(EngineError::NotFinite {
-                what: format!("{name}[{i}]"),
-                value: y,
-            });
-        }
-    }
-    Ok(())
 }
 
 /// Forces and modes of one knot interval.
