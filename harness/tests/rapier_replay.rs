@@ -841,7 +841,9 @@ fn both_engines_refuse_the_same_bad_inputs() {
     let mut inf_v = v0.clone();
     inf_v[4] = f64::INFINITY;
     let short_q = &q0[..n - 1];
-    let cases: [(&[f64], &[f64], &[Vec<f64>], f64, &str); 4] = [
+    // (q0, v0, inputs, h, what the error names)
+    type Case<'a> = (&'a [f64], &'a [f64], &'a [Vec<f64>], f64, &'a str);
+    let cases: [Case; 4] = [
         (short_q, &v0, &u, 0.01, "q0"),
         (&q0, &inf_v, &u, 0.01, "v0[4]"),
         (&q0, &v0, &nan_u, 0.01, "inputs[2][3]"),
