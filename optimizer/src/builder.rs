@@ -421,6 +421,11 @@ impl ProgramBuilder {
     ) {
         self.constraints[id.0].binding.rows = Some(Arc::new(names));
     }
+    /// Names every row of constraint `id` `label` in messages (a one-row constraint, or rows
+    /// that share one meaning).
+    pub fn name_constraint(&mut self, id: ConstraintId, label: String) {
+        self.name_constraint_rows(id, move |_| label.clone());
+    }
     /// Names the elements of the pair `id` in messages (its sides add `side G` / `side H`).
     pub fn name_pair_rows(
         &mut self,

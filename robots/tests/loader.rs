@@ -204,7 +204,7 @@ fn malformed_companion_files_are_named_in_the_error() {
         ),
         (
             format!("{GOOD_TOML}[[element]]\nname = \"s\"\njoint = \"j\"\ndamping = -1\n"),
-            "element 's': damping -1 is negative",
+            "element 's': damping = -1 is negative",
         ),
         (
             format!("{GOOD_TOML}[terrain]\ntype = \"profile\"\npoints = [[1, 0], [0, 0]]\n"),

@@ -732,8 +732,7 @@ impl Transcription {
                         "periodic (eq. 39): {what} {} at the last knot against {} at the first",
                         coords[i], coords[map[i]]
                     );
-                    self.builder
-                        .name_constraint_rows(id, move |_| label.clone());
+                    self.builder.name_constraint(id, label);
                 }
             }
             if let Some(s) = &p.stride {
@@ -746,8 +745,7 @@ impl Transcription {
                     &[f64::INFINITY],
                 );
                 let label = format!("stride (eq. 40): {}", s.coordinate);
-                self.builder
-                    .name_constraint_rows(id, move |_| label.clone());
+                self.builder.name_constraint(id, label);
             }
             if let Some(s) = &p.speed {
                 let i = lt.coordinate("periodic.speed", &s.coordinate)?;
@@ -769,8 +767,7 @@ impl Transcription {
                     self.builder
                         .add_linear_constraint(&vars, &coefs, &[lower], &[f64::INFINITY]);
                 let label = format!("mean speed: {}", s.coordinate);
-                self.builder
-                    .name_constraint_rows(id, move |_| label.clone());
+                self.builder.name_constraint(id, label);
             }
         }
         Ok(())

@@ -348,12 +348,8 @@ fn contact(ctx: &Ctx, model: &Model, c: &ContactSpec) -> Result<Contact, ModelEr
             ),
         )
     })?;
-    if ctx.finite(&el, "mu", c.mu)? < 0.0 {
-        return Err(ctx.invalid(&el, format!("mu = {} is negative", c.mu)));
-    }
-    if ctx.finite(&el, "radius", c.radius)? < 0.0 {
-        return Err(ctx.invalid(&el, format!("radius = {} is negative", c.radius)));
-    }
+    ctx.non_negative(&el, "mu", c.mu)?;
+    ctx.non_negative(&el, "radius", c.radius)?;
     let s = &c.surface;
     let surface = match s.kind.as_str() {
         "ground" => Surface::Ground,
@@ -447,9 +443,7 @@ fn element(ctx: &Ctx, model: &mut Model, e: &ElementSpec) -> Result<ForceElement
     for k in &e.stiffness {
         ctx.finite(&el, "stiffness", *k)?;
     }
-    if ctx.finite(&el, "damping", e.damping)? < 0.0 {
-        return Err(ctx.invalid(&el, format!("damping {} is negative", e.damping)));
-    }
+    ctx.non_negative(&el, "damping", e.damping)?;
     let clutch =
         e.clutch
             .as_ref()

@@ -68,6 +68,18 @@ impl Ctx<'_> {
             })
         }
     }
+    /// `v`, finite and at least zero, or the error naming `element` and `what`.
+    pub(crate) fn non_negative(
+        &self,
+        element: &str,
+        what: &str,
+        v: f64,
+    ) -> Result<f64, ModelError> {
+        if self.finite(element, what, v)? < 0.0 {
+            return Err(self.invalid(element, format!("{what} = {v} is negative")));
+        }
+        Ok(v)
+    }
     pub(crate) fn unknown(&self, element: &str, kind: &'static str, name: &str) -> ModelError {
         ModelError::Unknown {
             file: self.file.into(),

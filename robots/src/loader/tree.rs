@@ -384,17 +384,7 @@ fn link_shapes(ctx: &Ctx, link: &urdf_rs::Link, offset: &Frame) -> Result<Vec<Sh
     for (k, (origin, geometry)) in items.into_iter().enumerate() {
         let el = format!("link '{}' {what} {k}", link.name);
         let frame = offset.compose(&planar_frame(ctx, &el, origin)?);
-        let size = |name: &str, v: f64| -> Result<f64, ModelError> {
-            let v = ctx.finite(&el, name, v)?;
-            if v < 0.0 {
-                return Err(ModelError::Invalid {
-                    file: ctx.file.into(),
-                    element: el.clone(),
-                    message: format!("{name} = {v} is negative"),
-                });
-            }
-            Ok(v)
-        };
+        let size = |name: &str, v: f64| ctx.non_negative(&el, name, v);
         let kind = match geometry {
             urdf_rs::Geometry::Box { size: s } => ShapeKind::Rect {
                 half: [
