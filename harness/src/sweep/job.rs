@@ -13,11 +13,8 @@ use std::time::Instant;
 /// `jobs/NNNN/result.json`: what a finished job gave. Its presence marks the job finished.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct JobResult {
+    /// The job (its point, start, seed and values are the manifest's `jobs[id]`).
     pub id: usize,
-    pub point: usize,
-    pub start: usize,
-    pub seed: Option<u64>,
-    pub params: Vec<toml::Value>,
     /// The plan and its replays (None when planning or validation could not run).
     pub summary: Option<Summary>,
     /// Whether every validation check passed.
@@ -155,10 +152,6 @@ pub fn run(
     };
     let mut r = JobResult {
         id: j.id,
-        point: j.point,
-        start: j.start,
-        seed: j.seed,
-        params: j.params.clone(),
         summary: None,
         validation_pass: None,
         modes: None,

@@ -9,7 +9,6 @@ use rayon::prelude::*;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// What a local run did.
 #[derive(Clone, Debug, Default)]
@@ -71,7 +70,6 @@ pub fn run(dir: &Path, m: &Manifest, threads: usize, progress: bool) -> Result<R
     );
     let running = AtomicUsize::new(0);
     let failed = AtomicUsize::new(0);
-    let done = AtomicUsize::new(0);
     let status = |bar: &ProgressBar| {
         bar.set_message(format!(
             "{} running, {} failed",
@@ -81,58 +79,54 @@ pub fn run(dir: &Path, m: &Manifest, threads: usize, progress: bool) -> Result<R
     };
     status(&bar);
     let max_res = m.limits.max_residual;
-    let errors = Mutex::new(Vec::new());
-    let ran = Mutex::new(Vec::new());
-    let elsewhere = Mutex::new(Vec::new());
-    pool.install(|| {
-        todo.par_iter().with_max_len(1).for_each(|&id| {
-            running.fetch_add(1, Ordering::SeqCst);
-            status(&bar);
-            let res = job::run(dir, m, &m.jobs[id], false);
-            running.fetch_sub(1, Ordering::SeqCst);
-            let line = match &res {
-                Ok(Some(r)) => {
-                    ran.lock().expect("no panics hold it").push(id);
-                    if !r.feasible_optimum(max_res) {
-                        failed.fetch_add(1, Ordering::SeqCst);
+    let outcomes: Vec<(usize, Result<Option<JobResult>, String>)> = pool.install(|| {
+        todo.par_iter()
+            .with_max_len(1)
+            .map(|&id| {
+                running.fetch_add(1, Ordering::SeqCst);
+                status(&bar);
+                let res = job::run(dir, m, &m.jobs[id], false);
+                running.fetch_sub(1, Ordering::SeqCst);
+                let line = match &res {
+                    Ok(Some(r)) => {
+                        if !r.feasible_optimum(max_res) {
+                            failed.fetch_add(1, Ordering::SeqCst);
+                        }
+                        describe(m, r)
                     }
-                    describe(m, r)
-                }
-                Ok(None) => {
-                    elsewhere.lock().expect("no panics hold it").push(id);
-                    format!(
+                    Ok(None) => format!(
                         "job {id:04}: another process runs it (or just finished it); left to it"
-                    )
+                    ),
+                    Err(e) => {
+                        failed.fetch_add(1, Ordering::SeqCst);
+                        format!("job {id:04}: {e}")
+                    }
+                };
+                bar.inc(1);
+                if tty {
+                    bar.println(line);
+                } else if progress {
+                    eprintln!(
+                        "[{}/{} done, {} failed] {line}",
+                        bar.position(),
+                        todo.len(),
+                        failed.load(Ordering::SeqCst)
+                    );
                 }
-                Err(e) => {
-                    failed.fetch_add(1, Ordering::SeqCst);
-                    errors
-                        .lock()
-                        .expect("no panics hold it")
-                        .push((id, e.clone()));
-                    format!("job {id:04}: {e}")
-                }
-            };
-            let n = done.fetch_add(1, Ordering::SeqCst) + 1;
-            if progress && !tty {
-                eprintln!(
-                    "[{n}/{} done, {} failed] {line}",
-                    todo.len(),
-                    failed.load(Ordering::SeqCst)
-                );
-            } else if tty {
-                bar.println(line);
-            }
-            bar.inc(1);
-            status(&bar);
-        })
+                status(&bar);
+                (id, res)
+            })
+            .collect()
     });
     bar.finish_and_clear();
-    stats.ran = ran.into_inner().expect("no panics hold it");
-    stats.ran.sort_unstable();
-    stats.elsewhere = elsewhere.into_inner().expect("no panics hold it");
+    for (id, res) in outcomes {
+        match res {
+            Ok(Some(_)) => stats.ran.push(id),
+            Ok(None) => stats.elsewhere.push(id),
+            Err(e) => stats.errors.push((id, e)),
+        }
+    }
     stats.failed = failed.load(Ordering::SeqCst);
-    stats.errors = errors.into_inner().expect("no panics hold it");
     stats.wall_time_s = t0.elapsed().as_secs_f64();
     Ok(stats)
 }

@@ -45,8 +45,11 @@ impl Collected {
         let lim = &manifest.limits;
         let points = (0..npoints)
             .map(|p| {
-                let rs: Vec<&JobResult> =
-                    results.iter().flatten().filter(|r| r.point == p).collect();
+                let rs: Vec<&JobResult> = results
+                    .iter()
+                    .flatten()
+                    .filter(|r| manifest.jobs[r.id].point == p)
+                    .collect();
                 let ok: Vec<(usize, f64)> = rs
                     .iter()
                     .filter(|r| r.feasible_optimum(lim.max_residual))
