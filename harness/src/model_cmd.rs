@@ -25,11 +25,11 @@ pub fn summary(model: &Model) -> serde_json::Value {
         .iter()
         .zip(&home)
         .map(|(j, h)| {
-            let (kind, unit) = match j.kind {
-                JointKind::Revolute { .. } => ("revolute", "rad"),
-                JointKind::Prismatic { .. } => ("prismatic", "m"),
+            let kind = match j.kind {
+                JointKind::Revolute { .. } => "revolute",
+                JointKind::Prismatic { .. } => "prismatic",
             };
-            json!({"name": j.name, "kind": kind, "unit": unit, "home": h})
+            json!({"name": j.name, "kind": kind, "unit": j.kind.unit(), "home": h})
         })
         .collect();
     let actuators: Vec<_> = model

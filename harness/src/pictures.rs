@@ -19,8 +19,13 @@ use robots::{Model, ShapeKind, Surface, Terrain, Workspace};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The plan's colour (as in validation.mcap).
-pub const PLAN_COLOR: &str = "#3373e6";
+/// The colour of a motion's source as `#rrggbb`: the plan's (`"plan"`) or an engine's, the
+/// same as in validation.mcap ([`crate::validate::mcap_out`]).
+pub fn color_of(source: &str) -> String {
+    let c = crate::validate::mcap_out::source_color(source);
+    let b = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
+    format!("#{:02x}{:02x}{:02x}", b(c[0]), b(c[1]), b(c[2]))
+}
 
 /// One source of a picture: the plan or a replay, its knot times and configurations.
 pub struct Motion<'a> {

@@ -149,7 +149,7 @@ pub fn solve_task(task: &Path, out: &Path, o: &SolveOptions) -> Result<Plan, Str
         crate::plots::plan_plots(&lt.model, &p, out)?;
         let motion = crate::pictures::Motion {
             label: "plan".into(),
-            color: crate::pictures::PLAN_COLOR.into(),
+            color: crate::pictures::color_of("plan"),
             t: &p.t,
             q: &p.q,
         };

@@ -150,7 +150,7 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
             model
                 .limits
                 .iter()
-                .map(|l| format!("{} {:?}", model.joints[l.joint].name, l.side).to_lowercase()),
+                .map(|l| format!("{} {}", model.joints[l.joint].name, l.side.name())),
         )
         .chain(model.clutches.iter().map(|c| format!("clutch {c}")))
         .collect();
@@ -243,19 +243,17 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
     crate::io::write_atomic(path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// The unit of coordinate `i`: m for a prismatic joint, rad for a revolute one.
+/// The unit of coordinate `i` ([`robots::JointKind::unit`]).
 fn unit(model: &robots::Model, i: usize) -> &'static str {
-    match model.joints.get(i).map(|j| j.kind) {
-        Some(robots::JointKind::Prismatic { .. }) => "m",
-        _ => "rad",
-    }
+    model.joints.get(i).map_or("rad", |j| j.kind.unit())
 }
 
 /// The unit of an actuator's input: N when it drives prismatic joints only, N m when it
 /// drives revolute joints only, "N, N m" when both.
 fn input_unit(model: &robots::Model, a: &robots::Actuator) -> &'static str {
-    let lin = a.gains.iter().any(|&(i, _)| unit(model, i) == "m");
-    let rot = a.gains.iter().any(|&(i, _)| unit(model, i) == "rad");
+    let prismatic = |i: usize| matches!(model.joints[i].kind, robots::JointKind::Prismatic { .. });
+    let lin = a.gains.iter().any(|&(i, _)| prismatic(i));
+    let rot = a.gains.iter().any(|&(i, _)| !prismatic(i));
     match (lin, rot) {
         (true, true) => "N, N m",
         (true, false) => "N",

@@ -2,7 +2,7 @@
 //! (checked against closed-form positions) mapped by the stated affine view; the animation has
 //! one keyframe per knot and lasts the motion's duration; inputs are drawn as steps.
 
-use harness::pictures::{animation_svg, drawing, even_knots, filmstrip_svg, Motion, PLAN_COLOR};
+use harness::pictures::{animation_svg, color_of, drawing, even_knots, filmstrip_svg, Motion};
 use robots::Workspace;
 
 fn at(model: &robots::Model, q: &[f64]) -> harness::pictures::Drawing {
@@ -112,7 +112,7 @@ fn filmstrip_contacts_are_forward_kinematics_mapped_by_the_view() {
     let (t, q) = hopper_motion();
     let plan = Motion {
         label: "plan".into(),
-        color: PLAN_COLOR.into(),
+        color: color_of("plan"),
         t: &t,
         q: &q,
     };
@@ -154,7 +154,7 @@ fn a_motion_in_place_is_drawn_in_shifted_frames() {
     let q: Vec<Vec<f64>> = (0..n).map(|k| vec![0.3, 0.6, 0.2 * k as f64]).collect();
     let plan = Motion {
         label: "plan".into(),
-        color: PLAN_COLOR.into(),
+        color: color_of("plan"),
         t: &t,
         q: &q,
     };
@@ -180,7 +180,7 @@ fn animation_has_one_keyframe_per_knot_and_lasts_the_motion() {
     let (t, q) = hopper_motion();
     let plan = Motion {
         label: "plan".into(),
-        color: PLAN_COLOR.into(),
+        color: color_of("plan"),
         t: &t,
         q: &q,
     };

@@ -1,7 +1,7 @@
 //! Physics checks of the rapier replay engine against analytic results and the robots model.
 
-use harness::engines::rapier::{replay, replay_clutched, RapierSettings, RapierSim};
-use harness::engines::{EngineError, Trajectory};
+use harness::engines::rapier::{replay, replay_input, RapierSettings, RapierSim};
+use harness::engines::{EngineError, ReplayInput, Trajectory};
 use robots::{builtin, ContactMode, Model, Workspace};
 
 /// Small deterministic generator for random configurations.
@@ -504,7 +504,16 @@ fn clutched_elements_follow_the_schedule() {
     let n = 40;
     let u = vec![vec![0.0; plain.n_inputs()]; n];
     let s = settings(4);
-    let run = |m: &Model, c: &[Vec<f64>]| replay_clutched(m, &q0, &v0, &u, c, 0.01, &s).unwrap();
+    let base = ReplayInput {
+        q0: &q0,
+        v0: &v0,
+        inputs: &u,
+        clutch: &[],
+        h: 0.01,
+    };
+    let run = |m: &Model, c: &[Vec<f64>]| {
+        replay_input(m, &ReplayInput { clutch: c, ..base }, &s).unwrap()
+    };
     let engaged = run(&clutched, &vec![vec![1.0]; n]);
     let released = run(&clutched, &vec![vec![0.0]; n]);
     let last = |t: &Trajectory| t.q[n].clone();
@@ -513,7 +522,14 @@ fn clutched_elements_follow_the_schedule() {
     let d = max_abs_diff(&last(&engaged), &last(&released));
     assert!(d > 1e-3, "the damper makes no difference ({d:e})");
     assert!(matches!(
-        replay_clutched(&clutched, &q0, &v0, &u, &[vec![1.0]], 0.01, &s),
+        replay_input(
+            &clutched,
+            &ReplayInput {
+                clutch: &[vec![1.0]],
+                ..base
+            },
+            &s
+        ),
         Err(EngineError::BadLength { .. })
     ));
 }

@@ -14,6 +14,16 @@ pub enum JointKind {
     Prismatic { axis: [f64; 2] },
 }
 
+impl JointKind {
+    /// The coordinate's unit: `"rad"` for a revolute joint, `"m"` for a prismatic one.
+    pub fn unit(&self) -> &'static str {
+        match self {
+            JointKind::Revolute { .. } => "rad",
+            JointKind::Prismatic { .. } => "m",
+        }
+    }
+}
+
 /// A fixed planar transform in `f64`: rotation angle and translation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frame {
@@ -226,6 +236,13 @@ pub struct JointLimit {
     pub joint: usize,
     pub side: LimitSide,
     pub value: f64,
+}
+
+impl JointLimit {
+    /// `JOINT_lower` or `JOINT_upper`: the limit's name in reports, files and MCAP channels.
+    pub fn name(&self, model: &Model) -> String {
+        format!("{}_{}", model.joints[self.joint].name, self.side.name())
+    }
 }
 
 /// Where a force element attaches: a point on a body (or the world).

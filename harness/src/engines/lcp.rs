@@ -44,17 +44,7 @@ impl Engine for Lcp {
         input: &ReplayInput<'_>,
         substeps: usize,
     ) -> Result<Trajectory, EngineError> {
-        replay_clutched(
-            model,
-            input.q0,
-            input.v0,
-            input.inputs,
-            input.clutch,
-            input.h,
-            substeps,
-            &self.stepper,
-        )
-        .map(|(tr, _)| tr)
+        replay_input(model, input, substeps, &self.stepper).map(|(tr, _)| tr)
     }
 }
 
@@ -103,30 +93,32 @@ pub fn replay(
     substeps: usize,
     settings: &StepperSettings,
 ) -> Result<(Trajectory, Rollout), EngineError> {
-    replay_clutched(model, q0, v0, inputs, &[], h, substeps, settings)
+    let input = ReplayInput {
+        q0,
+        v0,
+        inputs,
+        clutch: &[],
+        h,
+    };
+    replay_input(model, &input, substeps, settings)
 }
 
-/// [`replay`] with the clutch engagements `clutch[k]` held over knot interval `k` (a plan's
-/// clutch variables, eqs. 41-42); empty: all disengaged.
-#[allow(clippy::too_many_arguments)] // the positional form of `Lcp::replay`, as rapier's
-pub fn replay_clutched(
+/// [`replay`] of a whole [`ReplayInput`], with its clutch engagements `clutch[k]` held over
+/// knot interval `k` (a plan's clutch variables, eqs. 41-42; empty: all disengaged).
+pub fn replay_input(
     model: &Model,
-    q0: &[f64],
-    v0: &[f64],
-    inputs: &[Vec<f64>],
-    clutch: &[Vec<f64>],
-    h: f64,
+    input: &ReplayInput<'_>,
     substeps: usize,
     settings: &StepperSettings,
 ) -> Result<(Trajectory, Rollout), EngineError> {
-    ReplayInput {
+    input.check(model)?;
+    let &ReplayInput {
         q0,
         v0,
         inputs,
         clutch,
         h,
-    }
-    .check(model)?;
+    } = input;
     let k = substeps.max(1);
     let per_step: Vec<Vec<f64>> = inputs
         .iter()

@@ -184,15 +184,7 @@ impl Engine for Rapier {
             substeps,
             ..self.settings.clone()
         };
-        replay_clutched(
-            model,
-            input.q0,
-            input.v0,
-            input.inputs,
-            input.clutch,
-            input.h,
-            &settings,
-        )
+        replay_input(model, input, &settings)
     }
 }
 
@@ -207,28 +199,32 @@ pub fn replay(
     h: f64,
     settings: &RapierSettings,
 ) -> Result<Trajectory, EngineError> {
-    replay_clutched(model, q0, v0, inputs, &[], h, settings)
+    let input = ReplayInput {
+        q0,
+        v0,
+        inputs,
+        clutch: &[],
+        h,
+    };
+    replay_input(model, &input, settings)
 }
 
-/// [`replay`] with the clutch engagements `clutch[k]` (one per clutch of the model) held over
-/// knot `k`, as a plan's clutch variables give them (eqs. 41-42); empty: all disengaged.
-pub fn replay_clutched(
+/// [`replay`] of a whole [`ReplayInput`], with its clutch engagements `clutch[k]` (one per
+/// clutch of the model) held over knot `k`, as a plan's clutch variables give them (eqs.
+/// 41-42; empty: all disengaged).
+pub fn replay_input(
     model: &robots::Model,
-    q0: &[f64],
-    v0: &[f64],
-    inputs: &[Vec<f64>],
-    clutch: &[Vec<f64>],
-    h: f64,
+    input: &ReplayInput<'_>,
     settings: &RapierSettings,
 ) -> Result<Trajectory, EngineError> {
-    ReplayInput {
+    input.check(model)?;
+    let &ReplayInput {
         q0,
         v0,
         inputs,
         clutch,
         h,
-    }
-    .check(model)?;
+    } = input;
     let mut sim = RapierSim::new(model, q0, v0, settings)?;
     let n = inputs.len();
     let mut tr = Trajectory {
@@ -911,9 +907,10 @@ impl<'m> RapierSim<'m> {
         let mut at_limit = vec![false; nl];
         let mut phi = vec![0.0; nl];
         let mut tau = vec![0.0; bu.len()];
+        // Kinematics at the knot's start; each substep updates it at its own end.
+        self.ws.update(model, &self.q);
         for sub in 0..self.settings.substeps {
             let time = (knot as f64) * h + (sub + 1) as f64 * dt;
-            self.ws.update(model, &self.q);
             tau.copy_from_slice(&bu);
             model.add_passive_forces(&self.ws, &self.q, &self.v, &self.clutch, &mut tau);
             model.limit_distances(&self.q, &mut phi);

@@ -447,11 +447,7 @@ fn write_source(
     let src = tr.engine.as_str();
     let col = source_color(src);
     let names: Vec<String> = model.contacts.iter().map(|c| c.name.clone()).collect();
-    let lnames: Vec<String> = model
-        .limits
-        .iter()
-        .map(|l| format!("{}_{}", model.joints[l.joint].name, l.side.name()))
-        .collect();
+    let lnames: Vec<String> = model.limits.iter().map(|l| l.name(model)).collect();
     for k in 0..tr.q.len() {
         let t = tr.t.get(k).copied().unwrap_or(0.0);
         write(

@@ -212,9 +212,8 @@ pub fn mode_agreement(model: &Model, p: &Trajectory, r: &Trajectory) -> ModeAgre
     for (l, lim) in model.limits.iter().enumerate() {
         let a: Vec<_> = p.limit_modes[..n].iter().map(|m| m[l]).collect();
         let b: Vec<_> = r.limit_modes[..n].iter().map(|m| m[l]).collect();
-        let side = lim.side.name();
         columns.push(ModeColumn {
-            name: format!("{}_{side}", model.joints[lim.joint].name),
+            name: lim.name(model),
             kind: "limit".into(),
             agreement: agreement(&a, &b),
             edit_distance: run_edit_distance(&a, &b),

@@ -431,11 +431,7 @@ pub fn validate(
     }
     for (l, lim) in model.limits.iter().enumerate() {
         let seq: Vec<_> = ptr.limit_modes.iter().map(|m| m[l]).collect();
-        let side = lim.side.name();
-        mode_runs.push((
-            format!("{}_{side}", model.joints[lim.joint].name),
-            modes::named_runs(&seq),
-        ));
+        mode_runs.push((lim.name(model), modes::named_runs(&seq)));
     }
     let plan_report = PlanReport {
         status: p.status.to_string(),
@@ -564,23 +560,12 @@ pub fn write_outputs(
 /// Write `validation_filmstrip.svg` and `validation_animation.svg` into `dir`: the plan and
 /// every completed replay overlaid, in their `validation.mcap` colours.
 pub fn write_pictures(dir: &Path, model: &Model, o: &Outcome) -> Result<(), String> {
-    let hex = |c: [f64; 4]| {
-        let b = |x: f64| (x.clamp(0.0, 1.0) * 255.0).round() as u8;
-        format!("#{:02x}{:02x}{:02x}", b(c[0]), b(c[1]), b(c[2]))
-    };
+    // The plan's trajectory is named "plan" like a replay is named by its engine.
     let motions: Vec<crate::pictures::Motion> = std::iter::once(&o.plan)
         .chain(&o.replays)
         .map(|tr| crate::pictures::Motion {
-            label: if std::ptr::eq(tr, &o.plan) {
-                "plan".into()
-            } else {
-                tr.engine.clone()
-            },
-            color: hex(mcap_out::source_color(if std::ptr::eq(tr, &o.plan) {
-                "plan"
-            } else {
-                &tr.engine
-            })),
+            label: tr.engine.clone(),
+            color: crate::pictures::color_of(&tr.engine),
             t: &tr.t,
             q: &tr.q,
         })
