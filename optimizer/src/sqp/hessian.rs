@@ -72,10 +72,17 @@ impl Convexifier {
 
     /// Adds `delta` to the diagonal slots of `vals` (the leading block of `P`) until it is
     /// positive definite. `delta_min` is a floor applied when a shift is needed. Returns the
-    /// shift used.
-    pub fn convexify(&mut self, vals: &mut [f64], diag_slot: &[usize], delta_min: f64) -> f64 {
+    /// shift used. `indefinite`: the caller has just seen these very values fail to factor,
+    /// so the unshifted test is not repeated.
+    pub fn convexify(
+        &mut self,
+        vals: &mut [f64],
+        diag_slot: &[usize],
+        delta_min: f64,
+        indefinite: bool,
+    ) -> f64 {
         let nv = self.colptr[self.n];
-        if self.is_pd(&vals[..nv]) {
+        if !indefinite && self.is_pd(&vals[..nv]) {
             self.last_delta = 0.0;
             return 0.0;
         }

@@ -75,8 +75,13 @@ impl Solve<'_> {
                     }
                     if info.term.rho == 0.0 {
                         let qp = &mut self.qp;
-                        info.delta =
-                            factor.convexify(&mut qp.p_vals, &qp.diag_slot, self.delta_floor);
+                        // Unclipped, P is the matrix `is_pd` has just refused.
+                        info.delta = factor.convexify(
+                            &mut qp.p_vals,
+                            &qp.diag_slot,
+                            self.delta_floor,
+                            !info.clipped,
+                        );
                     }
                 }
             }
