@@ -124,6 +124,10 @@ pub struct StageSummary {
     pub time: f64,
     /// Seconds inside the QP solver.
     pub qp_time: f64,
+    /// Of `qp_time`, the active-set shortcut's.
+    pub shortcut_time: f64,
+    /// QPs the reduced interior point handed to Clarabel.
+    pub qp_fallbacks: usize,
     /// Seconds in function and derivative evaluation.
     pub eval_time: f64,
     /// QP solves.
@@ -331,6 +335,8 @@ fn run_stage(
         complementarity: pair_residual(builder, &res.x),
         time: ts.elapsed().as_secs_f64(),
         qp_time: res.qp_time,
+        shortcut_time: res.shortcut_time,
+        qp_fallbacks: res.qp_fallbacks,
         eval_time: res.eval_time,
         qp_solves: res.qp_solves,
         qp_iterations: res.qp_iterations,

@@ -2,7 +2,7 @@
 //! as Clarabel and satisfy the full QP's KKT conditions, recomputed here densely; where the
 //! active rows are dependent (multipliers not unique) it must still return valid signs.
 use optimizer::sqp::qp::{
-    ClarabelQp, ClarabelQpSettings, ElasticQp, QpSolution, QpSolver, QpStatus,
+    ElasticQp, ElasticQpSettings, ElasticQpSolver, QpMethod, QpSolution, QpSolver, QpStatus,
 };
 
 const INF: f64 = f64::INFINITY;
@@ -105,7 +105,7 @@ fn data(seed: u64) -> Data {
 /// The QP's data and the solver under test (Clarabel, behind the shortcut when `active_set`).
 struct Qp {
     data: ElasticQp,
-    solver: ClarabelQp,
+    solver: ElasticQpSolver,
 }
 
 impl Qp {
@@ -120,11 +120,22 @@ impl Qp {
     }
 }
 
+/// The solver under test: the default interior point, behind the shortcut when `active_set`.
 fn qp(d: &Data, active_set: bool) -> Qp {
+    qp_with(d, active_set, QpMethod::default())
+}
+
+/// The reference: Clarabel alone.
+fn clarabel(d: &Data) -> Qp {
+    qp_with(d, false, QpMethod::Clarabel)
+}
+
+fn qp_with(d: &Data, active_set: bool, method: QpMethod) -> Qp {
     let js: Vec<(usize, usize)> = d.jac.iter().map(|&(i, j, _)| (i, j)).collect();
     let hs: Vec<(usize, usize)> = d.hess.iter().map(|&(i, j, _)| (i, j)).collect();
     let data = ElasticQp::new(d.n, d.m, &js, &hs, &[], &[], &d.xl, &d.xu, &d.cl, &d.cu);
-    let solver = ClarabelQp::new(ClarabelQpSettings {
+    let solver = ElasticQpSolver::new(ElasticQpSettings {
+        method,
         use_active_set: active_set,
         ..Default::default()
     });
@@ -206,7 +217,7 @@ fn kkt_error(d: &Data, s: &QpSolution) -> f64 {
 }
 
 #[test]
-fn the_shortcut_matches_clarabel_and_satisfies_the_kkt_conditions() {
+fn the_shortcut_matches_the_interior_point_and_satisfies_the_kkt_conditions() {
     for seed in 1..6u64 {
         let mut d = data(seed);
         let mut fast = qp(&d, true);
@@ -214,7 +225,7 @@ fn the_shortcut_matches_clarabel_and_satisfies_the_kkt_conditions() {
         assert_eq!(
             first.status,
             QpStatus::Solved,
-            "seed {seed}: first solve is Clarabel's"
+            "seed {seed}: the first solve is the interior point's"
         );
         assert!(
             kkt_error(&d, &first) < 1e-7,
@@ -230,7 +241,7 @@ fn the_shortcut_matches_clarabel_and_satisfies_the_kkt_conditions() {
         let second = fast.solve();
         assert_eq!(second.status, QpStatus::ActiveSet, "seed {seed}");
         assert_eq!(second.iterations, 0);
-        let reference = qp(&d, false).solve();
+        let reference = clarabel(&d).solve();
         assert_eq!(reference.status, QpStatus::Solved);
         let dd = second
             .d
@@ -252,7 +263,7 @@ fn the_shortcut_matches_clarabel_and_satisfies_the_kkt_conditions() {
 }
 
 #[test]
-fn a_changed_active_set_is_repaired_or_handed_to_clarabel() {
+fn a_changed_active_set_is_repaired_or_handed_to_the_interior_point() {
     let mut d = data(7);
     let mut fast = qp(&d, true);
     assert_eq!(fast.solve().status, QpStatus::Solved);
@@ -263,7 +274,7 @@ fn a_changed_active_set_is_repaired_or_handed_to_clarabel() {
     load(&mut fast, &d);
     let s = fast.solve();
     assert_ne!(s.status, QpStatus::Failed);
-    let reference = qp(&d, false).solve();
+    let reference = clarabel(&d).solve();
     let dd =
         s.d.iter()
             .zip(&reference.d)
@@ -276,15 +287,21 @@ fn a_changed_active_set_is_repaired_or_handed_to_clarabel() {
 /// carry the multiplier `rho` of its slack on that side (`+rho` above `cu`, `-rho` below `cl`),
 /// and the elastic sum must be the rows' total violation.
 fn elastic_kkt_error(d: &Data, s: &QpSolution) -> f64 {
+    elastic_kkt_error_within(d, s, 1e-9)
+}
+
+/// [`elastic_kkt_error`] counting a row as beyond its bounds only when it is by more than
+/// `beyond` (an interior-point solution meets its rows to its tolerance, not exactly).
+fn elastic_kkt_error_within(d: &Data, s: &QpSolution, beyond: f64) -> f64 {
     let (mut err, jd) = stationarity_and_rows(d, s);
     let mut total = 0.0;
     for i in 0..d.m {
         let (l, below, above) = (s.lambda[i], d.cl[i] - jd[i], jd[i] - d.cu[i]);
         err = err.max(l.abs() - d.rho);
-        if above > 1e-9 {
+        if above > beyond {
             err = err.max((l - d.rho).abs());
         }
-        if below > 1e-9 {
+        if below > beyond {
             err = err.max((l + d.rho).abs());
         }
         total += above.max(0.0) + below.max(0.0);
@@ -325,7 +342,7 @@ fn active_elastic_slacks_are_solved_by_the_shortcut() {
     );
     let e = elastic_kkt_error(&d, &s2);
     assert!(e < 1e-9, "KKT error {e}");
-    let reference = qp(&d, false).solve();
+    let reference = clarabel(&d).solve();
     let dd =
         s2.d.iter()
             .zip(&reference.d)
@@ -361,7 +378,7 @@ fn a_held_row_whose_multiplier_passes_the_penalty_turns_elastic() {
     d.rho = 0.5 * lam;
     load(&mut q, &d);
     let s2 = q.solve();
-    let reference = qp(&d, false).solve();
+    let reference = clarabel(&d).solve();
     assert_eq!(s2.status, QpStatus::ActiveSet);
     assert!(
         (s2.lambda[2] - d.rho).abs() < 1e-12,
@@ -447,7 +464,7 @@ fn a_seeded_active_set_solves_the_first_qp() {
     };
     for seed in 1..6u64 {
         let d = data(seed);
-        let reference = qp(&d, false).solve();
+        let reference = clarabel(&d).solve();
         assert_eq!(reference.status, QpStatus::Solved, "seed {seed}");
         let rows: Vec<Option<i8>> = reference.lambda.iter().map(|&l| sign(l)).collect();
         let bounds: Vec<Option<i8>> = reference.mu.iter().map(|&m| sign(m)).collect();
@@ -470,4 +487,68 @@ fn a_seeded_active_set_solves_the_first_qp() {
             assert!(e < 1e-7, "seed {seed} exact {exact}: KKT error {e}");
         }
     }
+}
+
+/// The reduced interior point against Clarabel on the same QPs: plain, with elastic rows
+/// (an infeasible equality against bounds, a penalty below a held row's multiplier), with the
+/// steering's large penalty, and with a gradient and constraint values that push rows to their
+/// sides. The solver's answer (the reduced method's, or Clarabel's where it hands a QP over)
+/// must be Clarabel's step and satisfy the elastic QP's KKT conditions; the reduced method
+/// must solve most of the QPs itself, each in fewer iterations than its limit.
+#[test]
+fn the_reduced_interior_point_matches_clarabel() {
+    let mut cases: Vec<(String, Data)> = Vec::new();
+    for seed in 1..9u64 {
+        cases.push((format!("seed {seed}"), data(seed)));
+        let mut d = data(seed);
+        d.cl[4] = 5.0;
+        d.cu[4] = 5.0;
+        d.xu[8] = 0.1;
+        d.rho = 1.0;
+        cases.push((format!("seed {seed} elastic"), d));
+        let mut d = data(seed);
+        d.rho = 1e8;
+        cases.push((format!("seed {seed} rho 1e8"), d));
+        let mut d = data(seed);
+        d.g.iter_mut().for_each(|v| *v *= -10.0);
+        d.c.iter_mut()
+            .enumerate()
+            .for_each(|(i, c)| *c = 0.05 * i as f64);
+        cases.push((format!("seed {seed} pushed"), d));
+    }
+    let mut by_reduced = 0;
+    for (name, d) in &cases {
+        let mut q = qp_with(d, false, QpMethod::Reduced);
+        let ours = q.solve();
+        let handed_over = q.solver.stats().fallbacks;
+        let reference = clarabel(d).solve();
+        assert!(
+            matches!(ours.status, QpStatus::Solved | QpStatus::AlmostSolved),
+            "{name}"
+        );
+        assert_eq!(reference.status, QpStatus::Solved, "{name}");
+        if handed_over == 0 {
+            by_reduced += 1;
+            assert!(
+                ours.iterations < 60,
+                "{name}: {} iterations",
+                ours.iterations
+            );
+        }
+        let dd = ours
+            .d
+            .iter()
+            .zip(&reference.d)
+            .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+        assert!(dd < 1e-6, "{name}: steps differ by {dd}");
+        let scale = 1.0 + d.rho.min(1e4);
+        let e = elastic_kkt_error_within(d, &ours, 1e-7);
+        assert!(e < 1e-6 * scale, "{name}: KKT error {e}");
+        assert!((ours.elastic - reference.elastic).abs() < 1e-6, "{name}");
+    }
+    assert!(
+        4 * by_reduced >= 3 * cases.len(),
+        "the reduced method solved {by_reduced} of {} QPs itself",
+        cases.len()
+    );
 }

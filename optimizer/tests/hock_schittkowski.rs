@@ -22,3 +22,14 @@ fn every_problem_converges_with_the_nonmonotone_merit_test() {
         common::check_with(p, &st);
     }
 }
+
+/// The reduced interior point for the QPs (`QpMethod::Reduced`): every problem must reach its
+/// published optimum as with Clarabel.
+#[test]
+fn every_problem_converges_with_the_reduced_qp_method() {
+    let mut st = optimizer::MpccSettings::default();
+    st.sqp.qp_method = optimizer::sqp::QpMethod::Reduced;
+    for p in hs::all() {
+        common::check_with(p, &st);
+    }
+}

@@ -1,15 +1,31 @@
-//! Planning speed per task: `cargo run --release -p optimizer --bin task_bench -- [TASK.toml ...]`
-//! (default: every shipped task that plans to optimal from its own guess). Prints a Markdown
+//! Planning speed per task:
+//! `cargo run --release -p optimizer --bin task_bench -- [--qp reduced|clarabel] [TASK.toml ...]`
+//! (default: every shipped task that plans to optimal from its own guess; `--qp` overrides the
+//! QPs' interior point of every task, for side-by-side runs). Prints a Markdown
 //! table: per task the status, objective, SQP iterations over all stages, wall time, the
 //! shares of time in the QP solver and in function and derivative evaluation, the QPs (of
 //! them by the active-set shortcut) and the strong-stationarity residual of the MPCC.
 //! `docs/results.sh` runs it for docs/results.md and the README.
 
+use optimizer::sqp::QpMethod;
 use optimizer::transcription::{plan, settings_for, Task};
 use std::path::PathBuf;
 
 fn main() {
-    let mut tasks: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut method = None;
+    if let Some(i) = args.iter().position(|a| a == "--qp") {
+        method = match args.get(i + 1).map(String::as_str) {
+            Some("reduced") => Some(QpMethod::Reduced),
+            Some("clarabel") => Some(QpMethod::Clarabel),
+            other => {
+                eprintln!("--qp takes reduced or clarabel, not {other:?}");
+                std::process::exit(2);
+            }
+        };
+        args.drain(i..i + 2);
+    }
+    let mut tasks: Vec<PathBuf> = args.into_iter().map(PathBuf::from).collect();
     if tasks.is_empty() {
         let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../robots/tasks");
         for t in [
@@ -26,9 +42,9 @@ fn main() {
         }
     }
     println!(
-        "| task | status | objective | SQP iterations | time (s) | QP share | eval share | QPs (active set) | strong stationarity |"
+        "| task | status | objective | SQP iterations | time (s) | QP share (shortcut) | eval share | QPs (active set, fallback) | QP iterations | strong stationarity |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for path in &tasks {
         let name = path.file_stem().unwrap_or_default().to_string_lossy();
         let lt = match Task::load(path) {
@@ -38,26 +54,32 @@ fn main() {
                 std::process::exit(2);
             }
         };
-        let settings = settings_for(&lt);
+        let mut settings = settings_for(&lt);
+        if let Some(m) = method {
+            settings.sqp.qp_method = m;
+        }
         match plan(&lt, &settings, None) {
             Ok(p) => {
                 let t = p.solve_time_s.max(1e-12);
                 println!(
-                    "| {name} | {} | {:.4} | {} | {:.2} | {:.0}% | {:.0}% | {} ({}) | {} |",
+                    "| {name} | {} | {:.4} | {} | {:.2} | {:.0}% ({:.0}%) | {:.0}% | {} ({}, {}) | {} | {} |",
                     p.status,
                     p.objective,
                     p.iterations,
                     p.solve_time_s,
                     100.0 * p.qp_time_s / t,
+                    100.0 * p.stages.iter().map(|s| s.shortcut_time).sum::<f64>() / t,
                     100.0 * p.eval_time_s / t,
                     p.stages.iter().map(|s| s.qp_solves).sum::<usize>(),
                     p.stages.iter().map(|s| s.active_set_solves).sum::<usize>(),
+                    p.stages.iter().map(|s| s.qp_fallbacks).sum::<usize>(),
+                    p.stages.iter().map(|s| s.qp_iterations).sum::<u64>(),
                     p.stationarity
                         .as_ref()
                         .map_or("-".into(), |s| format!("{:.1e}", s.strong)),
                 );
             }
-            Err(e) => println!("| {name} | error: {e} | | | | | | | |"),
+            Err(e) => println!("| {name} | error: {e} | | | | | | | | |"),
         }
     }
 }

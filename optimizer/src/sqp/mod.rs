@@ -1,4 +1,4 @@
-//! Line-search SQP with an elastic l1 QP subproblem (Clarabel) and an l1 exact penalty merit.
+//! Line-search SQP with an elastic l1 QP subproblem and an l1 exact penalty merit.
 //!
 //! Each iteration:
 //! 1. Hessian: the exact Lagrangian Hessian, convexified by `rho J_A'J_A` over the active set
@@ -6,7 +6,8 @@
 //!    damped BFGS ([`HessianMode`]).
 //! 2. QP: `min g'd + d'Bd/2 + nu sum(v+w)` s.t. `cl <= c + Jd + v - w <= cu`, bounds on
 //!    `x + d`, `v, w >= 0` (elastic mode: never infeasible), solved by a [`qp::QpSolver`]
-//!    ([`qp::ClarabelQp`]: Clarabel behind the active-set shortcut).
+//!    ([`qp::ElasticQpSolver`]: Clarabel or the reduced-KKT interior point behind the
+//!    active-set shortcut).
 //! 3. Steering: if the elastic slacks are active, a QP with a very large penalty gives the
 //!    best achievable linearised infeasibility; `nu` grows (x10) until the step achieves at
 //!    least a fraction ([`SqpSettings::steering_fraction`]) of that decrease
@@ -37,5 +38,5 @@ mod settings;
 mod solver;
 
 pub use result::{Residuals, SqpResult, SqpStatus};
-pub use settings::{HessianMode, SqpSettings};
+pub use settings::{HessianMode, QpMethod, SqpSettings};
 pub use solver::{IterationObserverBox, SqpSolver};

@@ -89,6 +89,10 @@ pub struct SqpResult {
     pub time: f64,
     /// Time inside the QP solver (s).
     pub qp_time: f64,
+    /// Of `qp_time`, the active-set shortcut's (s).
+    pub shortcut_time: f64,
+    /// QPs the reduced interior point handed to Clarabel.
+    pub qp_fallbacks: usize,
     /// Time in function/derivative evaluation (s).
     pub eval_time: f64,
     /// Dimensions of the QP subproblem and the fill of its KKT factor (zero if the solve

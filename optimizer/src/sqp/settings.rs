@@ -1,5 +1,7 @@
 //! [`SqpSettings`]: every option of the SQP with its default.
 
+pub use super::qp::QpMethod;
+
 /// How the QP Hessian is formed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -52,7 +54,13 @@ pub struct SqpSettings {
     pub max_backtracks: usize,
     /// Smallest Hessian shift once a shift is needed. Default `1e-8`.
     pub delta_min: f64,
-    /// QP tolerance (Clarabel's gap and feasibility, the shortcut's dual test). Default `1e-10`.
+    /// The interior-point method of the QPs the active-set shortcut does not solve. Default
+    /// [`QpMethod::Clarabel`]; [`QpMethod::Reduced`] (Mehrotra on the reduced KKT system,
+    /// Clarabel where it fails) is faster on most shipped tasks but takes other paths on the
+    /// finger tasks (docs/solver.md).
+    pub qp_method: QpMethod,
+    /// QP tolerance (the interior point's gap and feasibility, the shortcut's dual test).
+    /// Default `1e-10`.
     pub qp_tol: f64,
     /// Convexify the exact Hessian first by `rho (J_A'J_A + I_bounds)` over the active rows
     /// and bounds (exact on the active set), falling back to `delta I`. Default true.
@@ -61,14 +69,14 @@ pub struct SqpSettings {
     pub convexify_rho_max: f64,
     /// Print the iteration log to stderr. Default false.
     pub verbose: bool,
-    /// Rebuild the QP solver for every solve instead of updating its data in place (disables
-    /// the active-set shortcut). Default false.
+    /// With Clarabel: rebuild it for every solve instead of updating its data in place
+    /// (disables the active-set shortcut). Default false.
     pub qp_rebuild: bool,
     /// Before each interior-point QP solve, try one KKT solve on the last QP's active set,
     /// kept only when it satisfies the full QP's KKT conditions. Default true.
     pub active_set_qp: bool,
     /// Working-set changes the active-set shortcut may make (one KKT solve each) before the
-    /// QP goes to Clarabel. Default 12.
+    /// QP goes to the interior point. Default 12.
     pub active_set_rounds: usize,
     /// In a warm-started solve (multipliers given), seed the shortcut's first active set from
     /// the starting point: the rows whose multiplier's sign holds them at (or pushes them
@@ -113,6 +121,7 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             max_backtracks: 40,
             delta_min: 1e-8,
+            qp_method: QpMethod::Clarabel,
             qp_tol: 1e-10,
             convexify_jtj: true,
             convexify_rho_max: 1e6,

@@ -13,7 +13,7 @@ use super::convexify::{on_bound, ActiveTerm, At, Bounds, JtjConvexification};
 use super::hessian::{self, variable_blocks, BlockBfgs, Convexifier};
 use super::log::{format_record, header, DurationPass, IterationObserver, IterationRecord, Phase};
 use super::merit::{dist, l1_violation, merit, predicted_reduction};
-use super::qp::{ClarabelQp, ClarabelQpSettings, ElasticQp, QpSolution, QpSolver, QpStatus};
+use super::qp::{ElasticQp, ElasticQpSettings, ElasticQpSolver, QpSolution, QpSolver, QpStatus};
 use super::{HessianMode, Residuals, SqpResult, SqpSettings, SqpStatus};
 use crate::nlp::{csc_matvec_add, csc_tmatvec_add, CscPattern, HessianBlock, Nlp};
 use scaling::Scaled;
@@ -316,7 +316,8 @@ impl<'n> Solve<'n> {
             &cl,
             &cu,
         );
-        let qp_solver = Box::new(ClarabelQp::new(ClarabelQpSettings {
+        let qp_solver = Box::new(ElasticQpSolver::new(ElasticQpSettings {
+            method: st.qp_method,
             tol: st.qp_tol,
             rebuild_each_solve: st.qp_rebuild,
             use_active_set: st.active_set_qp,
@@ -644,6 +645,8 @@ impl<'n> Solve<'n> {
             active_set_solves: stats.active_set_solves,
             time: self.t0.elapsed().as_secs_f64(),
             qp_time: stats.time,
+            shortcut_time: stats.shortcut_time,
+            qp_fallbacks: stats.fallbacks,
             eval_time: sc.eval_time,
             qp_size: self.qp.size(),
             log: self.log,

@@ -141,6 +141,9 @@ pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
         if let Some(pen) = sp.penalty {
             s.sqp.penalty_init = pen;
         }
+        if let Some(q) = sp.qp {
+            s.sqp.qp_method = q;
+        }
         if let Some(c) = sp.convexify {
             s.sqp.convexify_jtj = c == Convexify::Active;
         }

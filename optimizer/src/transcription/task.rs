@@ -355,6 +355,8 @@ pub struct SolverSpec {
     pub hessian: Option<HessianMode>,
     /// Convexification of the exact Hessian (default active).
     pub convexify: Option<Convexify>,
+    /// Interior-point method of the QPs (default the reduced one).
+    pub qp: Option<crate::sqp::QpMethod>,
     /// Initial exact-penalty weight of the elastic mode (scaled problem; default `1e4`).
     pub penalty: Option<f64>,
     /// How the eps schedule is used (default piecewise).

@@ -1,5 +1,6 @@
 //! The elastic QP subproblem: its formulation ([`ElasticQp`]), the solver seam ([`QpSolver`])
-//! and Clarabel behind the active-set shortcut as the implementation ([`ClarabelQp`]).
+//! and its implementation ([`ElasticQpSolver`]): an interior point (the reduced-KKT method of
+//! `ipm`, or Clarabel) behind the active-set shortcut.
 //!
 //! Variables `z = [d (n), v (m), w (m)]`:
 //! ```text
@@ -13,8 +14,10 @@
 
 mod active_set;
 mod clarabel;
+mod ipm;
+mod solver;
 
-pub use self::clarabel::{ClarabelQp, ClarabelQpSettings};
+pub use self::solver::{ElasticQpSettings, ElasticQpSolver, QpMethod};
 
 use crate::nlp::CscPattern;
 
@@ -29,7 +32,8 @@ pub enum QpStatus {
     /// `SqpSettings::active_set_rounds` + 1, with working-set changes between them), verified
     /// against the full QP's KKT conditions (the `active_set` module).
     ActiveSet,
-    /// Clarabel failed (infeasible/unbounded/numerical/iteration limit).
+    /// The interior point failed (numerical trouble, iteration limit; Clarabel also:
+    /// infeasible or unbounded).
     Failed,
 }
 
@@ -134,6 +138,10 @@ pub struct QpStats {
     pub active_set_solves: usize,
     /// Time in the QP solver, interior point and shortcut (s).
     pub time: f64,
+    /// Of `time`, the shortcut's attempts, those that verified and those handed over (s).
+    pub shortcut_time: f64,
+    /// QPs the reduced interior point handed to Clarabel.
+    pub fallbacks: usize,
 }
 
 /// Dimensions of the elastic QP and of the KKT system each interior-point iteration factors.
