@@ -43,6 +43,18 @@ remember() {
     return 1
 }
 
+# Runs a daemon without the caller's open files beyond stdin, stdout and stderr: it outlives
+# the caller (a test runner, a build holding a lock file) and would otherwise keep them open.
+detached() {
+    (
+        for fd in /proc/"$BASHPID"/fd/*; do
+            fd=${fd##*/}
+            case $fd in 0 | 1 | 2) ;; *) eval "exec $fd>&-" 2>/dev/null || true ;; esac
+        done
+        exec "$@"
+    )
+}
+
 if [ "${1:-}" = "stop" ]; then
     stop
     exit 0
@@ -120,13 +132,13 @@ else
     chmod 0700 /etc/munge
     chmod 0400 /etc/munge/munge.key
     rm -f /run/munge/munged.pid
-    runuser -u munge -- munged || { echo "local-cluster.sh: munged did not start" >&2; exit 1; }
+    detached runuser -u munge -- munged || { echo "local-cluster.sh: munged did not start" >&2; exit 1; }
     remember /run/munge/munged.pid
 fi
 rm -f /run/slurmctld.pid /run/slurmd.pid
-slurmctld || { echo "local-cluster.sh: slurmctld did not start; see $LOG_DIR/slurmctld.log" >&2; exit 1; }
+detached slurmctld || { echo "local-cluster.sh: slurmctld did not start; see $LOG_DIR/slurmctld.log" >&2; exit 1; }
 remember /run/slurmctld.pid
-slurmd || { echo "local-cluster.sh: slurmd did not start; see $LOG_DIR/slurmd.log" >&2; exit 1; }
+detached slurmd || { echo "local-cluster.sh: slurmd did not start; see $LOG_DIR/slurmd.log" >&2; exit 1; }
 remember /run/slurmd.pid
 
 for _ in $(seq 1 60); do
