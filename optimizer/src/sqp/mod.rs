@@ -40,3 +40,13 @@ mod solver;
 pub use result::{Residuals, SqpResult, SqpStatus};
 pub use settings::{HessianMode, QpMethod, SqpSettings};
 pub use solver::{IterationObserverBox, SqpSolver};
+
+/// `a . b`.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `max |v_i|` (0 for an empty vector).
+pub(crate) fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, &b| a.max(b.abs()))
+}

@@ -14,7 +14,7 @@ use super::hessian::{self, variable_blocks, BlockBfgs, Convexifier};
 use super::log::{format_record, header, DurationPass, IterationObserver, IterationRecord, Phase};
 use super::merit::{dist, l1_violation, merit, predicted_reduction};
 use super::qp::{ElasticQp, ElasticQpSettings, ElasticQpSolver, QpSolution, QpSolver, QpStatus};
-use super::{HessianMode, Residuals, SqpResult, SqpSettings, SqpStatus};
+use super::{dot, inf_norm, HessianMode, Residuals, SqpResult, SqpSettings, SqpStatus};
 use crate::nlp::{csc_matvec_add, csc_tmatvec_add, CscPattern, HessianBlock, Nlp};
 use scaling::Scaled;
 
@@ -705,14 +705,6 @@ pub(super) fn dual_scale(lam: &[f64], mu: &[f64]) -> f64 {
     (lsum / ((lam.len() + mu.len()).max(1) as f64)).max(smax) / smax
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 fn finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
-}
-
-fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |a, &b| a.max(b.abs()))
 }

@@ -30,6 +30,7 @@ use clarabel::qdldl::{QDLDLFactorisation, QDLDLSettingsBuilder};
 use super::active_set::{ActiveSet, Row};
 use super::{ElasticQp, QpSolution, QpStatus};
 use crate::nlp::{sym_csc_matvec_add, CscPattern};
+use crate::sqp::{dot, inf_norm};
 
 /// Settings of [`ElasticIpm`].
 #[derive(Clone, Copy, Debug)]
@@ -74,13 +75,15 @@ struct Bound {
 struct Kkt {
     pat: CscPattern,
     vals: Vec<f64>,
+    /// Per diagonal slot, `P_jj` (`d` block, fixed variables 1) as loaded, before `Sigma`.
+    base_diag: Vec<f64>,
     /// `(slot in P, slot in K)` for the `d` block of `P` (without fixed variables' entries).
     p_map: Vec<(usize, usize)>,
     /// Per Jacobian triplet, its slot in `K`.
     j_slot: Vec<usize>,
     diag: Vec<usize>,
     all: Vec<usize>,
-    /// The values factorised: `vals` with the static regularisation.
+    /// `vals` with the static regularisation, when it is needed.
     fvals: Vec<f64>,
     factor: Option<QDLDLFactorisation<f64>>,
 }
@@ -117,6 +120,7 @@ impl Kkt {
             j_slot: pat.slot[np..nd].to_vec(),
             diag: pat.slot[nd..].to_vec(),
             vals: vec![0.0; nnz],
+            base_diag: vec![0.0; dim],
             fvals: vec![0.0; nnz],
             all: (0..nnz).collect(),
             pat,
@@ -148,14 +152,17 @@ impl Kkt {
     }
 
     fn factor_with(&mut self, n: usize, delta: f64) -> bool {
-        self.fvals.clone_from(&self.vals);
-        if delta > 0.0 {
+        let vals = if delta > 0.0 {
+            self.fvals.clone_from(&self.vals);
             for (c, &s) in self.diag.iter().enumerate() {
                 self.fvals[s] += if c < n { delta } else { -delta };
             }
-        }
+            &self.fvals
+        } else {
+            &self.vals
+        };
         if let Some(f) = self.factor.as_mut() {
-            f.update_values(&self.all, &self.fvals);
+            f.update_values(&self.all, vals);
             if f.refactor().is_ok() {
                 return true;
             }
@@ -173,7 +180,7 @@ impl Kkt {
             dim,
             self.pat.colptr.clone(),
             self.pat.rowval.clone(),
-            self.fvals.clone(),
+            vals.clone(),
         );
         self.factor = QDLDLFactorisation::new(&k, Some(settings)).ok();
         self.factor.is_some()
@@ -208,7 +215,6 @@ impl Kkt {
 
 /// The iterate: primal `x = [d, t]`, `v`, `w`, the row multipliers (`L = f - lambda'(row)`),
 /// the bounds' slacks and duals, and `v`'s and `w`'s duals.
-#[derive(Clone)]
 struct Iterate {
     x: Vec<f64>,
     v: Vec<f64>,
@@ -290,6 +296,9 @@ struct Problem<'a> {
     e: Vec<f64>,
     bounds: Vec<Bound>,
     rho: f64,
+    /// Per row the `(lower, upper)` targets of `J_i d`, per variable the limits of `d`.
+    row_targets: Vec<(f64, f64)>,
+    bound_targets: Vec<(f64, f64)>,
 }
 
 impl ElasticIpm {
@@ -310,6 +319,7 @@ impl ElasticIpm {
     pub fn solve(&mut self, qp: &ElasticQp) -> IpmOutcome {
         let pb = Problem::new(qp);
         let kkt = self.kkt.get_or_insert_with(|| Kkt::new(qp));
+        pb.load(kkt);
         let (n, m) = (pb.n, pb.m);
         let nb = pb.bounds.len();
         let npairs = (nb + 2 * m).max(1) as f64;
@@ -510,6 +520,8 @@ impl<'a> Problem<'a> {
             e,
             bounds,
             rho: qp.penalty(),
+            row_targets: rt,
+            bound_targets: bt,
         }
     }
 
@@ -518,7 +530,7 @@ impl<'a> Problem<'a> {
     fn neutral(&self) -> Iterate {
         let (n, m) = (self.n, self.m);
         let mut it = Iterate::zeros(n, m, self.bounds.len());
-        let (rt, bt) = self.qp.targets();
+        let (rt, bt) = (&self.row_targets, &self.bound_targets);
         for j in 0..n {
             let (lo, hi) = bt[j];
             it.x[j] = if self.qp.fixed[j] {
@@ -549,8 +561,7 @@ impl<'a> Problem<'a> {
     /// (`rho -+ lambda`, `lambda` within `+-rho / 2`), `v - w` closing each row, each at least
     /// the bounds' mean product over its dual.
     fn recentre(&self, it: &mut Iterate) {
-        let mut bounds: Vec<(&mut f64, &mut f64)> = it.s.iter_mut().zip(it.z.iter_mut()).collect();
-        let mu = shift_pairs(&mut bounds).unwrap_or(1.0);
+        let mu = shift_pairs(&mut it.s, &mut it.z).unwrap_or(1.0);
         let jd = self.jd(&it.x);
         let rho = self.rho;
         for i in 0..self.m {
@@ -656,9 +667,12 @@ impl<'a> Problem<'a> {
         }
     }
 
-    fn fill_kkt(&self, kkt: &mut Kkt, sx: &[f64], sv: &[f64], sw: &[f64]) {
-        let (n, m, qp) = (self.n, self.m, self.qp);
-        kkt.vals.iter_mut().for_each(|v| *v = 0.0);
+    /// Loads `P` and `J` into the reduced matrix (once per solve: only the diagonal changes
+    /// between iterations). A fixed variable's row and column reduce to the identity (its
+    /// step is 0); a free row's to `-1`.
+    fn load(&self, kkt: &mut Kkt) {
+        let (n, qp) = (self.n, self.qp);
+        kkt.vals.fill(0.0);
         for &(ps, ks) in &kkt.p_map {
             kkt.vals[ks] += qp.p_vals[ps];
         }
@@ -668,15 +682,22 @@ impl<'a> Problem<'a> {
             }
         }
         for j in 0..n {
-            let s = kkt.diag[j];
-            if qp.fixed[j] {
-                // A fixed variable's row and column reduce to the identity (its step is 0).
-                kkt.vals[s] = 1.0;
+            kkt.base_diag[j] = if qp.fixed[j] {
+                1.0
             } else {
-                kkt.vals[s] += sx[j];
-            }
+                kkt.vals[kkt.diag[j]]
+            };
         }
-        for i in 0..m {
+    }
+
+    /// The diagonal at the iterate's scalings: `P_jj + Sigma_j`, and `-D_i` per row.
+    fn set_diagonal(&self, kkt: &mut Kkt, sx: &[f64], sv: &[f64], sw: &[f64]) {
+        let (n, qp) = (self.n, self.qp);
+        for j in 0..n {
+            let extra = if qp.fixed[j] { 0.0 } else { sx[j] };
+            kkt.vals[kkt.diag[j]] = kkt.base_diag[j] + extra;
+        }
+        for i in 0..self.m {
             kkt.vals[kkt.diag[n + i]] = match self.kind[i] {
                 Kind::Free => -1.0,
                 Kind::Eq => -(1.0 / sv[i] + 1.0 / sw[i]),
@@ -688,7 +709,7 @@ impl<'a> Problem<'a> {
     /// The scalings at `it`, the reduced matrix, its factorisation.
     fn factorise(&self, kkt: &mut Kkt, it: &Iterate, w: &mut Work) -> bool {
         self.sigmas(it, &mut w.sig_x, &mut w.sig_v, &mut w.sig_w);
-        self.fill_kkt(kkt, &w.sig_x, &w.sig_v, &w.sig_w);
+        self.set_diagonal(kkt, &w.sig_x, &w.sig_v, &w.sig_w);
         kkt.factorise(self.n)
     }
 
@@ -833,7 +854,7 @@ impl<'a> Problem<'a> {
         }
         // A fixed variable's multiplier closes its stationarity row.
         if qp.fixed.iter().any(|&f| f) {
-            let stat = self.stationarity(it);
+            let (stat, _, _) = self.stationarity_parts(it);
             for j in (0..n).filter(|&j| qp.fixed[j]) {
                 mu[j] = -stat[j];
                 act.bounds[j] = Some(0);
@@ -869,19 +890,12 @@ impl<'a> Problem<'a> {
     /// `P d + g - J' lambda` and its parts `P d` and `J' lambda`.
     fn stationarity_parts(&self, it: &Iterate) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
         let (n, qp) = (self.n, self.qp);
-        let mut pd = vec![0.0; n];
-        for c in 0..n {
-            for k in qp.p_pat.colptr[c]..qp.p_pat.colptr[c + 1] {
-                let r = qp.p_pat.rowval[k];
-                if r < n {
-                    let v = qp.p_vals[k];
-                    pd[r] += v * it.x[c];
-                    if r != c {
-                        pd[c] += v * it.x[r];
-                    }
-                }
-            }
-        }
+        // `P` is `nz x nz` with entries only in its `d` block (`v`, `w` enter linearly).
+        let mut xd = vec![0.0; qp.nz];
+        xd[..n].copy_from_slice(&it.x[..n]);
+        let mut pd = vec![0.0; qp.nz];
+        sym_csc_matvec_add(&qp.p_pat, &qp.p_vals, &xd, &mut pd);
+        pd.truncate(n);
         let mut jtl = vec![0.0; n];
         for (k, &(i, j)) in qp.jac.iter().enumerate() {
             if self.kind[i] != Kind::Free {
@@ -891,39 +905,20 @@ impl<'a> Problem<'a> {
         let stat = (0..n).map(|j| pd[j] + qp.q[j] - jtl[j]).collect();
         (stat, pd, jtl)
     }
-
-    fn stationarity(&self, it: &Iterate) -> Vec<f64> {
-        self.stationarity_parts(it).0
-    }
 }
 
-/// The shift of one group of complementarity pairs `(s, z)` into the interior: the slacks up
+/// The shift of the complementarity pairs `(s, z)` into the interior: the slacks up
 /// by what brings the smallest to 1 (if it is below), the duals likewise (Clarabel's rule;
 /// Mehrotra's balancing shift took more iterations on the SQP's QPs). Returns the mean
 /// product.
-fn shift_pairs(pairs: &mut [(&mut f64, &mut f64)]) -> Option<f64> {
-    if pairs.is_empty() {
-        return None;
-    }
-    let pmin = pairs.iter().fold(f64::INFINITY, |a, p| a.min(*p.0));
-    let dmin = pairs.iter().fold(f64::INFINITY, |a, p| a.min(*p.1));
+fn shift_pairs(s: &mut [f64], z: &mut [f64]) -> Option<f64> {
+    let pmin = s.iter().copied().fold(f64::INFINITY, f64::min);
+    let dmin = z.iter().copied().fold(f64::INFINITY, f64::min);
     if !pmin.is_finite() || !dmin.is_finite() {
         return None;
     }
     let (dp, dd) = ((1.0 - pmin).max(0.0), (1.0 - dmin).max(0.0));
-    let mut sz = 0.0;
-    for p in pairs.iter_mut() {
-        *p.0 += dp;
-        *p.1 += dd;
-        sz += *p.0 * *p.1;
-    }
-    Some(sz / pairs.len() as f64)
-}
-
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
-fn inf_norm(a: &[f64]) -> f64 {
-    a.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+    s.iter_mut().for_each(|v| *v += dp);
+    z.iter_mut().for_each(|v| *v += dd);
+    Some(dot(s, z) / s.len() as f64)
 }
