@@ -2,7 +2,7 @@
 # Regenerates docs/results.md from the bench binaries, and the README's results table (the
 # lines between <!-- results:begin --> and <!-- results:end -->) from task_bench's.
 #
-#   ./docs/results.sh            everything (about 10 minutes on 2 cores, after the build)
+#   ./docs/results.sh            everything (about 15 minutes on 2 cores, after the build)
 #   ./docs/results.sh --quick    the task table only (the README's)
 #
 # IPOPT's side-by-side table needs `apt-get install coinor-libipopt-dev`; without it that
@@ -27,7 +27,7 @@ trap 'rm -rf "$tmp"' EXIT
 
 # Every shipped task that plans to optimal (gripper_lift and finger_flicks do not converge
 # from their own guesses; docs/solver.md, "Known limits").
-tasks=(brick_pt brick_blk hopper finger_spin finger_nogravity clutch_bounce gripper_lift_warm finger_far)
+tasks=(brick_pt brick_blk hopper finger_spin finger_nogravity clutch_bounce gripper_lift_warm finger_far flamingo_effort)
 paths=()
 for t in "${tasks[@]}"; do paths+=("robots/tasks/$t.toml"); done
 "$bin/task_bench" "${paths[@]}" >"$tmp/tasks.md"

@@ -126,3 +126,12 @@ pub fn without_times(
         })
         .collect()
 }
+
+/// A periodic task: the point brick's least-cost-of-transport slide with x free and a stride
+/// of 0.5 m (its optimum is a steady slide), 20 knots of 0.05 s.
+pub const PERIODIC_SLIDE: &str = "model = \"brick_pt\"\nknots = 20\njoint_limits = \"bounds\"\n\
+    effort_limits = false\n\n[time]\nh = 0.05\n\n[initial]\nq = [0.0, 0.0]\n\n\
+    [periodic]\nfree = [\"x\"]\nstride = { coordinate = \"x\", min = 0.5 }\n\n\
+    [cost]\ninput = 0.0\nfriction = 0.0\ntransport = { weight = 1.0, distance = 0.5 }\n\n\
+    [guess]\nkind = \"interpolate\"\nvelocities = \"differences\"\n\n\
+    [solver]\neps_schedule = [1e-2, 1e-4, 1e-6, 0.0]\n";

@@ -1,6 +1,7 @@
 //! plan.json and validation.json against their JSON Schemas (docs/schema/), on real outputs
 //! of the built `ctopt` binary: the point brick (`brick_pt`) and the clutch task
-//! (`clutch_bounce`), planned and validated. The schemas are checked with Python's
+//! (`clutch_bounce`), planned and validated, and a periodic slide validated over three
+//! periods. The schemas are checked with Python's
 //! `jsonschema` (Draft 2020-12), as harness/tests/validate_mcap_python.rs does; without python3
 //! or the package the schema part is skipped with a printed reason, unless CI is set (then it
 //! fails). Mutated plans (a missing `u`, an unknown status, an unknown field, a force pair of
@@ -49,9 +50,12 @@ for d in out_dirs:
         assert abs(plan["t"][k + 1] - plan["t"][k] - plan["dt"][k]) < 1e-12, (d, k)
     if "clutch" in plan:
         assert len(plan["clutch"]) == n
-    assert val["knots"] == n and val["intervals"] == n - 1
+    k = val["periods"]
+    assert val["knots"] == k * (n - 1) + 1 and val["intervals"] == k * (n - 1), (d, k)
     for name, runs in val["plan"]["mode_runs"]:
-        assert sum(r[1] for r in runs) == n - 1, (d, name, runs)
+        assert sum(r[1] for r in runs) == k * (n - 1), (d, name, runs)
+    if k > 1:
+        assert all(len(e["period_drift"]) == k for e in val["engines"]), d
 
     # Negative checks: each mutation must be rejected.
     def mutated(f):
@@ -106,7 +110,7 @@ fn schema_dir() -> PathBuf {
 
 /// Plans `task_text` as `name.toml` in `dir` and validates it (`--engines lcp`); returns the
 /// output folder and `ctopt plan`'s stderr.
-fn plan_and_validate(dir: &Path, name: &str, task_text: &str) -> (PathBuf, String) {
+fn plan_and_validate(dir: &Path, name: &str, task_text: &str, extra: &[&str]) -> (PathBuf, String) {
     let task = dir.join(format!("{name}.toml"));
     std::fs::write(&task, task_text).unwrap();
     let out = dir.join(name);
@@ -125,6 +129,7 @@ fn plan_and_validate(dir: &Path, name: &str, task_text: &str) -> (PathBuf, Strin
         .arg(out.join("plan.json"))
         .arg("--engines")
         .arg("lcp")
+        .args(extra)
         .arg("--out")
         .arg(&out)
         .output()
@@ -172,12 +177,15 @@ fn plan_and_validation_files_match_their_schemas() {
         .replace("knots = 30\n", "knots = 30\nmu = 0.5\n")
         + "\n[terrain]\ntype = \"flat\"\nheight = 0.0\n";
     assert!(brick.contains("time_limit = 60.0") && brick.contains("mu = 0.5"));
-    let (brick_out, stderr) = plan_and_validate(&dir, "brick_pt", &brick);
+    let (brick_out, stderr) = plan_and_validate(&dir, "brick_pt", &brick, &[]);
     // Its model file is named relative to the task file: point it at the shipped one.
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/models/");
     let clutch = robots_file("tasks/clutch_bounce.toml")
         .replace("../models/", &format!("{}/", models.display()));
-    let (clutch_out, _) = plan_and_validate(&dir, "clutch_bounce", &clutch);
+    let (clutch_out, _) = plan_and_validate(&dir, "clutch_bounce", &clutch, &[]);
+    // A periodic plan replayed over three periods: `periodic` in plan.json, the per-period
+    // drift in validation.json.
+    let (slide_out, _) = plan_and_validate(&dir, "slide", e2e::PERIODIC_SLIDE, &["--periods", "3"]);
 
     // Progress (stderr is a pipe here, as in CI): plain lines at every phase change, in the
     // solver's terms, with the elapsed time against the limit.
@@ -226,6 +234,7 @@ fn plan_and_validation_files_match_their_schemas() {
         .arg(schema_dir())
         .arg(&brick_out)
         .arg(&clutch_out)
+        .arg(&slide_out)
         .output()
         .unwrap();
     assert!(
@@ -234,5 +243,5 @@ fn plan_and_validation_files_match_their_schemas() {
         String::from_utf8_lossy(&out.stdout),
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(String::from_utf8_lossy(&out.stdout).contains("schemas: ok 2"));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("schemas: ok 3"));
 }

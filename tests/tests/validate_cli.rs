@@ -354,3 +354,92 @@ fn validate_recomputes_the_planned_cost_of_transport() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--periods K` on a periodic plan: the point brick's least-cost-of-transport periodic slide
+/// (x free, a stride of 0.5 m: the optimum is a steady slide) replayed over three periods in
+/// the LCP stepper. The repeated plan still satisfies the dynamics (recomputed over all 58
+/// knots), the replay stays on it in every period and ends 1.5 m on; a plan without
+/// `[periodic]` is refused with exit code 2.
+#[test]
+fn validate_replays_several_periods_of_a_periodic_plan() {
+    let dir = e2e::temp_dir("validate-periods");
+    let task = e2e::PERIODIC_SLIDE;
+    std::fs::write(dir.join("slide.toml"), task).unwrap();
+    let p = e2e::plan_ok(&dir.join("slide.toml"), &dir.join("p"), &[]);
+    assert_eq!(p["periodic"]["free"], json!(["x"]));
+    let n = p["q"].as_array().unwrap().len();
+    let o = run(
+        &[
+            "validate",
+            "p/plan.json",
+            "--engines",
+            "lcp",
+            "--periods",
+            "3",
+            "--out",
+            "v",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("drift per period"),
+        "{}",
+        text(&o)
+    );
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["periods"], 3);
+    assert_eq!(v["knots"].as_u64().unwrap() as usize, 3 * (n - 1) + 1);
+    let dynamics = v["plan"]["residuals"]["dynamics"].as_f64().unwrap();
+    assert!(
+        dynamics <= 1e-6,
+        "dynamics residual over 3 periods {dynamics}"
+    );
+    let e = &v["engines"][0];
+    let per = e["period_drift"].as_array().unwrap();
+    assert_eq!(per.len(), 3);
+    for d in per {
+        assert!(d.as_f64().unwrap() <= 1e-6, "drift per period {per:?}");
+    }
+    assert!(e.get("divergence_period").is_none(), "{e}");
+    let x0 = p["q"][0][0].as_f64().unwrap();
+    let stride = p["q"][n - 1][0].as_f64().unwrap() - x0;
+    assert!(stride >= 0.5 - 1e-6, "stride {stride}");
+    // The gait, recomputed from the plan's q over one period: a steady slide.
+    let g = &v["plan"]["gait"];
+    let duration = p["t"][n - 1].as_f64().unwrap();
+    assert!(
+        (g["stride"].as_f64().unwrap() - stride).abs() <= 1e-12,
+        "{g}"
+    );
+    let speed = g["mean_speed"].as_f64().unwrap();
+    assert!((speed - stride / duration).abs() <= 1e-12, "{g}");
+    assert_eq!(g["contact_modes"], json!([["point", ["sliding+"]]]), "{g}");
+    let disp = v["plan"]["energetics"]["displacement"].as_f64().unwrap();
+    assert!(
+        (disp - 3.0 * stride).abs() <= 1e-6,
+        "displacement {disp} against 3 x {stride}"
+    );
+
+    let plain = brick_plan(&dir, "plain.json", 1.0);
+    let o = run(
+        &[
+            "validate",
+            plain.to_str().unwrap(),
+            "--periods",
+            "2",
+            "--out",
+            "w",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("not periodic"),
+        "{}",
+        text(&o)
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

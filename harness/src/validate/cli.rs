@@ -39,6 +39,12 @@ pub struct ValidateFlags {
     /// penetration, friction cone, joint limits) against this [default: not checked].
     #[arg(long)]
     pub max_plan_residual: Option<f64>,
+    /// Periods of a periodic plan to replay: its inputs repeated with the mirror map of its
+    /// `[periodic]` applied every other period, the replay continuing from its own state (open
+    /// loop), compared with the plan repeated alike; reports the drift per period and the
+    /// period in which the replay first leaves the plan.
+    #[arg(long, default_value_t = 1)]
+    pub periods: usize,
     /// Model to validate against (built-in name or model file) [default: the plan's `model`,
     /// loaded from its `model_file` when it has one].
     #[arg(long)]
@@ -101,6 +107,13 @@ impl ValidateFlags {
             }
             o.substeps = Some(k);
         }
+        if self.periods == 0 || self.periods > 10_000 {
+            return Err(format!(
+                "--periods {}: give a count from 1 to 10000",
+                self.periods
+            ));
+        }
+        o.periods = self.periods;
         let pos = |name: &str, x: f64| {
             if x.is_finite() && x >= 0.0 {
                 Ok(x)

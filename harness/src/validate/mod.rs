@@ -12,6 +12,7 @@ pub mod cli;
 pub mod mcap_out;
 pub mod metrics;
 pub mod modes;
+pub mod periods;
 
 use crate::engines::{self, Engine, EngineError, ReplayInput, Trajectory};
 use metrics::{Drift, Energetics, ModeAgreement, Violations};
@@ -64,6 +65,9 @@ pub struct Options {
     pub thresholds: Thresholds,
     /// Mode classification of the plan (as the replays classify theirs).
     pub tolerances: ModeTolerances,
+    /// Periods of a periodic plan to replay (its inputs repeated under the mirror map,
+    /// [`periods`]); 1 (the default): the plan as it is.
+    pub periods: usize,
 }
 
 impl Default for Options {
@@ -74,6 +78,7 @@ impl Default for Options {
             substeps: None,
             thresholds: Thresholds::default(),
             tolerances: ModeTolerances::default(),
+            periods: 1,
         }
     }
 }
@@ -126,7 +131,59 @@ pub struct PlanReport {
     pub energetics: Energetics,
     /// Runs of each contact's and limit's mode sequence, e.g. `[["sticking", 12], ...]`.
     pub mode_runs: Vec<(String, Vec<(String, usize)>)>,
+    /// For a periodic plan: its stride, duration and mean speed (one period).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gait: Option<Gait>,
     pub checks: Vec<Check>,
+}
+
+/// The gait of a periodic plan, recomputed from its q over one period.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Gait {
+    /// The free coordinate the stride is measured along (the first of `periodic.free`).
+    pub coordinate: String,
+    /// `q_last - q_0` of that coordinate (m).
+    pub stride: f64,
+    /// The period's duration (s).
+    pub duration: f64,
+    /// `stride / duration` (m/s).
+    pub mean_speed: f64,
+    /// Per contact, the modes it visits in the period, in order of first appearance.
+    pub contact_modes: Vec<(String, Vec<String>)>,
+}
+
+/// The gait of `p` (None unless it is periodic with a free coordinate of `model`).
+fn gait_of(model: &Model, p: &Plan) -> Option<Gait> {
+    let name = p.periodic.as_ref()?.free.first()?;
+    let i = model.coordinate(name)?;
+    let (q0, qn, duration) = (p.q.first()?, p.q.last()?, *p.t.last()?);
+    let stride = qn[i] - q0[i];
+    let contact_modes = model
+        .contacts
+        .iter()
+        .enumerate()
+        .map(|(c, ct)| {
+            let mut seen: Vec<String> = Vec::new();
+            for m in &p.modes {
+                let label = modes::mode_name(&m.contacts[c]);
+                if !seen.contains(&label) {
+                    seen.push(label);
+                }
+            }
+            (ct.name.clone(), seen)
+        })
+        .collect();
+    Some(Gait {
+        coordinate: name.clone(),
+        stride,
+        duration,
+        mean_speed: if duration > 0.0 {
+            stride / duration
+        } else {
+            0.0
+        },
+        contact_modes,
+    })
 }
 
 /// One engine's replay and its metrics.
@@ -142,6 +199,13 @@ pub struct EngineReport {
     pub violations: Option<Violations>,
     pub modes: Option<ModeAgreement>,
     pub energetics: Option<Energetics>,
+    /// With several periods: the largest position-error norm within each period.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub period_drift: Vec<f64>,
+    /// With several periods: the period (from 1) in which the position error first exceeds
+    /// the drift threshold (at `drift.first_exceed_time`); None: never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub divergence_period: Option<usize>,
     pub checks: Vec<Check>,
     pub pass: bool,
 }
@@ -163,6 +227,12 @@ pub struct Report {
     pub h: f64,
     pub knots: usize,
     pub intervals: usize,
+    /// Periods replayed (1 unless `--periods`); `knots` and `intervals` count all of them.
+    #[serde(default = "one")]
+    pub periods: usize,
+    /// Duration of one period (the plan's), s.
+    #[serde(default)]
+    pub period_s: f64,
     pub thresholds: Option<Thresholds>,
     pub plan: PlanReport,
     pub engines: Vec<EngineReport>,
@@ -399,7 +469,11 @@ pub fn plan_max_residual(r: &PlanResiduals) -> f64 {
     max_residual(r)
 }
 
-/// Validate a plan against `model`.
+fn one() -> usize {
+    1
+}
+
+/// Validate a plan against `model` (over [`Options::periods`] periods of a periodic plan).
 pub fn validate(
     model: &Model,
     p: &Plan,
@@ -407,6 +481,21 @@ pub fn validate(
     o: &Options,
 ) -> Result<Outcome, BadInput> {
     check_plan(model, p).map_err(|m| BadInput(format!("{plan_file}: {m}")))?;
+    let period_s = p.t.last().copied().unwrap_or(0.0);
+    let gait = gait_of(model, p);
+    let half_intervals = p.u.len();
+    let repeated;
+    let p = if o.periods > 1 {
+        let bad = |m: String| BadInput(format!("{plan_file}: --periods {}: {m}", o.periods));
+        let spec = p.periodic.as_ref().ok_or_else(|| {
+            bad("the plan is not periodic (its task has no [periodic] table)".into())
+        })?;
+        let mirror = periods::Mirror::new(model, spec).map_err(bad)?;
+        repeated = mirror.repeat(p, o.periods).map_err(bad)?;
+        &repeated
+    } else {
+        p
+    };
     let th = &o.thresholds;
     let (ptr, residuals) = plan_trajectory(model, p, &o.tolerances);
     let stored_mode_mismatches = ptr
@@ -443,6 +532,7 @@ pub fn validate(
         stored_mode_mismatches,
         energetics: metrics::energetics(model, &ptr, p.h),
         mode_runs,
+        gait,
         checks: plan_checks,
     };
     let mut engines = Vec::new();
@@ -487,6 +577,15 @@ pub fn validate(
                 let viol = metrics::violations(model, &tr);
                 let modes = metrics::mode_agreement(model, &ptr, &tr);
                 let en = metrics::energetics(model, &tr, p.h);
+                let (period_drift, divergence_period) = if o.periods > 1 {
+                    let per = periods::drift_per_period(&ptr.q, &tr.q, half_intervals);
+                    let first = drift
+                        .first_exceed_time
+                        .map(|t| ((t / period_s - 1e-9).floor().max(0.0) as usize) + 1);
+                    (per, first)
+                } else {
+                    (Vec::new(), None)
+                };
                 let checks = vec![
                     Check::max("drift", drift.position.max, th.drift),
                     Check::min("mode_agreement", modes.min, th.min_mode_agreement),
@@ -503,6 +602,8 @@ pub fn validate(
                     violations: Some(viol),
                     modes: Some(modes),
                     energetics: Some(en),
+                    period_drift,
+                    divergence_period,
                     checks,
                     pass,
                 });
@@ -519,6 +620,8 @@ pub fn validate(
         h: p.h,
         knots: p.q.len(),
         intervals: p.u.len(),
+        periods: o.periods.max(1),
+        period_s,
         thresholds: Some(th.clone()),
         plan: plan_report,
         engines,
@@ -603,6 +706,27 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
         fixed_or_sci(r.plan.energetics.work, 4),
         r.plan.energetics.cost_of_transport.map(|c| format!(", CoT {c:.3}")).unwrap_or_default()
     ));
+    if let Some(g) = &r.plan.gait {
+        let modes: Vec<String> = g
+            .contact_modes
+            .iter()
+            .map(|(c, m)| format!("{c} {}", m.join("/")))
+            .collect();
+        out.push(format!(
+            "gait: stride {:.4} m ({}) in {:.4} s, mean speed {:.4} m/s; contacts visit: {}",
+            g.stride,
+            g.coordinate,
+            g.duration,
+            g.mean_speed,
+            modes.join(", ")
+        ));
+    }
+    if r.periods > 1 {
+        out.push(format!(
+            "periods: {} of {:.3} s, the mirror map applied every other one",
+            r.periods, r.period_s
+        ));
+    }
     for e in &r.engines {
         let verdict = if e.pass { "PASS" } else { "FAIL" };
         let failed: Vec<&str> = e
@@ -634,6 +758,17 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
                 1e3 * e.wall_time_s
             )),
             _ => out.push(format!("{}: {verdict}{failed}", e.engine)),
+        }
+        if !e.period_drift.is_empty() {
+            let per: Vec<String> = e.period_drift.iter().map(|d| format!("{d:.2e}")).collect();
+            out.push(format!(
+                "{}: drift per period {}; leaves the plan {}",
+                e.engine,
+                per.join(", "),
+                e.divergence_period
+                    .map(|k| format!("in period {k}"))
+                    .unwrap_or_else(|| "in none".into())
+            ));
         }
     }
     for s in &r.skipped {

@@ -37,6 +37,7 @@ fn main() {
             "clutch_bounce",
             "gripper_lift_warm",
             "finger_far",
+            "flamingo_effort",
         ] {
             tasks.push(root.join(format!("{t}.toml")));
         }

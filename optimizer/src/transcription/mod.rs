@@ -16,5 +16,5 @@ pub mod residuals;
 pub mod task;
 
 pub use build::Transcription;
-pub use plan::{evaluate, plan, settings_for, IntervalModes, Plan, PlanResiduals};
+pub use plan::{evaluate, plan, settings_for, IntervalModes, Plan, PlanPeriodic, PlanResiduals};
 pub use task::{LoadedTask, Task, TaskError};

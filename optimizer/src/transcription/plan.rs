@@ -65,6 +65,10 @@ pub struct Plan {
     /// same.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub terrain: Option<robots::Terrain>,
+    /// The periodicity the plan was made with (the task's `[periodic]`, eq. 39), which a
+    /// replay of several periods repeats (`ctopt validate --periods K`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub periodic: Option<PlanPeriodic>,
     /// Why the solve stopped (`"optimal"`, `"acceptable"`, `"locally_infeasible"`,
     /// `"iteration_limit"`, `"time_limit"`, `"numerical_failure"`); optimal or acceptable also
     /// when the MPCC's own stationarity certificate holds where the NLP's test failed.
@@ -111,6 +115,19 @@ pub struct Plan {
     /// phase (written, not read back).
     #[serde(default, skip_deserializing)]
     pub log: Vec<IterationRecord>,
+}
+
+/// A plan's periodicity (eq. 39): the last knot's state is the first knot's with the
+/// coordinates of each `mirror` pair exchanged, the `free` coordinates' positions excepted
+/// (they advance by the stride).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct PlanPeriodic {
+    /// Pairs of coordinates exchanged by the mirror map (e.g. left and right hip).
+    #[serde(default)]
+    pub mirror: Vec<[String; 2]>,
+    /// Coordinates whose positions are not periodic (e.g. `base_x`).
+    #[serde(default)]
+    pub free: Vec<String>,
 }
 
 /// Solver settings for a task: the defaults, overridden by the task's `[solver]` table.
@@ -179,6 +196,10 @@ pub fn plan(
     p.task = lt.file.clone();
     p.mu = lt.task.mu;
     p.terrain = lt.task.terrain.clone();
+    p.periodic = lt.task.periodic.as_ref().map(|s| PlanPeriodic {
+        mirror: s.mirror.clone(),
+        free: s.free.clone(),
+    });
     if robots::builtin(&lt.task.model).is_err() {
         let f = lt.dir.join(&lt.task.model);
         p.model_file = Some(std::fs::canonicalize(&f).unwrap_or(f).display().to_string());

@@ -1,0 +1,313 @@
+//! Several periods of a periodic plan (`ctopt validate --periods K`).
+//!
+//! A periodic plan (the task's `[periodic]`, eq. 39) ends where it began but for the mirror
+//! map `M` (each pair of coordinates exchanged, so a half step of a biped ends on the other
+//! foot) and the free coordinates, which advance by the stride `Delta`. Period `j + 1` of the
+//! repeated plan is period `j` mapped by `q -> M q + Delta`, `v -> M v`, with the inputs,
+//! forces and modes permuted alike (`M` exchanges bodies, and with them contacts, joint limits
+//! and actuators); its first knot is period `j`'s last. A replay of the repeated inputs then
+//! continues open loop from its own state, and its drift shows where it leaves the plan.
+//!
+//! `M` must be a symmetry of the model: paired bodies with equal mass, centre of mass and
+//! inertia, paired joints of the same kind at the same place on paired parents, and a
+//! partner for every contact, limit and actuator. [`Mirror::new`] checks each and names what
+//! breaks it.
+
+use optimizer::transcription::{IntervalModes, Plan, PlanPeriodic};
+use robots::{JointKind, Model};
+
+/// Relative tolerance of the model's symmetry checks.
+const SYMMETRY_TOL: f64 = 1e-9;
+/// Largest violation of the plan's periodicity accepted (its constraint residual at a solve's
+/// tolerance, relative to `1 + |q|`).
+pub const PERIODIC_TOL: f64 = 1e-6;
+
+/// The permutations a mirror map induces on a model, and its free coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mirror {
+    /// Per coordinate (and per body: body `i` is moved by joint `i`), its image.
+    pub coordinates: Vec<usize>,
+    /// Per contact, the contact at the same point of the image body.
+    pub contacts: Vec<usize>,
+    /// Per joint limit, the same side's limit of the image joint.
+    pub limits: Vec<usize>,
+    /// Per actuator, the actuator driving the image coordinates with the same gains.
+    pub actuators: Vec<usize>,
+    /// Coordinates whose positions are not periodic.
+    pub free: Vec<usize>,
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= SYMMETRY_TOL * (1.0 + a.abs().max(b.abs()))
+}
+
+fn close2(a: [f64; 2], b: [f64; 2]) -> bool {
+    close(a[0], b[0]) && close(a[1], b[1])
+}
+
+/// The unique index `j` with `ok(j)`, or an error naming `what`.
+fn partner(
+    count: usize,
+    ok: impl Fn(usize) -> bool,
+    what: impl Fn() -> String,
+) -> Result<usize, String> {
+    let mut found = (0..count).filter(|&j| ok(j));
+    match (found.next(), found.next()) {
+        (Some(j), None) => Ok(j),
+        (None, _) => Err(format!("{} has no mirror image", what())),
+        (Some(_), Some(_)) => Err(format!("{} has more than one mirror image", what())),
+    }
+}
+
+impl Mirror {
+    /// The mirror map of `spec` on `model`, checked to be a symmetry of the model.
+    pub fn new(model: &Model, spec: &PlanPeriodic) -> Result<Mirror, String> {
+        let n = model.dof();
+        let index = |name: &str| {
+            model
+                .coordinate(name)
+                .ok_or_else(|| format!("periodic: no coordinate '{name}' in model {}", model.name))
+        };
+        let mut map: Vec<usize> = (0..n).collect();
+        let mut paired = vec![false; n];
+        for [a, b] in &spec.mirror {
+            let (ia, ib) = (index(a)?, index(b)?);
+            if ia == ib || paired[ia] || paired[ib] {
+                return Err(format!(
+                    "periodic: the mirror pair ({a}, {b}) repeats a coordinate"
+                ));
+            }
+            (map[ia], map[ib]) = (ib, ia);
+            (paired[ia], paired[ib]) = (true, true);
+        }
+        let free = spec
+            .free
+            .iter()
+            .map(|f| {
+                let i = index(f)?;
+                if paired[i] {
+                    return Err(format!(
+                        "periodic: the free coordinate {f} is also mirrored"
+                    ));
+                }
+                Ok(i)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        for i in 0..n {
+            let (j, ji, jj) = (map[i], &model.joints[i], &model.joints[map[i]]);
+            let (bi, bj) = (&model.bodies[i], &model.bodies[j]);
+            let same_kind = match (ji.kind, jj.kind) {
+                (JointKind::Revolute { sign: a }, JointKind::Revolute { sign: b }) => a == b,
+                (JointKind::Prismatic { axis: a }, JointKind::Prismatic { axis: b }) => {
+                    close2(a, b)
+                }
+                _ => false,
+            };
+            let same_place = ji.parent.map(|p| map[p]) == jj.parent
+                && close(ji.origin.angle, jj.origin.angle)
+                && close2(ji.origin.xz, jj.origin.xz);
+            let same_body =
+                close(bi.mass, bj.mass) && close(bi.inertia, bj.inertia) && close2(bi.com, bj.com);
+            if !(same_kind && same_place && same_body) {
+                return Err(format!(
+                    "periodic: the mirror map exchanges {} and {}, which differ ({}); the model is not symmetric under it",
+                    ji.name,
+                    jj.name,
+                    if !same_kind {
+                        "joint kind"
+                    } else if !same_place {
+                        "joint placement"
+                    } else {
+                        "body mass, centre of mass or inertia"
+                    }
+                ));
+            }
+        }
+        let contacts = (0..model.n_contacts())
+            .map(|c| {
+                let ct = &model.contacts[c];
+                partner(
+                    model.n_contacts(),
+                    |d| {
+                        let dt = &model.contacts[d];
+                        dt.body == map[ct.body]
+                            && close2(dt.point, ct.point)
+                            && close(dt.radius, ct.radius)
+                            && close(dt.mu, ct.mu)
+                            && dt.surface == ct.surface
+                    },
+                    || format!("periodic: contact {}", ct.name),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let limits = (0..model.n_limits())
+            .map(|l| {
+                let lim = &model.limits[l];
+                partner(
+                    model.n_limits(),
+                    |k| {
+                        let o = &model.limits[k];
+                        o.joint == map[lim.joint] && o.side == lim.side && close(o.value, lim.value)
+                    },
+                    || format!("periodic: joint limit {}", lim.name(model)),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let actuators = (0..model.n_inputs())
+            .map(|a| {
+                let act = &model.actuators[a];
+                let mut image: Vec<(usize, f64)> =
+                    act.gains.iter().map(|&(i, g)| (map[i], g)).collect();
+                image.sort_by_key(|&(i, _)| i);
+                partner(
+                    model.n_inputs(),
+                    |b| {
+                        let o = &model.actuators[b];
+                        let mut g = o.gains.clone();
+                        g.sort_by_key(|&(i, _)| i);
+                        g.len() == image.len()
+                            && g.iter()
+                                .zip(&image)
+                                .all(|(x, y)| x.0 == y.0 && close(x.1, y.1))
+                            && o.effort_limit == act.effort_limit
+                    },
+                    || format!("periodic: actuator {}", act.name),
+                )
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if !model.elements.is_empty() || !model.clutches.is_empty() {
+            return Err(format!(
+                "periodic: model {} has force elements or clutches, whose mirror images are not mapped; a replay of several periods supports models without them",
+                model.name
+            ));
+        }
+        Ok(Mirror {
+            coordinates: map,
+            contacts,
+            limits,
+            actuators,
+            free,
+        })
+    }
+
+    /// `x` with its entries permuted by `perm` (`out[perm[i]] = x[i]`).
+    fn permute<T: Clone>(x: &[T], perm: &[usize]) -> Vec<T> {
+        let mut out = x.to_vec();
+        for (i, v) in x.iter().enumerate() {
+            out[perm[i]] = v.clone();
+        }
+        out
+    }
+
+    /// The image of a configuration: `M q` (the stride is added by [`Mirror::repeat`]).
+    pub fn q(&self, q: &[f64]) -> Vec<f64> {
+        Self::permute(q, &self.coordinates)
+    }
+
+    /// The image of an input vector.
+    pub fn u(&self, u: &[f64]) -> Vec<f64> {
+        Self::permute(u, &self.actuators)
+    }
+
+    /// The stride of `p`: per free coordinate `q_last - q_0` (zero elsewhere). Errors when
+    /// the plan is not periodic under the map: a non-free position or any velocity of the
+    /// last knot differs from the first knot's image by more than [`PERIODIC_TOL`].
+    pub fn stride(&self, p: &Plan) -> Result<Vec<f64>, String> {
+        let (q0, v0) = (p.q.first(), p.v.first());
+        let (Some(q0), Some(v0), Some(qn), Some(vn)) = (q0, v0, p.q.last(), p.v.last()) else {
+            return Err("the plan has no knots".into());
+        };
+        let (mq, mv) = (self.q(q0), self.q(v0));
+        let mut delta = vec![0.0; q0.len()];
+        for i in 0..q0.len() {
+            let name = p.coordinates.get(i).map(String::as_str).unwrap_or("?");
+            if self.free.contains(&i) {
+                delta[i] = qn[i] - mq[i];
+            } else if (qn[i] - mq[i]).abs() > PERIODIC_TOL * (1.0 + qn[i].abs()) {
+                return Err(format!(
+                    "the plan is not periodic: q {name} at the last knot is {:.6e}, its mirror image at the first {:.6e}",
+                    qn[i], mq[i]
+                ));
+            }
+            if (vn[i] - mv[i]).abs() > PERIODIC_TOL * (1.0 + vn[i].abs()) {
+                return Err(format!(
+                    "the plan is not periodic: v {name} at the last knot is {:.6e}, its mirror image at the first {:.6e}",
+                    vn[i], mv[i]
+                ));
+            }
+        }
+        Ok(delta)
+    }
+
+    /// The plan over `periods` periods: period `j + 1` is period `j` under
+    /// `q -> M q + Delta`, `v -> M v`, inputs, forces, sliding speeds and modes permuted.
+    pub fn repeat(&self, p: &Plan, periods: usize) -> Result<Plan, String> {
+        let delta = self.stride(p)?;
+        let mut out = p.clone();
+        let (mut q, mut v) = (p.q.clone(), p.v.clone());
+        let (mut u, mut lambda, mut lambda_l) = (p.u.clone(), p.lambda.clone(), p.lambda_l.clone());
+        let (mut gamma, mut modes) = (p.gamma.clone(), p.modes.clone());
+        let period = p.t.last().copied().unwrap_or(0.0);
+        for j in 1..periods {
+            for row in q.iter_mut() {
+                *row = self.q(row);
+                row.iter_mut().zip(&delta).for_each(|(x, d)| *x += d);
+            }
+            v.iter_mut().for_each(|row| *row = self.q(row));
+            u.iter_mut().for_each(|row| *row = self.u(row));
+            lambda
+                .iter_mut()
+                .for_each(|row| *row = Self::permute(row, &self.contacts));
+            gamma
+                .iter_mut()
+                .for_each(|row| *row = Self::permute(row, &self.contacts));
+            lambda_l
+                .iter_mut()
+                .for_each(|row| *row = Self::permute(row, &self.limits));
+            for m in modes.iter_mut() {
+                *m = IntervalModes {
+                    contacts: Self::permute(&m.contacts, &self.contacts),
+                    limits: Self::permute(&m.limits, &self.limits),
+                };
+            }
+            let t0 = j as f64 * period;
+            out.t.extend(p.t.iter().skip(1).map(|t| t0 + t));
+            out.dt.extend(p.dt.iter().copied());
+            out.q.extend(q.iter().skip(1).cloned());
+            out.v.extend(v.iter().skip(1).cloned());
+            out.u.extend(u.iter().cloned());
+            out.lambda.extend(lambda.iter().cloned());
+            out.lambda_l.extend(lambda_l.iter().cloned());
+            out.gamma.extend(gamma.iter().cloned());
+            out.modes.extend(modes.iter().cloned());
+        }
+        Ok(out)
+    }
+}
+
+/// The largest position-error norm of `replay` against `plan` over each period of
+/// `intervals` intervals (knots `j * intervals ..= (j + 1) * intervals`).
+pub fn drift_per_period(plan: &[Vec<f64>], replay: &[Vec<f64>], intervals: usize) -> Vec<f64> {
+    let norms: Vec<f64> = plan
+        .iter()
+        .zip(replay)
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    if intervals == 0 || norms.is_empty() {
+        return Vec::new();
+    }
+    (0..(norms.len() - 1).div_ceil(intervals).max(1))
+        .map(|j| {
+            let hi = ((j + 1) * intervals).min(norms.len() - 1);
+            norms[j * intervals..=hi]
+                .iter()
+                .fold(0.0, |a: f64, &x| a.max(x))
+        })
+        .collect()
+}
