@@ -261,6 +261,37 @@ fn input_unit(model: &robots::Model, a: &robots::Actuator) -> &'static str {
     }
 }
 
+/// Write com.svg into `out`: the height of the model's centre of mass at each knot of the
+/// plan and, when given, of its guess (the paper's Fig. 5b).
+pub fn com_plot(
+    model: &robots::Model,
+    p: &Plan,
+    guess: Option<&Plan>,
+    out: &Path,
+) -> Result<(), String> {
+    let height = |pl: &Plan| {
+        let mut ws = robots::Workspace::<f64>::new(model);
+        let z: Vec<f64> =
+            pl.q.iter()
+                .map(|q| {
+                    ws.update(model, q);
+                    ws.center_of_mass(model).z
+                })
+                .collect();
+        knot_points(&pl.t, &z)
+    };
+    let mut series = vec![("plan".to_string(), height(p))];
+    if let Some(g) = guess {
+        series.push(("guess".to_string(), height(g)));
+    }
+    lines(
+        &out.join("com.svg"),
+        "centre-of-mass height",
+        "z (m)",
+        &series,
+    )
+}
+
 /// Write states.svg, velocities.svg, inputs.svg, forces.svg and modes.svg into `out`. States
 /// are drawn through the knots; inputs and contact forces, which are held over each interval
 /// (the plan's `u[k]` and `lambda[k]` belong to `[t_k, t_k+1]`), as steps from `t_0`.

@@ -86,6 +86,26 @@ impl<T: Scalar> Workspace<T> {
         }
     }
 
+    /// The centre of mass of the whole model at the last `update` (world frame); the origin
+    /// for a massless model.
+    pub fn center_of_mass(&self, model: &Model) -> Vec2<T> {
+        let mut c = Vec2::from_f64([0.0, 0.0]);
+        let mut total = 0.0;
+        for (b, body) in model.bodies.iter().enumerate() {
+            if body.mass > 0.0 {
+                let p = self.point(Some(b), body.com);
+                c.x += p.x * T::c(body.mass);
+                c.z += p.z * T::c(body.mass);
+                total += body.mass;
+            }
+        }
+        if total > 0.0 {
+            c.x /= T::c(total);
+            c.z /= T::c(total);
+        }
+        c
+    }
+
     /// Jacobian of the body-fixed point currently at world position `r` on `body`:
     /// column `j` of `jac` receives `d r / d q_j` (zero for joints that do not move it).
     pub fn point_jacobian(

@@ -582,3 +582,69 @@ fn anderson_acceleration_converges_where_plain_iteration_does_not() {
         assert!((q[i] - (q0[i] + h * v[i])).abs() < 1e-14);
     }
 }
+
+/// In flight only gravity acts on the whole robot: whatever the hip, knee and ankle torques
+/// (and the knee stops they drive a leg into) do to the legs, the Spring Flamingo's centre of
+/// mass (`Workspace::center_of_mass`, the mass-weighted mean of every body's) moves on the
+/// parabola of its initial velocity. Its initial velocity is `dc/dq v0` by central
+/// differences; after 0.1 s of 1 ms steps the centre of mass must be within 2 mm of the
+/// parabola (the legs themselves move by decimetres).
+#[test]
+fn the_flamingo_in_flight_moves_its_centre_of_mass_ballistically() {
+    let m = robots::builtin("flamingo").unwrap();
+    let mut q0 = m.home();
+    q0[1] += 1.0; // a metre above its standing height: no contact for 0.1 s
+    let v0 = vec![0.8, 1.5, 0.6, 3.0, -2.0, 1.0, -2.5, 1.5, -1.0];
+    let (h, steps) = (1e-3, 100);
+    let u: Vec<Vec<f64>> = (0..steps)
+        .map(|k| {
+            let s = k as f64 * 0.05;
+            vec![
+                20.0 * s.sin(),
+                -15.0,
+                5.0 * s.cos(),
+                -20.0,
+                10.0 * s.sin(),
+                -5.0,
+            ]
+        })
+        .collect();
+    let st = StepperSettings {
+        evaluation: simulator::stepper::Evaluation::End,
+        ..StepperSettings::default()
+    };
+    let r = simulate(&m, &q0, &v0, &InputSchedule::PerStep(u), h, steps, &st).unwrap();
+    assert!(
+        r.lambda_n.iter().flatten().all(|&f| f == 0.0),
+        "a contact touched"
+    );
+    let mut ws = robots::Workspace::<f64>::new(&m);
+    let mut com = |q: &[f64]| {
+        ws.update(&m, q);
+        let c = ws.center_of_mass(&m);
+        [c.x, c.z]
+    };
+    let eps = 1e-6;
+    let shifted = |s: f64| -> Vec<f64> { q0.iter().zip(&v0).map(|(q, v)| q + s * v).collect() };
+    let (cp, cm) = (com(&shifted(eps)), com(&shifted(-eps)));
+    let cdot = [(cp[0] - cm[0]) / (2.0 * eps), (cp[1] - cm[1]) / (2.0 * eps)];
+    let (c0, cn) = (com(&q0), com(&r.q[steps]));
+    let t = h * steps as f64;
+    let expect = [
+        c0[0] + cdot[0] * t,
+        c0[1] + cdot[1] * t - 0.5 * m.gravity * t * t,
+    ];
+    // The legs do move: far from a rigid body's motion.
+    let swing = (r.q[steps][3] - q0[3])
+        .abs()
+        .max((r.q[steps][6] - q0[6]).abs());
+    assert!(swing > 0.2, "the hips moved {swing} rad");
+    for (i, axis) in ["x", "z"].iter().enumerate() {
+        assert!(
+            (cn[i] - expect[i]).abs() < 2e-3,
+            "centre of mass {axis} at {:.5} m after {t} s, the parabola's {:.5} m",
+            cn[i],
+            expect[i]
+        );
+    }
+}
