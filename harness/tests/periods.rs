@@ -201,6 +201,16 @@ fn a_repeated_periodic_plan_satisfies_the_dynamics_across_periods() {
     bad.v.last_mut().unwrap()[0] += 0.1;
     let e = mir.stride(&bad).unwrap_err();
     assert!(e.contains("v base_x"), "{e}");
+    // A stride over terrain that is not flat does not repeat.
+    let mut hilly = m.clone();
+    hilly.terrain = robots::Terrain::Profile {
+        points: vec![[0.0, 0.0], [5.0, 0.5]],
+    };
+    let e = Mirror::new(&hilly, &p.periodic.clone().unwrap())
+        .unwrap()
+        .stride(&p)
+        .unwrap_err();
+    assert!(e.contains("terrain"), "{e}");
     // The drift per period: the largest error norm within each period's knots.
     let plan_q = vec![vec![0.0]; 7];
     let replay: Vec<Vec<f64>> = (0..7).map(|k| vec![k as f64]).collect();

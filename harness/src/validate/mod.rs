@@ -152,11 +152,12 @@ pub struct Gait {
     pub contact_modes: Vec<(String, Vec<String>)>,
 }
 
-/// The gait of `p` (None unless it is periodic with a free coordinate of `model`).
-fn gait_of(model: &Model, p: &Plan) -> Option<Gait> {
+/// The gait of `p`, whose period lasts `duration` (None unless it is periodic with a free
+/// coordinate of `model`).
+fn gait_of(model: &Model, p: &Plan, duration: f64) -> Option<Gait> {
     let name = p.periodic.as_ref()?.free.first()?;
     let i = model.coordinate(name)?;
-    let (q0, qn, duration) = (p.q.first()?, p.q.last()?, *p.t.last()?);
+    let (q0, qn) = (p.q.first()?, p.q.last()?);
     let stride = qn[i] - q0[i];
     let contact_modes = model
         .contacts
@@ -376,6 +377,33 @@ pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
     rows("v", &p.v, nk, n)?;
     rows("u", &p.u, nk - 1, nu)?;
     rows("lambda_l", &p.lambda_l, nk - 1, nl)?;
+    if !p.gamma.is_empty() {
+        rows("gamma", &p.gamma, nk - 1, nc)?;
+    }
+    if !p.t.is_empty() && p.t.len() != nk {
+        return Err(format!("t has {} times, expected {nk}", p.t.len()));
+    }
+    if !p.modes.is_empty() {
+        if p.modes.len() != nk - 1 {
+            return Err(format!(
+                "modes has {} rows, expected {}",
+                p.modes.len(),
+                nk - 1
+            ));
+        }
+        if let Some(k) = p
+            .modes
+            .iter()
+            .position(|m| m.contacts.len() != nc || m.limits.len() != nl)
+        {
+            return Err(format!(
+                "modes[{k}] has {} contacts and {} limits, the model '{}' has {nc} and {nl}",
+                p.modes[k].contacts.len(),
+                p.modes[k].limits.len(),
+                model.name
+            ));
+        }
+    }
     if !p.clutch.is_empty() {
         rows("clutch", &p.clutch, nk, model.clutches.len())?;
     }
@@ -481,8 +509,9 @@ pub fn validate(
     o: &Options,
 ) -> Result<Outcome, BadInput> {
     check_plan(model, p).map_err(|m| BadInput(format!("{plan_file}: {m}")))?;
-    let period_s = p.t.last().copied().unwrap_or(0.0);
-    let gait = gait_of(model, p);
+    // Steps are uniform (checked above): one period is the plan's intervals times h.
+    let period_s = p.h * p.u.len() as f64;
+    let gait = gait_of(model, p, period_s);
     let half_intervals = p.u.len();
     let repeated;
     let p = if o.periods > 1 {

@@ -14,7 +14,7 @@
 //! breaks it.
 
 use optimizer::transcription::{IntervalModes, Plan, PlanPeriodic};
-use robots::{JointKind, Model};
+use robots::{JointKind, Model, Surface, Terrain};
 
 /// Relative tolerance of the model's symmetry checks.
 const SYMMETRY_TOL: f64 = 1e-9;
@@ -35,6 +35,9 @@ pub struct Mirror {
     pub actuators: Vec<usize>,
     /// Coordinates whose positions are not periodic.
     pub free: Vec<usize>,
+    /// Why moving the free coordinates by the stride is not a symmetry of the model (a limit
+    /// on a free joint, terrain or a surface fixed to the world); None when it is.
+    translation_broken: Option<String>,
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -43,6 +46,51 @@ fn close(a: f64, b: f64) -> bool {
 
 fn close2(a: [f64; 2], b: [f64; 2]) -> bool {
     close(a[0], b[0]) && close(a[1], b[1])
+}
+
+/// `s` with the body it is fixed to replaced by that body's image.
+fn mapped_surface(s: &Surface, map: &[usize]) -> Surface {
+    let mut out = s.clone();
+    match &mut out {
+        Surface::Ground => {}
+        Surface::Disc { body, .. } | Surface::Ellipse { body, .. } => *body = body.map(|b| map[b]),
+    }
+    out
+}
+
+/// Why shifting the coordinates `free` is not a symmetry of `model`, if it is not: each must be
+/// a horizontal translation of the whole robot (a prismatic joint from the world along x,
+/// without limits) over flat terrain, with no surface fixed to the world.
+fn translation_broken(model: &Model, free: &[usize]) -> Option<String> {
+    for &i in free {
+        let j = &model.joints[i];
+        let horizontal = matches!(j.kind, JointKind::Prismatic { axis } if axis[1] == 0.0);
+        if !horizontal || j.parent.is_some() {
+            return Some(format!(
+                "the free coordinate {} is not a horizontal translation from the world",
+                j.name
+            ));
+        }
+        if j.lower.is_some() || j.upper.is_some() || model.limits.iter().any(|l| l.joint == i) {
+            return Some(format!("the free coordinate {} has joint limits", j.name));
+        }
+    }
+    if !matches!(model.terrain, Terrain::Flat { .. }) {
+        return Some("the terrain is not flat: a stride does not map it onto itself".into());
+    }
+    model
+        .contacts
+        .iter()
+        .find(|c| match c.surface {
+            Surface::Ground => false,
+            Surface::Disc { body, .. } | Surface::Ellipse { body, .. } => body.is_none(),
+        })
+        .map(|c| {
+            format!(
+                "contact {}'s surface is fixed to the world: a stride moves the robot off it",
+                c.name
+            )
+        })
 }
 
 /// The unique index `j` with `ok(j)`, or an error naming `what`.
@@ -134,7 +182,7 @@ impl Mirror {
                             && close2(dt.point, ct.point)
                             && close(dt.radius, ct.radius)
                             && close(dt.mu, ct.mu)
-                            && dt.surface == ct.surface
+                            && dt.surface == mapped_surface(&ct.surface, &map)
                     },
                     || format!("periodic: contact {}", ct.name),
                 )
@@ -181,12 +229,14 @@ impl Mirror {
                 model.name
             ));
         }
+        let translation_broken = translation_broken(model, &free);
         Ok(Mirror {
             coordinates: map,
             contacts,
             limits,
             actuators,
             free,
+            translation_broken,
         })
     }
 
@@ -236,6 +286,13 @@ impl Mirror {
                 ));
             }
         }
+        if let Some(why) = self
+            .translation_broken
+            .as_ref()
+            .filter(|_| delta.iter().any(|d| *d != 0.0))
+        {
+            return Err(format!("the stride cannot be repeated: {why}"));
+        }
         Ok(delta)
     }
 
@@ -247,7 +304,8 @@ impl Mirror {
         let (mut q, mut v) = (p.q.clone(), p.v.clone());
         let (mut u, mut lambda, mut lambda_l) = (p.u.clone(), p.lambda.clone(), p.lambda_l.clone());
         let (mut gamma, mut modes) = (p.gamma.clone(), p.modes.clone());
-        let period = p.t.last().copied().unwrap_or(0.0);
+        // Steps are uniform (`check_plan`): a period is the plan's intervals times h.
+        let period = p.h * p.u.len() as f64;
         for j in 1..periods {
             for row in q.iter_mut() {
                 *row = self.q(row);
