@@ -3,7 +3,9 @@
 //! periods (the repeated plan satisfies the dynamics across the period boundaries).
 
 use harness::engines::lcp;
-use harness::validate::periods::{drift_per_period, Mirror};
+use harness::engines::Trajectory;
+use harness::validate::metrics::period_drift;
+use harness::validate::periods::Mirror;
 use harness::validate::plan_from_rollout;
 use optimizer::transcription::{evaluate, PlanPeriodic};
 use robots::{builtin, ModeTolerances};
@@ -211,8 +213,34 @@ fn a_repeated_periodic_plan_satisfies_the_dynamics_across_periods() {
         .stride(&p)
         .unwrap_err();
     assert!(e.contains("terrain"), "{e}");
-    // The drift per period: the largest error norm within each period's knots.
-    let plan_q = vec![vec![0.0]; 7];
-    let replay: Vec<Vec<f64>> = (0..7).map(|k| vec![k as f64]).collect();
-    assert_eq!(drift_per_period(&plan_q, &replay, 3), vec![3.0, 6.0]);
+}
+
+/// The drift per period is the largest error norm over each period's knots (the knot two
+/// periods share counted in both), and the divergence period holds the first knot over the
+/// threshold (a shared knot counts in the earlier period).
+#[test]
+fn drift_per_period_and_divergence_period_on_a_hand_made_error() {
+    let traj = |q: Vec<Vec<f64>>| Trajectory {
+        engine: "test".into(),
+        t: (0..q.len()).map(|k| k as f64).collect(),
+        v: vec![vec![0.0]; q.len()],
+        q,
+        u: vec![],
+        lambda_n: vec![],
+        lambda_t: vec![],
+        contact_modes: vec![],
+        limit_modes: vec![],
+        clutch: vec![],
+    };
+    let plan = traj(vec![vec![0.0]; 7]);
+    let replay = traj((0..7).map(|k| vec![k as f64]).collect());
+    assert_eq!(
+        period_drift(&plan, &replay, 3, 2.5),
+        (vec![3.0, 6.0], Some(1))
+    );
+    assert_eq!(
+        period_drift(&plan, &replay, 3, 3.0),
+        (vec![3.0, 6.0], Some(2))
+    );
+    assert_eq!(period_drift(&plan, &replay, 3, 6.0), (vec![3.0, 6.0], None));
 }

@@ -164,6 +164,18 @@ fn a_bad_task_names_the_key() {
             good.replace("h = 0.05", "duration = [1.0, 2.0, 9.0]"),
             "expected an array of 2 values, found 3",
         ),
+        // A coordinate in two mirror pairs would make eq. 39's map no permutation.
+        (
+            good.replace(
+                "[time]",
+                "[periodic]\nmirror = [[\"x\", \"z\"], [\"z\", \"theta\"]]\n\n[time]",
+            ),
+            "periodic: the mirror pair (z, theta) repeats a coordinate",
+        ),
+        (
+            good.replace("[time]", "[periodic]\nfree = [\"nose\"]\n\n[time]"),
+            "periodic: no coordinate 'nose'",
+        ),
     ];
     for (text, want) in cases {
         let e = Task::parse(&text, "bad.toml", &dir)

@@ -120,28 +120,21 @@ pub struct Energetics {
 pub fn drift(model: &Model, p: &Trajectory, r: &Trajectory, threshold: f64) -> Drift {
     let n = p.q.len().min(r.q.len());
     let dof = model.dof();
-    let mut eq_norm = Vec::with_capacity(n);
+    let eq_norm = position_errors(p, r);
     let mut ev_norm = Vec::with_capacity(n);
     let mut per_q = vec![Vec::with_capacity(n); dof];
     let mut per_v = vec![Vec::with_capacity(n); dof];
-    let mut first = None;
     for k in 0..n {
-        let (mut sq, mut sv) = (0.0, 0.0);
+        let mut sv = 0.0;
         for i in 0..dof {
-            let dq = r.q[k][i] - p.q[k][i];
             let dv = r.v[k][i] - p.v[k][i];
-            per_q[i].push(dq);
+            per_q[i].push(r.q[k][i] - p.q[k][i]);
             per_v[i].push(dv);
-            sq += dq * dq;
             sv += dv * dv;
         }
-        let (nq, nv) = (sq.sqrt(), sv.sqrt());
-        if first.is_none() && !(nq <= threshold) {
-            first = Some(p.t.get(k).copied().unwrap_or(k as f64));
-        }
-        eq_norm.push(nq);
-        ev_norm.push(nv);
+        ev_norm.push(sv.sqrt());
     }
+    let first = first_exceed(&eq_norm, threshold).map(|k| p.t.get(k).copied().unwrap_or(k as f64));
     let names = model.coordinates();
     Drift {
         position: Stat::of(&eq_norm),
@@ -160,6 +153,52 @@ pub fn drift(model: &Model, p: &Trajectory, r: &Trajectory, threshold: f64) -> D
         final_position_error: eq_norm.last().copied().unwrap_or(0.0),
         final_velocity_error: ev_norm.last().copied().unwrap_or(0.0),
     }
+}
+
+/// Per knot (of those both have), the Euclidean norm over coordinates of `r.q - p.q`.
+pub fn position_errors(p: &Trajectory, r: &Trajectory) -> Vec<f64> {
+    p.q.iter()
+        .zip(&r.q)
+        .map(|(a, b)| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| (y - x).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect()
+}
+
+/// The first knot whose error norm exceeds `threshold` (NaN counts as exceeding).
+fn first_exceed(norms: &[f64], threshold: f64) -> Option<usize> {
+    norms.iter().position(|&e| !(e <= threshold))
+}
+
+/// A replay of several periods of `intervals` intervals each: per period the largest
+/// position-error norm over its knots (`j * intervals ..= (j + 1) * intervals`), and the
+/// period (from 1) holding the first knot whose error exceeds `threshold` (a knot shared by
+/// two periods counts in the earlier one).
+pub fn period_drift(
+    p: &Trajectory,
+    r: &Trajectory,
+    intervals: usize,
+    threshold: f64,
+) -> (Vec<f64>, Option<usize>) {
+    let norms = position_errors(p, r);
+    if intervals == 0 || norms.len() < 2 {
+        return (Vec::new(), None);
+    }
+    let periods = (norms.len() - 1).div_ceil(intervals);
+    let per = (0..periods)
+        .map(|j| {
+            let hi = ((j + 1) * intervals).min(norms.len() - 1);
+            norms[j * intervals..=hi]
+                .iter()
+                .fold(0.0, |a: f64, &x| a.max(x))
+        })
+        .collect();
+    let first = first_exceed(&norms, threshold).map(|k| k.saturating_sub(1) / intervals + 1);
+    (per, first)
 }
 
 /// Penetration and joint-limit violation from `q`, friction-cone violation from the forces.

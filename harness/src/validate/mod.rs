@@ -137,7 +137,7 @@ pub struct PlanReport {
     pub checks: Vec<Check>,
 }
 
-/// The gait of a periodic plan, recomputed from its q over one period.
+/// The gait of a periodic plan: stride and speed recomputed from its q over one period.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct Gait {
     /// The free coordinate the stride is measured along (the first of `periodic.free`).
@@ -148,30 +148,35 @@ pub struct Gait {
     pub duration: f64,
     /// `stride / duration` (m/s).
     pub mean_speed: f64,
-    /// Per contact, the modes it visits in the period, in order of first appearance.
+    /// Per contact, the modes it visits in the plan replayed (every period of it: with the
+    /// mirror map a contact takes its image's modes every other period), in order of first
+    /// appearance.
     pub contact_modes: Vec<(String, Vec<String>)>,
 }
 
-/// The gait of `p`, whose period lasts `duration` (None unless it is periodic with a free
+/// The gait of the periodic plan `p`, whose period lasts `duration`, with each contact's
+/// modes from its run-length sequence `contact_runs` (None unless `p` is periodic with a free
 /// coordinate of `model`).
-fn gait_of(model: &Model, p: &Plan, duration: f64) -> Option<Gait> {
+fn gait_of(
+    model: &Model,
+    p: &Plan,
+    duration: f64,
+    contact_runs: &[(String, Vec<(String, usize)>)],
+) -> Option<Gait> {
     let name = p.periodic.as_ref()?.free.first()?;
     let i = model.coordinate(name)?;
     let (q0, qn) = (p.q.first()?, p.q.last()?);
     let stride = qn[i] - q0[i];
-    let contact_modes = model
-        .contacts
+    let contact_modes = contact_runs
         .iter()
-        .enumerate()
-        .map(|(c, ct)| {
+        .map(|(c, runs)| {
             let mut seen: Vec<String> = Vec::new();
-            for m in &p.modes {
-                let label = modes::mode_name(&m.contacts[c]);
-                if !seen.contains(&label) {
-                    seen.push(label);
+            for (label, _) in runs {
+                if !seen.contains(label) {
+                    seen.push(label.clone());
                 }
             }
-            (ct.name.clone(), seen)
+            (c.clone(), seen)
         })
         .collect();
     Some(Gait {
@@ -511,8 +516,7 @@ pub fn validate(
     check_plan(model, p).map_err(|m| BadInput(format!("{plan_file}: {m}")))?;
     // Steps are uniform (checked above): one period is the plan's intervals times h.
     let period_s = p.h * p.u.len() as f64;
-    let gait = gait_of(model, p, period_s);
-    let half_intervals = p.u.len();
+    let (one_period, half_intervals) = (p, p.u.len());
     let repeated;
     let p = if o.periods > 1 {
         let bad = |m: String| BadInput(format!("{plan_file}: --periods {}: {m}", o.periods));
@@ -551,6 +555,12 @@ pub fn validate(
         let seq: Vec<_> = ptr.limit_modes.iter().map(|m| m[l]).collect();
         mode_runs.push((lim.name(model), modes::named_runs(&seq)));
     }
+    let gait = gait_of(
+        model,
+        one_period,
+        period_s,
+        &mode_runs[..model.n_contacts()],
+    );
     let plan_report = PlanReport {
         status: p.status.to_string(),
         objective: p.objective,
@@ -607,11 +617,7 @@ pub fn validate(
                 let modes = metrics::mode_agreement(model, &ptr, &tr);
                 let en = metrics::energetics(model, &tr, p.h);
                 let (period_drift, divergence_period) = if o.periods > 1 {
-                    let per = periods::drift_per_period(&ptr.q, &tr.q, half_intervals);
-                    let first = drift
-                        .first_exceed_time
-                        .map(|t| ((t / period_s - 1e-9).floor().max(0.0) as usize) + 1);
-                    (per, first)
+                    metrics::period_drift(&ptr, &tr, half_intervals, th.drift)
                 } else {
                     (Vec::new(), None)
                 };

@@ -93,142 +93,111 @@ fn translation_broken(model: &Model, free: &[usize]) -> Option<String> {
         })
 }
 
-/// The unique index `j` with `ok(j)`, or an error naming `what`.
-fn partner(
-    count: usize,
-    ok: impl Fn(usize) -> bool,
-    what: impl Fn() -> String,
-) -> Result<usize, String> {
-    let mut found = (0..count).filter(|&j| ok(j));
-    match (found.next(), found.next()) {
-        (Some(j), None) => Ok(j),
-        (None, _) => Err(format!("{} has no mirror image", what())),
-        (Some(_), Some(_)) => Err(format!("{} has more than one mirror image", what())),
+/// Per item, the index of its unique image among `items` (`is_image(x, y)`: `y` is `x`'s
+/// image); an error names the item (`name`) without one or with several.
+fn images<T>(
+    items: &[T],
+    is_image: impl Fn(&T, &T) -> bool,
+    name: impl Fn(&T) -> String,
+) -> Result<Vec<usize>, String> {
+    items
+        .iter()
+        .map(|x| {
+            let mut found = (0..items.len()).filter(|&j| is_image(x, &items[j]));
+            match (found.next(), found.next()) {
+                (Some(j), None) => Ok(j),
+                (None, _) => Err(format!("periodic: {} has no mirror image", name(x))),
+                (Some(_), Some(_)) => Err(format!(
+                    "periodic: {} has more than one mirror image",
+                    name(x)
+                )),
+            }
+        })
+        .collect()
+}
+
+/// Where joint `i` and its image `j` (moving bodies `i` and `j`) differ, if they do.
+fn joint_difference(model: &Model, map: &[usize], i: usize) -> Option<&'static str> {
+    let (j, ji) = (map[i], &model.joints[i]);
+    let (jj, bi, bj) = (&model.joints[j], &model.bodies[i], &model.bodies[j]);
+    let same_kind = match (ji.kind, jj.kind) {
+        (JointKind::Revolute { sign: a }, JointKind::Revolute { sign: b }) => a == b,
+        (JointKind::Prismatic { axis: a }, JointKind::Prismatic { axis: b }) => close2(a, b),
+        _ => false,
+    };
+    if !same_kind {
+        return Some("joint kind");
     }
+    if ji.parent.map(|p| map[p]) != jj.parent
+        || !close(ji.origin.angle, jj.origin.angle)
+        || !close2(ji.origin.xz, jj.origin.xz)
+    {
+        return Some("joint placement");
+    }
+    if !(close(bi.mass, bj.mass) && close(bi.inertia, bj.inertia) && close2(bi.com, bj.com)) {
+        return Some("body mass, centre of mass or inertia");
+    }
+    None
+}
+
+/// An actuator's gains as sorted `(coordinate, gain)` pairs, coordinates through `map`.
+fn gains(a: &robots::Actuator, map: &[usize]) -> Vec<(usize, f64)> {
+    let mut g: Vec<(usize, f64)> = a.gains.iter().map(|&(i, k)| (map[i], k)).collect();
+    g.sort_by(|x, y| x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)));
+    g
 }
 
 impl Mirror {
     /// The mirror map of `spec` on `model`, checked to be a symmetry of the model.
     pub fn new(model: &Model, spec: &PlanPeriodic) -> Result<Mirror, String> {
-        let n = model.dof();
-        let index = |name: &str| {
-            model
-                .coordinate(name)
-                .ok_or_else(|| format!("periodic: no coordinate '{name}' in model {}", model.name))
-        };
-        let mut map: Vec<usize> = (0..n).collect();
-        let mut paired = vec![false; n];
-        for [a, b] in &spec.mirror {
-            let (ia, ib) = (index(a)?, index(b)?);
-            if ia == ib || paired[ia] || paired[ib] {
-                return Err(format!(
-                    "periodic: the mirror pair ({a}, {b}) repeats a coordinate"
-                ));
-            }
-            (map[ia], map[ib]) = (ib, ia);
-            (paired[ia], paired[ib]) = (true, true);
-        }
-        let free = spec
-            .free
-            .iter()
-            .map(|f| {
-                let i = index(f)?;
-                if paired[i] {
-                    return Err(format!(
-                        "periodic: the free coordinate {f} is also mirrored"
-                    ));
-                }
-                Ok(i)
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        for i in 0..n {
-            let (j, ji, jj) = (map[i], &model.joints[i], &model.joints[map[i]]);
-            let (bi, bj) = (&model.bodies[i], &model.bodies[j]);
-            let same_kind = match (ji.kind, jj.kind) {
-                (JointKind::Revolute { sign: a }, JointKind::Revolute { sign: b }) => a == b,
-                (JointKind::Prismatic { axis: a }, JointKind::Prismatic { axis: b }) => {
-                    close2(a, b)
-                }
-                _ => false,
-            };
-            let same_place = ji.parent.map(|p| map[p]) == jj.parent
-                && close(ji.origin.angle, jj.origin.angle)
-                && close2(ji.origin.xz, jj.origin.xz);
-            let same_body =
-                close(bi.mass, bj.mass) && close(bi.inertia, bj.inertia) && close2(bi.com, bj.com);
-            if !(same_kind && same_place && same_body) {
-                return Err(format!(
-                    "periodic: the mirror map exchanges {} and {}, which differ ({}); the model is not symmetric under it",
-                    ji.name,
-                    jj.name,
-                    if !same_kind {
-                        "joint kind"
-                    } else if !same_place {
-                        "joint placement"
-                    } else {
-                        "body mass, centre of mass or inertia"
-                    }
-                ));
-            }
-        }
-        let contacts = (0..model.n_contacts())
-            .map(|c| {
-                let ct = &model.contacts[c];
-                partner(
-                    model.n_contacts(),
-                    |d| {
-                        let dt = &model.contacts[d];
-                        dt.body == map[ct.body]
-                            && close2(dt.point, ct.point)
-                            && close(dt.radius, ct.radius)
-                            && close(dt.mu, ct.mu)
-                            && dt.surface == mapped_surface(&ct.surface, &map)
-                    },
-                    || format!("periodic: contact {}", ct.name),
-                )
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let limits = (0..model.n_limits())
-            .map(|l| {
-                let lim = &model.limits[l];
-                partner(
-                    model.n_limits(),
-                    |k| {
-                        let o = &model.limits[k];
-                        o.joint == map[lim.joint] && o.side == lim.side && close(o.value, lim.value)
-                    },
-                    || format!("periodic: joint limit {}", lim.name(model)),
-                )
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        let actuators = (0..model.n_inputs())
-            .map(|a| {
-                let act = &model.actuators[a];
-                let mut image: Vec<(usize, f64)> =
-                    act.gains.iter().map(|&(i, g)| (map[i], g)).collect();
-                image.sort_by_key(|&(i, _)| i);
-                partner(
-                    model.n_inputs(),
-                    |b| {
-                        let o = &model.actuators[b];
-                        let mut g = o.gains.clone();
-                        g.sort_by_key(|&(i, _)| i);
-                        g.len() == image.len()
-                            && g.iter()
-                                .zip(&image)
-                                .all(|(x, y)| x.0 == y.0 && close(x.1, y.1))
-                            && o.effort_limit == act.effort_limit
-                    },
-                    || format!("periodic: actuator {}", act.name),
-                )
-            })
-            .collect::<Result<Vec<_>, _>>()?;
         if !model.elements.is_empty() || !model.clutches.is_empty() {
             return Err(format!(
                 "periodic: model {} has force elements or clutches, whose mirror images are not mapped; a replay of several periods supports models without them",
                 model.name
             ));
         }
+        let (map, free) = spec
+            .coordinate_map(model)
+            .map_err(|m| format!("periodic: {m}"))?;
+        if let Some((i, why)) =
+            (0..model.dof()).find_map(|i| joint_difference(model, &map, i).map(|w| (i, w)))
+        {
+            return Err(format!(
+                "periodic: the mirror map exchanges {} and {}, which differ ({why}); the model is not symmetric under it",
+                model.joints[i].name,
+                model.joints[map[i]].name
+            ));
+        }
+        let contacts = images(
+            &model.contacts,
+            |c, d| {
+                d.body == map[c.body]
+                    && close2(d.point, c.point)
+                    && close(d.radius, c.radius)
+                    && close(d.mu, c.mu)
+                    && d.surface == mapped_surface(&c.surface, &map)
+            },
+            |c| format!("contact {}", c.name),
+        )?;
+        let limits = images(
+            &model.limits,
+            |l, o| o.joint == map[l.joint] && o.side == l.side && close(o.value, l.value),
+            |l| format!("joint limit {}", l.name(model)),
+        )?;
+        let identity: Vec<usize> = (0..model.dof()).collect();
+        let actuators = images(
+            &model.actuators,
+            |a, b| {
+                let (ga, gb) = (gains(a, &map), gains(b, &identity));
+                ga.len() == gb.len()
+                    && ga
+                        .iter()
+                        .zip(&gb)
+                        .all(|(x, y)| x.0 == y.0 && close(x.1, y.1))
+                    && a.effort_limit == b.effort_limit
+            },
+            |a| format!("actuator {}", a.name),
+        )?;
         let translation_broken = translation_broken(model, &free);
         Ok(Mirror {
             coordinates: map,
@@ -341,31 +310,4 @@ impl Mirror {
         }
         Ok(out)
     }
-}
-
-/// The largest position-error norm of `replay` against `plan` over each period of
-/// `intervals` intervals (knots `j * intervals ..= (j + 1) * intervals`).
-pub fn drift_per_period(plan: &[Vec<f64>], replay: &[Vec<f64>], intervals: usize) -> Vec<f64> {
-    let norms: Vec<f64> = plan
-        .iter()
-        .zip(replay)
-        .map(|(a, b)| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (x - y).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
-        .collect();
-    if intervals == 0 || norms.is_empty() {
-        return Vec::new();
-    }
-    (0..(norms.len() - 1).div_ceil(intervals).max(1))
-        .map(|j| {
-            let hi = ((j + 1) * intervals).min(norms.len() - 1);
-            norms[j * intervals..=hi]
-                .iter()
-                .fold(0.0, |a: f64, &x| a.max(x))
-        })
-        .collect()
 }

@@ -701,20 +701,10 @@ impl Transcription {
         }
         if let Some(p) = &t.periodic {
             // q_N-1[i] - q_0[map(i)] = 0 and the same for v (eq. 39); free coordinates exempt.
-            let mut map: Vec<usize> = (0..n).collect();
-            for [a, b] in &p.mirror {
-                let (ia, ib) = (
-                    lt.coordinate("periodic.mirror", a)?,
-                    lt.coordinate("periodic.mirror", b)?,
-                );
-                map[ia] = ib;
-                map[ib] = ia;
-            }
-            let free: Vec<usize> = p
-                .free
-                .iter()
-                .map(|f| lt.coordinate("periodic.free", f))
-                .collect::<Result<_, _>>()?;
+            let (map, free) = p
+                .symmetry()
+                .coordinate_map(&self.model)
+                .map_err(|m| lt.invalid("periodic", m))?;
             let (first, lastk) = (self.knots[0].clone(), self.knots[last].clone());
             let coords = self.model.coordinates();
             for (what, blk0, blk1) in [("q", first.q, lastk.q), ("v", first.v, lastk.v)] {

@@ -130,6 +130,44 @@ pub struct PlanPeriodic {
     pub free: Vec<String>,
 }
 
+impl PlanPeriodic {
+    /// The mirror map on `model`'s coordinates (`map[i]`, the coordinate `i` is exchanged
+    /// with; `i` itself when unpaired) and the indices of the free coordinates. Errors name an
+    /// unknown coordinate, a coordinate paired twice or with itself, and a free coordinate that
+    /// is also mirrored.
+    pub fn coordinate_map(&self, model: &Model) -> Result<(Vec<usize>, Vec<usize>), String> {
+        let index = |name: &str| {
+            model.coordinate(name).ok_or_else(|| {
+                format!(
+                    "no coordinate '{name}' (the model has {})",
+                    model.coordinates().join(", ")
+                )
+            })
+        };
+        let n = model.dof();
+        let mut map: Vec<usize> = (0..n).collect();
+        for [a, b] in &self.mirror {
+            let (ia, ib) = (index(a)?, index(b)?);
+            if ia == ib || map[ia] != ia || map[ib] != ib {
+                return Err(format!("the mirror pair ({a}, {b}) repeats a coordinate"));
+            }
+            (map[ia], map[ib]) = (ib, ia);
+        }
+        let free = self
+            .free
+            .iter()
+            .map(|f| {
+                let i = index(f)?;
+                if map[i] != i {
+                    return Err(format!("the free coordinate {f} is also mirrored"));
+                }
+                Ok(i)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok((map, free))
+    }
+}
+
 /// Solver settings for a task: the defaults, overridden by the task's `[solver]` table.
 pub fn settings_for(lt: &LoadedTask) -> MpccSettings {
     let mut s = MpccSettings {
@@ -196,10 +234,7 @@ pub fn plan(
     p.task = lt.file.clone();
     p.mu = lt.task.mu;
     p.terrain = lt.task.terrain.clone();
-    p.periodic = lt.task.periodic.as_ref().map(|s| PlanPeriodic {
-        mirror: s.mirror.clone(),
-        free: s.free.clone(),
-    });
+    p.periodic = lt.task.periodic.as_ref().map(|s| s.symmetry());
     if robots::builtin(&lt.task.model).is_err() {
         let f = lt.dir.join(&lt.task.model);
         p.model_file = Some(std::fs::canonicalize(&f).unwrap_or(f).display().to_string());

@@ -160,6 +160,16 @@ pub struct PeriodicSpec {
     pub speed: Option<StrideSpec>,
 }
 
+impl PeriodicSpec {
+    /// The symmetry part of the spec (mirror pairs and free coordinates), as a plan records it.
+    pub fn symmetry(&self) -> super::plan::PlanPeriodic {
+        super::plan::PlanPeriodic {
+            mirror: self.mirror.clone(),
+            free: self.free.clone(),
+        }
+    }
+}
+
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct StrideSpec {
@@ -1000,13 +1010,9 @@ impl LoadedTask {
             }
         }
         if let Some(p) = &t.periodic {
-            for (i, [a, b]) in p.mirror.iter().enumerate() {
-                self.coordinate(&format!("periodic.mirror[{i}]"), a)?;
-                self.coordinate(&format!("periodic.mirror[{i}]"), b)?;
-            }
-            for (i, f) in p.free.iter().enumerate() {
-                self.coordinate(&format!("periodic.free[{i}]"), f)?;
-            }
+            p.symmetry()
+                .coordinate_map(&self.model)
+                .map_err(|m| self.invalid("periodic", m))?;
             if let Some(s) = &p.stride {
                 self.coordinate("periodic.stride", &s.coordinate)?;
             }
