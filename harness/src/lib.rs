@@ -1,5 +1,6 @@
 //! The ctopt harness library: validation by replaying planned inputs in independent simulators.
 
+pub mod control;
 pub mod engines;
 pub mod pictures;
 pub mod plan_cmd;

@@ -80,6 +80,7 @@ fn replay_through_the_trait_equals_the_helpers() {
         inputs: &u,
         clutch: &[],
         h,
+        steps: &[],
     };
     let by_trait = engines::by_name("lcp")
         .unwrap()

@@ -510,6 +510,7 @@ fn clutched_elements_follow_the_schedule() {
         inputs: &u,
         clutch: &[],
         h: 0.01,
+        steps: &[],
     };
     let run = |m: &Model, c: &[Vec<f64>]| {
         replay_input(m, &ReplayInput { clutch: c, ..base }, &s).unwrap()
@@ -873,6 +874,7 @@ fn both_engines_refuse_the_same_bad_inputs() {
                 inputs,
                 clutch: &[],
                 h: *h,
+                steps: &[],
             };
             let err = e.replay(&m, &input, 1).unwrap_err().to_string();
             assert!(err.contains(what), "{}: {err} should name {what}", e.name());

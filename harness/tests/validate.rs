@@ -7,34 +7,13 @@ use harness::validate::{
     self, modes, plan_from_rollout, validate, write_outputs, Options, Outcome,
 };
 use optimizer::transcription::Plan;
-use robots::{builtin, ContactMode, Model};
+use robots::{builtin, ContactMode};
 use simulator::rollout::{simulate, InputSchedule};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// The brick resting on its corners, pushed with 8 N for 0.5 s, then left to slide to rest
-/// (h = 0.02 s, 50 intervals): sliding+ then sticking.
-pub fn brick_push() -> (Model, Plan) {
-    let m = builtin("brick").unwrap();
-    let q0 = vec![0.0, 0.1, 0.0];
-    let v0 = vec![0.0; 3];
-    let h = 0.02;
-    let u: Vec<Vec<f64>> = (0..50)
-        .map(|k| vec![if k < 25 { 8.0 } else { 0.0 }])
-        .collect();
-    let r = simulate(
-        &m,
-        &q0,
-        &v0,
-        &InputSchedule::PerStep(u),
-        h,
-        50,
-        &lcp::default_stepper(),
-    )
-    .unwrap();
-    let p = plan_from_rollout(&m, &r, "brick_push (test)");
-    (m, p)
-}
+mod common;
+use common::brick_push;
 
 fn opts(names: &[&str]) -> Options {
     Options {
@@ -63,7 +42,7 @@ fn engine<'a>(o: &'a Outcome, name: &str) -> &'a validate::EngineReport {
 
 #[test]
 fn lcp_replay_of_a_stepper_rollout_reproduces_it() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     // The plan has both phases (otherwise the mode checks below would be vacuous).
     let runs = modes::named_runs(&p.modes.iter().map(|x| x.contacts[0]).collect::<Vec<_>>());
     assert_eq!(
@@ -160,7 +139,7 @@ fn hopper_lcp_replay_with_limits_and_flight_reproduces_it() {
 
 #[test]
 fn substeps_change_the_lcp_replay_but_stay_close() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     let mut o = opts(&["lcp"]);
     o.substeps = Some(4);
     let v = validate(&m, &p, "test", &o).unwrap();
@@ -176,7 +155,7 @@ fn substeps_change_the_lcp_replay_but_stay_close() {
 /// catches up when it sticks), modes identical. Allowed: 1e-3 m final, 3e-2 m largest.
 #[test]
 fn brick_push_replayed_in_both_engines_ends_near_the_plan() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     let o = validate(&m, &p, "test", &opts(&["lcp", "rapier"])).unwrap();
     let lcp = engine(&o, "lcp").drift.clone().unwrap();
     assert!(lcp.final_position_error < 1e-9, "lcp {lcp:?}");
@@ -223,7 +202,7 @@ fn corrupted(p: &Plan, factor: f64) -> Plan {
 
 #[test]
 fn corrupted_plan_is_reported_with_large_drift_and_fails_regression() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     let good = validate(&m, &p, "good", &opts(&["lcp"])).unwrap();
     let bad_plan = corrupted(&p, 3.0);
     let bad = validate(&m, &bad_plan, "bad", &opts(&["lcp"])).unwrap();
@@ -312,7 +291,7 @@ fn corrupted_plan_is_reported_with_large_drift_and_fails_regression() {
 
 #[test]
 fn bad_plans_are_rejected_with_a_message() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     let mut short = p.clone();
     short.u.pop();
     let e = validate(&m, &short, "short.json", &opts(&["lcp"])).unwrap_err();
@@ -333,7 +312,7 @@ fn bad_plans_are_rejected_with_a_message() {
 
 #[test]
 fn lcp_engine_sampling_averages_substep_forces() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     let (tr, roll) =
         lcp::replay(&m, &p.q[0], &p.v[0], &p.u, p.h, 2, &lcp::default_stepper()).unwrap();
     assert_eq!(tr.q.len(), 51);
@@ -346,7 +325,7 @@ fn lcp_engine_sampling_averages_substep_forces() {
 
 #[test]
 fn mcap_file_reads_back_with_the_mcap_crate() {
-    let (m, p) = brick_push();
+    let (m, p) = brick_push(0.02);
     let o = validate(&m, &p, "test", &opts(&["lcp", "rapier"])).unwrap();
     let dir = std::env::temp_dir().join(format!("ctopt-validate-mcap-{}", std::process::id()));
     let mut raw = serde_json::to_value(&p).unwrap();
@@ -533,14 +512,13 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     for t in &suite.tasks {
         let (name, lim) = (&t.name, &t.limits);
         assert!(t.file.exists(), "{}", t.file.display());
-        // Per-task overrides: all but the bricks are checked in the LCP replay only
-        // (quick.toml says why).
-        let want: &[&str] = if !name.starts_with("brick") {
-            &["lcp"]
-        } else {
-            &["lcp", "rapier"]
-        };
+        // Per-task overrides: the bricks and the clutch (closed loop) are checked in both
+        // engines, the others in the LCP replay only (quick.toml says why).
+        let both = name.starts_with("brick") || name == "clutch_bounce";
+        let want: &[&str] = if both { &["lcp", "rapier"] } else { &["lcp"] };
         assert_eq!(lim.engines, want, "{name}");
+        let controller = (name == "clutch_bounce").then(|| "tvlqr".to_string());
+        assert_eq!(lim.controller, controller, "{name}");
         assert!(
             suite.baselines.join(format!("{name}.json")).exists(),
             "{name}: no committed baseline"
@@ -570,6 +548,12 @@ fn quick_suite_loads_with_its_tasks_and_thresholds() {
     )
     .unwrap_err()
     .contains("unknown engine"));
+    let err = Suite::parse(
+        "[[task]]\nname = \"a\"\nfile = \"a.toml\"\ncontroller = \"pid\"\n",
+        std::path::Path::new("x.toml"),
+    )
+    .unwrap_err();
+    assert!(err.contains("unknown controller 'pid'"), "{err}");
     assert!(Suite::parse(
         "[[task]]\nname = \"a\"\nfile = \"a.toml\"\ntypo = 1\n",
         std::path::Path::new("x.toml")

@@ -116,23 +116,50 @@ pub fn simulate_clutched(
     h: f64,
     steps: usize,
 ) -> Result<Rollout, StepError> {
+    let nu = stepper.model.n_inputs();
+    simulate_feedback(
+        stepper,
+        q0,
+        v0,
+        &mut |k, _, _| inputs.at(k, nu),
+        clutch,
+        &vec![h; steps],
+    )
+}
+
+/// A feedback law of the stepper's state: the inputs of step `k` from `(k, q_k, v_k)`.
+pub type StepPolicy<'a> = dyn FnMut(usize, &[f64], &[f64]) -> Vec<f64> + 'a;
+
+/// [`simulate_clutched`] with step `k` of length `steps[k]` (uniform or not) and its inputs
+/// chosen from the state at its start: `policy(k, q_k, v_k)` (a feedback law; an open-loop
+/// schedule ignores the state). [`Rollout::h`] is the first step's length.
+pub fn simulate_feedback(
+    stepper: &mut Stepper,
+    q0: &[f64],
+    v0: &[f64],
+    policy: &mut StepPolicy<'_>,
+    clutch: &InputSchedule,
+    steps: &[f64],
+) -> Result<Rollout, StepError> {
     let model = stepper.model.clone();
     let model = &model;
     let (mut q, mut v) = (q0.to_vec(), v0.to_vec());
     let ncl = model.clutches.len();
     let mut r = Rollout {
         model: model.name.clone(),
-        h,
+        h: steps.first().copied().unwrap_or(0.0),
         t: vec![0.0],
         q: vec![q.clone()],
         v: vec![v.clone()],
         ..Default::default()
     };
-    for k in 0..steps {
-        let u = inputs.at(k, model.n_inputs());
+    let mut time = 0.0;
+    for (k, &h) in steps.iter().enumerate() {
+        let u = policy(k, &q, &v);
         let c = clutch.at(k, ncl);
-        let rec = stepper.step(&mut q, &mut v, &u, &c, h, k, k as f64 * h)?;
-        r.t.push((k + 1) as f64 * h);
+        let rec = stepper.step(&mut q, &mut v, &u, &c, h, k, time)?;
+        time += h;
+        r.t.push(time);
         r.q.push(q.clone());
         r.v.push(v.clone());
         r.u.push(u);

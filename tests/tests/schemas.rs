@@ -56,6 +56,18 @@ for d in out_dirs:
         assert sum(r[1] for r in runs) == k * (n - 1), (d, name, runs)
     if k > 1:
         assert all(len(e["period_drift"]) == k for e in val["engines"]), d
+    closed = any("controller" in e for e in val["engines"])
+    if closed:
+        labels = [e["engine"] + "_" + e["controller"] if "controller" in e else e["engine"] for e in val["engines"]]
+        assert labels == ["lcp", "lcp_tvlqr", "rapier", "rapier_tvlqr"], (d, labels)
+        assert all(e["gating"] == ("controller" in e) for e in val["engines"]), d
+        assert all(e["agreement"]["substeps"] == e["substeps"] for e in val["engines"][2:]), d
+        assert all("feedback" in e for e in val["engines"] if "controller" in e), d
+        v = copy.deepcopy(val)
+        v["engines"][1]["feedback"]["extra"] = 1
+        assert errors("validation", v), (d, "unknown feedback field passed")
+    levels = val["plan"]["discretisation"]["levels"]
+    assert [l["substeps"] for l in levels] == [1, 2, 4, 8, 16], (d, levels)
 
     # Negative checks: each mutation must be rejected.
     def mutated(f):
@@ -92,6 +104,9 @@ for d in out_dirs:
             assert not e, (d, e[0].message)
             logged.append(rec)
     assert [x["phase"] for x in logged] == [x["phase"] for x in plan["log"]], d
+    topics = {c.topic for c in s.channels.values()}
+    if closed:
+        assert {"/rapier_tvlqr/state", "/lcp_tvlqr/state", "/rapier/state"} <= topics, (d, topics)
 print("schemas: ok", len(out_dirs), "plans and validations")
 "#;
 
@@ -108,7 +123,8 @@ fn schema_dir() -> PathBuf {
         .join("schema")
 }
 
-/// Plans `task_text` as `name.toml` in `dir` and validates it (`--engines lcp`); returns the
+/// Plans `task_text` as `name.toml` in `dir` and validates it (`--engines lcp` unless `extra`
+/// names the engines); returns the
 /// output folder and `ctopt plan`'s stderr.
 fn plan_and_validate(dir: &Path, name: &str, task_text: &str, extra: &[&str]) -> (PathBuf, String) {
     let task = dir.join(format!("{name}.toml"));
@@ -124,11 +140,15 @@ fn plan_and_validate(dir: &Path, name: &str, task_text: &str, extra: &[&str]) ->
         .unwrap();
     let stderr = String::from_utf8_lossy(&plan.stderr).to_string();
     assert_eq!(plan.status.code(), Some(0), "{name}: {stderr}");
+    let engines: &[&str] = if extra.contains(&"--engines") {
+        &[]
+    } else {
+        &["--engines", "lcp"]
+    };
     let val = ctopt()
         .arg("validate")
         .arg(out.join("plan.json"))
-        .arg("--engines")
-        .arg("lcp")
+        .args(engines)
         .args(extra)
         .arg("--out")
         .arg(&out)
@@ -182,7 +202,13 @@ fn plan_and_validation_files_match_their_schemas() {
     let models = Path::new(env!("CARGO_MANIFEST_DIR")).join("../robots/models/");
     let clutch = robots_file("tasks/clutch_bounce.toml")
         .replace("../models/", &format!("{}/", models.display()));
-    let (clutch_out, _) = plan_and_validate(&dir, "clutch_bounce", &clutch, &[]);
+    // Closed loop in both engines: agreement with the LCP stepper, feedback, the controller.
+    let (clutch_out, _) = plan_and_validate(
+        &dir,
+        "clutch_bounce",
+        &clutch,
+        &["--engines", "lcp,rapier", "--controller", "tvlqr"],
+    );
     // A periodic plan replayed over three periods: `periodic` in plan.json, the per-period
     // drift in validation.json.
     let (slide_out, _) = plan_and_validate(&dir, "slide", e2e::PERIODIC_SLIDE, &["--periods", "3"]);

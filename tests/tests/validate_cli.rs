@@ -213,9 +213,8 @@ fn validate_bad_input_exits_2_naming_the_file() {
         "{}",
         text(&o)
     );
-    // Steps: each positive, and uniform (both engines step uniformly; a per-step-h plan
-    // replayed at one h would be checked at the wrong times); times increasing; a null
-    // (a failed solve's NaN) named by its line.
+    // Steps: each positive and agreeing with the times; times increasing; a null (a failed
+    // solve's NaN) named by its line.
     let h = v["h"].as_f64().unwrap();
     let n = v["q"].as_array().unwrap().len();
     let steps = |f: &dyn Fn(usize) -> f64| Value::from((0..n - 1).map(f).collect::<Vec<f64>>());
@@ -233,7 +232,7 @@ fn validate_bad_input_exits_2_naming_the_file() {
             Box::new(|v: &mut Value| {
                 v["dt"] = steps(&|k| if k % 2 == 0 { 0.5 * h } else { 1.5 * h })
             }),
-            "cannot be replayed",
+            "but the interval lasts 0.01 (dt)",
         ),
         (
             "t_back.json",

@@ -1,9 +1,9 @@
 //! Replay in the Stewart-Trinkle LCP time-stepper (`simulator`), converted to the
 //! engine-independent [`Trajectory`].
 
-use super::{Engine, EngineError, ReplayInput, Settings, Trajectory};
+use super::{Engine, EngineError, OpenLoop, Policy, ReplayInput, Settings, Trajectory};
 use robots::{ContactMode, LimitMode, ModeTolerances, Model, Workspace};
-use simulator::rollout::{simulate_clutched, InputSchedule, Rollout};
+use simulator::rollout::{simulate_feedback, InputSchedule, Rollout};
 use simulator::stepper::{Evaluation, Stepper, StepperSettings};
 use std::sync::Arc;
 
@@ -38,13 +38,14 @@ impl Engine for Lcp {
     fn default_substeps(&self) -> usize {
         1
     }
-    fn replay(
+    fn replay_with(
         &self,
         model: &Model,
         input: &ReplayInput<'_>,
         substeps: usize,
+        policy: &mut dyn Policy,
     ) -> Result<Trajectory, EngineError> {
-        replay_input(model, input, substeps, &self.stepper).map(|(tr, _)| tr)
+        replay_policy(model, input, substeps, &self.stepper, policy).map(|(tr, _)| tr)
     }
 }
 
@@ -99,6 +100,7 @@ pub fn replay(
         inputs,
         clutch: &[],
         h,
+        steps: &[],
     };
     replay_input(model, &input, substeps, settings)
 }
@@ -111,6 +113,24 @@ pub fn replay_input(
     substeps: usize,
     settings: &StepperSettings,
 ) -> Result<(Trajectory, Rollout), EngineError> {
+    replay_policy(
+        model,
+        input,
+        substeps,
+        settings,
+        &mut OpenLoop(input.inputs),
+    )
+}
+
+/// [`replay_input`] with each knot interval's inputs chosen by `policy` from the state at its
+/// start.
+pub fn replay_policy(
+    model: &Model,
+    input: &ReplayInput<'_>,
+    substeps: usize,
+    settings: &StepperSettings,
+    policy: &mut dyn Policy,
+) -> Result<(Trajectory, Rollout), EngineError> {
     input.check(model)?;
     let &ReplayInput {
         q0,
@@ -118,12 +138,9 @@ pub fn replay_input(
         inputs,
         clutch,
         h,
+        ..
     } = input;
     let k = substeps.max(1);
-    let per_step: Vec<Vec<f64>> = inputs
-        .iter()
-        .flat_map(|u| std::iter::repeat_n(u.clone(), k))
-        .collect();
     let clutch_steps = InputSchedule::PerStep(
         clutch
             .iter()
@@ -142,19 +159,16 @@ pub fn replay_input(
         }
     } else {
         let mut stepper = Stepper::new(model.clone(), settings.clone());
-        simulate_clutched(
-            &mut stepper,
-            q0,
-            v0,
-            &InputSchedule::PerStep(per_step),
-            &clutch_steps,
-            h / k as f64,
-            n * k,
-        )
-        .map_err(|e| EngineError::Failed {
-            solver: "LCP stepper",
-            what: e.to_string(),
-        })?
+        let mut per_step = |s: usize, q: &[f64], v: &[f64]| policy.input(s / k, s % k, q, v);
+        let lengths: Vec<f64> = (0..n)
+            .flat_map(|i| std::iter::repeat_n(input.interval(i) / k as f64, k))
+            .collect();
+        simulate_feedback(&mut stepper, q0, v0, &mut per_step, &clutch_steps, &lengths).map_err(
+            |e| EngineError::Failed {
+                solver: "LCP stepper",
+                what: e.to_string(),
+            },
+        )?
     };
     if r.end_unconverged > 0 {
         eprintln!(
@@ -187,11 +201,10 @@ pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) 
             (0..n).map(|i| r.clutch[i * k].clone()).collect()
         },
     };
-    let hk = r.h * k as f64;
     let mut ws = Workspace::<f64>::new(model);
     let (mut jn, mut jt) = (vec![0.0; dof], vec![0.0; dof]);
     for i in 0..=n {
-        tr.t.push(i as f64 * hk);
+        tr.t.push(r.t[i * k]);
         tr.q.push(r.q[i * k].clone());
         tr.v.push(r.v[i * k].clone());
     }
@@ -209,7 +222,7 @@ pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) 
         let ln = avg(&r.lambda_n, nc);
         let lt = avg(&r.lambda_t, nc);
         let ll = avg(&r.lambda_l, nl);
-        tr.u.push(r.u[i * k].clone());
+        tr.u.push(avg(&r.u, model.n_inputs()));
         let (q1, v1) = (&tr.q[i + 1], &tr.v[i + 1]);
         ws.update(model, q1);
         let mut cm = Vec::with_capacity(nc);

@@ -101,9 +101,17 @@ pub struct ReplayInput<'a> {
     pub clutch: &'a [Vec<f64>],
     /// Knot interval length (s).
     pub h: f64,
+    /// Per-interval lengths of a plan with a step per interval (eq. 35; `N` values); empty:
+    /// every interval lasts `h`.
+    pub steps: &'a [f64],
 }
 
 impl ReplayInput<'_> {
+    /// The length of knot interval `k`.
+    pub fn interval(&self, k: usize) -> f64 {
+        self.steps.get(k).copied().unwrap_or(self.h)
+    }
+
     /// Check the input against `model`: every length, every value finite, `h` positive.
     /// Both engines check their input with it before they step.
     pub fn check(&self, model: &Model) -> Result<(), EngineError> {
@@ -128,6 +136,21 @@ impl ReplayInput<'_> {
                 "knot length h = {} must be positive",
                 self.h
             )));
+        }
+        if !self.steps.is_empty() {
+            if self.steps.len() != self.inputs.len() {
+                return Err(EngineError::BadLength {
+                    what: "interval lengths (one per knot interval)".into(),
+                    expected: self.inputs.len(),
+                    got: self.steps.len(),
+                });
+            }
+            if let Some(k) = self.steps.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
+                return Err(EngineError::BadSetting(format!(
+                    "interval {k} lasts {} s: it must be positive",
+                    self.steps[k]
+                )));
+            }
         }
         Ok(())
     }
@@ -167,7 +190,37 @@ pub trait Engine: std::fmt::Debug + Send + Sync {
         model: &Model,
         input: &ReplayInput<'_>,
         substeps: usize,
+    ) -> Result<Trajectory, EngineError> {
+        self.replay_with(model, input, substeps, &mut OpenLoop(input.inputs))
+    }
+    /// [`Engine::replay`] with the inputs of every engine step chosen by `policy` from the
+    /// engine's state at the step's start; `input.inputs` gives the number of intervals. The
+    /// trajectory's `u` is then each interval's mean input.
+    fn replay_with(
+        &self,
+        model: &Model,
+        input: &ReplayInput<'_>,
+        substeps: usize,
+        policy: &mut dyn Policy,
     ) -> Result<Trajectory, EngineError>;
+}
+
+/// What chooses the inputs of every engine step: the plan's own (open loop) or a feedback law
+/// of the state at the step's start ([`crate::control`]).
+pub trait Policy {
+    /// The inputs (`n_inputs` values) of step `step` (from 0) of knot interval `knot`, from
+    /// the state `(q, v)` at its start.
+    fn input(&mut self, knot: usize, step: usize, q: &[f64], v: &[f64]) -> Vec<f64>;
+}
+
+/// The open-loop policy: every step of interval `k` gets `inputs[k]`.
+#[derive(Clone, Copy, Debug)]
+pub struct OpenLoop<'a>(pub &'a [Vec<f64>]);
+
+impl Policy for OpenLoop<'_> {
+    fn input(&mut self, knot: usize, _step: usize, _q: &[f64], _v: &[f64]) -> Vec<f64> {
+        self.0[knot].clone()
+    }
 }
 
 /// What can go wrong in a replay.

@@ -85,7 +85,7 @@
 //! * Multibody dynamics use a semi-implicit Coriolis term: accurate to O(dt) (see the tests:
 //!   about 1e-4 against RK4 over 0.2 s at dt = 0.5 ms), not momentum-exact at coarse steps.
 
-use super::{check_vec, Engine, EngineError, ReplayInput, Settings, Trajectory};
+use super::{check_vec, Engine, EngineError, OpenLoop, Policy, ReplayInput, Settings, Trajectory};
 use rapier2d_f64::geometry::NEW_CONTACT_BIT;
 use rapier2d_f64::prelude::*;
 use robots::{
@@ -174,17 +174,18 @@ impl Engine for Rapier {
     fn default_substeps(&self) -> usize {
         self.settings.substeps
     }
-    fn replay(
+    fn replay_with(
         &self,
         model: &robots::Model,
         input: &ReplayInput<'_>,
         substeps: usize,
+        policy: &mut dyn Policy,
     ) -> Result<Trajectory, EngineError> {
         let settings = RapierSettings {
             substeps,
             ..self.settings.clone()
         };
-        replay_input(model, input, &settings)
+        replay_policy(model, input, &settings, policy)
     }
 }
 
@@ -205,6 +206,7 @@ pub fn replay(
         inputs,
         clutch: &[],
         h,
+        steps: &[],
     };
     replay_input(model, &input, settings)
 }
@@ -217,13 +219,24 @@ pub fn replay_input(
     input: &ReplayInput<'_>,
     settings: &RapierSettings,
 ) -> Result<Trajectory, EngineError> {
+    replay_policy(model, input, settings, &mut OpenLoop(input.inputs))
+}
+
+/// [`replay_input`] with each knot interval's inputs chosen by `policy` from the state read
+/// back from rapier at its start.
+pub fn replay_policy(
+    model: &robots::Model,
+    input: &ReplayInput<'_>,
+    settings: &RapierSettings,
+    policy: &mut dyn Policy,
+) -> Result<Trajectory, EngineError> {
     input.check(model)?;
     let &ReplayInput {
         q0,
         v0,
         inputs,
         clutch,
-        h,
+        ..
     } = input;
     let mut sim = RapierSim::new(model, q0, v0, settings)?;
     let n = inputs.len();
@@ -232,7 +245,7 @@ pub fn replay_input(
         t: Vec::with_capacity(n + 1),
         q: Vec::with_capacity(n + 1),
         v: Vec::with_capacity(n + 1),
-        u: inputs.to_vec(),
+        u: Vec::with_capacity(n),
         lambda_n: Vec::with_capacity(n),
         lambda_t: Vec::with_capacity(n),
         contact_modes: Vec::with_capacity(n),
@@ -241,14 +254,18 @@ pub fn replay_input(
     };
     tr.clutch = clutch.to_vec();
     tr.t.push(0.0);
+    let mut time = 0.0;
     tr.q.push(sim.q.clone());
     tr.v.push(sim.v.clone());
-    for (k, u) in inputs.iter().enumerate() {
+    for k in 0..n {
         if let Some(c) = clutch.get(k) {
             sim.clutch.clone_from(c);
         }
-        let rec = sim.step_knot(u, h, k)?;
-        tr.t.push(h * (k + 1) as f64);
+        let h = input.interval(k);
+        let (rec, u) = sim.step_knot_with(h, k, &mut |sub, q, v| policy.input(k, sub, q, v))?;
+        tr.u.push(u);
+        time += h;
+        tr.t.push(time);
         tr.q.push(sim.q.clone());
         tr.v.push(sim.v.clone());
         tr.lambda_n.push(rec.lambda_n);
@@ -884,8 +901,19 @@ impl<'m> RapierSim<'m> {
 
     /// Simulate one knot of length `h` with input `u` held; `knot` only labels errors.
     pub fn step_knot(&mut self, u: &[f64], h: f64, knot: usize) -> Result<KnotRecord, EngineError> {
+        self.step_knot_with(h, knot, &mut |_, _, _| u.to_vec())
+            .map(|(rec, _)| rec)
+    }
+
+    /// [`RapierSim::step_knot`] with the input of each rapier step `input(step, q, v)` from
+    /// the state at its start; also the interval's mean input.
+    pub fn step_knot_with(
+        &mut self,
+        h: f64,
+        knot: usize,
+        input: &mut simulator::rollout::StepPolicy<'_>,
+    ) -> Result<(KnotRecord, Vec<f64>), EngineError> {
         let model = self.model;
-        check_vec(&format!("inputs[{knot}]"), u, model.n_inputs())?;
         if !(h.is_finite() && h > 0.0) {
             return Err(EngineError::BadSetting(format!(
                 "knot length h = {h} must be positive"
@@ -897,11 +925,7 @@ impl<'m> RapierSim<'m> {
         let dt = h / self.settings.substeps as f64;
         self.world.integration_parameters.dt = dt;
         let mut bu = vec![0.0; n];
-        for (k, a) in model.actuators.iter().enumerate() {
-            for &(i, g) in &a.gains {
-                bu[i] += u[k] * g;
-            }
-        }
+        let mut mean_u = vec![0.0; model.n_inputs()];
         let mut imp_n = vec![0.0; nc];
         let mut imp_t = vec![0.0; nc];
         let mut at_limit = vec![false; nl];
@@ -911,6 +935,17 @@ impl<'m> RapierSim<'m> {
         self.ws.update(model, &self.q);
         for sub in 0..self.settings.substeps {
             let time = (knot as f64) * h + (sub + 1) as f64 * dt;
+            let u = input(sub, &self.q, &self.v);
+            check_vec(&format!("inputs[{knot}]"), &u, model.n_inputs())?;
+            bu.iter_mut().for_each(|b| *b = 0.0);
+            for (k, a) in model.actuators.iter().enumerate() {
+                for &(i, g) in &a.gains {
+                    bu[i] += u[k] * g;
+                }
+            }
+            for (m, x) in mean_u.iter_mut().zip(&u) {
+                *m += x / self.settings.substeps as f64;
+            }
             tau.copy_from_slice(&bu);
             model.add_passive_forces(&self.ws, &self.q, &self.v, &self.clutch, &mut tau);
             model.limit_distances(&self.q, &mut phi);
@@ -1001,12 +1036,15 @@ impl<'m> RapierSim<'m> {
                 }
             })
             .collect();
-        Ok(KnotRecord {
-            lambda_n,
-            lambda_t,
-            contact_modes,
-            limit_modes,
-        })
+        Ok((
+            KnotRecord {
+                lambda_n,
+                lambda_t,
+                contact_modes,
+                limit_modes,
+            },
+            mean_u,
+        ))
     }
 
     /// Number of rapier steps taken so far.

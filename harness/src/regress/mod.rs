@@ -11,6 +11,7 @@
 //! max_residual = 1e-6             # feasibility: largest plan residual
 //! drift_threshold = 0.05          # largest replay drift (position-error norm)
 //! min_mode_agreement = 0.9        # smallest per-contact mode agreement of a replay
+//! controller = "none"             # or "tvlqr": check the closed-loop replays
 //! [[task]]
 //! name = "brick_pt"               # baseline NAME.json and output folder OUT/NAME
 //! file = "../brick_pt.toml"       # relative to the suite file
@@ -22,8 +23,11 @@
 //! * `feasible`: the plan's status is `optimal` and its residuals (stored and recomputed)
 //!   are at most `max_residual`;
 //! * `objective`: `objective - baseline <= objective_rel_tol * max(|baseline|, 1e-6)`;
-//! * `drift/ENGINE`, `modes/ENGINE`: each replay's drift and mode agreement within thresholds,
-//!   and the replay completed;
+//! * `drift/lcp`, `agreement/ENGINE`, `modes/ENGINE`: the LCP stepper's replay (the plan's
+//!   own discretisation) within `drift_threshold` of the plan; every other engine within
+//!   `drift_threshold` of the LCP stepper at that engine's own step (so that backward Euler's
+//!   lag at the plan's step is not counted against it); each replay's mode agreement, and the
+//!   replay completed;
 //! * `baseline`: a baseline exists (not checked with `--update-baseline`, which rewrites them).
 
 use crate::engines;
@@ -42,6 +46,9 @@ pub struct TaskThresholds {
     pub max_residual: Option<f64>,
     pub drift_threshold: Option<f64>,
     pub min_mode_agreement: Option<f64>,
+    /// `"tvlqr"`: replay closed loop (default weights) and check the closed-loop replays;
+    /// `"none"`: open loop (the default).
+    pub controller: Option<String>,
 }
 
 /// Resolved thresholds.
@@ -52,6 +59,9 @@ pub struct Limits {
     pub max_residual: f64,
     pub drift_threshold: f64,
     pub min_mode_agreement: f64,
+    /// The controller of the checked replays (None: open loop).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
 }
 
 impl Default for Limits {
@@ -62,6 +72,7 @@ impl Default for Limits {
             max_residual: 1e-6,
             drift_threshold: 0.05,
             min_mode_agreement: 0.9,
+            controller: None,
         }
     }
 }
@@ -83,6 +94,9 @@ impl Limits {
         }
         if let Some(x) = t.min_mode_agreement {
             self.min_mode_agreement = x;
+        }
+        if let Some(c) = &t.controller {
+            self.controller = (c != "none").then(|| c.clone());
         }
         self
     }
@@ -165,6 +179,13 @@ impl Suite {
                     return Err(format!("{}: task '{}': {unknown}", path.display(), t.name));
                 }
             }
+            if let Some(c) = lim.controller.as_deref().filter(|c| *c != "tvlqr") {
+                return Err(format!(
+                    "{}: task '{}': unknown controller '{c}' (known: none, tvlqr)",
+                    path.display(),
+                    t.name
+                ));
+            }
             tasks.push(Task {
                 name: t.name.clone(),
                 file: normalize(&dir.join(&t.file)),
@@ -212,6 +233,10 @@ pub struct EngineSummary {
     pub mode_agreement: Option<f64>,
     pub edit_distance: Option<usize>,
     pub error: Option<String>,
+    /// Largest disagreement with the LCP stepper at the same step (engines other than lcp;
+    /// [`validate::Agreement`]): the gate of such an engine instead of `drift_max`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agreement_max: Option<f64>,
 }
 
 /// What a baseline (and the current run) records of a task.
@@ -246,8 +271,13 @@ impl Summary {
                     mode_agreement: e.modes.as_ref().map(|m| m.min),
                     edit_distance: e.modes.as_ref().map(|m| m.edit_distance),
                     error: e.error.clone(),
+                    agreement_max: e
+                        .agreement
+                        .as_ref()
+                        .filter(|_| e.controller.is_none())
+                        .map(|a| a.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max)),
                 };
-                (e.engine.clone(), s)
+                (e.label(), s)
             })
             .collect();
         Summary {
@@ -333,7 +363,13 @@ pub fn compare(
             }
         }
     }
-    for e in &lim.engines {
+    for name in &lim.engines {
+        // With a controller the closed-loop replays are the checked ones.
+        let label = match &lim.controller {
+            Some(c) => format!("{name}_{c}"),
+            None => name.clone(),
+        };
+        let e = &label;
         match cur.engines.get(e) {
             None => out.push(chk(
                 &format!("replay/{e}"),
@@ -345,12 +381,27 @@ pub fn compare(
                     out.push(chk(&format!("replay/{e}"), false, err.clone()));
                     continue;
                 }
-                let d = s.drift_max.unwrap_or(f64::INFINITY);
-                out.push(chk(
-                    &format!("drift/{e}"),
-                    d <= lim.drift_threshold,
-                    format!("max {d:.3e} (limit {})", lim.drift_threshold),
-                ));
+                // An engine other than the planner's own stepper is held to agreeing with
+                // that stepper at its own step, the plan's discretisation not counted.
+                match s.agreement_max {
+                    Some(a) => out.push(chk(
+                        &format!("agreement/{e}"),
+                        a <= lim.drift_threshold,
+                        format!(
+                            "max {a:.3e} against lcp at the same step (limit {}); drift from                              the plan {:.3e}",
+                            lim.drift_threshold,
+                            s.drift_max.unwrap_or(f64::NAN)
+                        ),
+                    )),
+                    None => {
+                        let d = s.drift_max.unwrap_or(f64::INFINITY);
+                        out.push(chk(
+                            &format!("drift/{e}"),
+                            d <= lim.drift_threshold,
+                            format!("max {d:.3e} (limit {})", lim.drift_threshold),
+                        ));
+                    }
+                }
                 let m = s.mode_agreement.unwrap_or(0.0);
                 out.push(chk(
                     &format!("modes/{e}"),
@@ -411,6 +462,10 @@ pub fn options_for(lim: &Limits) -> Options {
             min_mode_agreement: lim.min_mode_agreement,
             ..Thresholds::default()
         },
+        controller: lim
+            .controller
+            .as_ref()
+            .map(|_| crate::control::TvlqrSettings::default()),
         ..Options::default()
     }
 }
@@ -578,8 +633,9 @@ pub fn report_markdown(suite: &Path, outcomes: &[TaskOutcome], report_dir: &Path
                 b.and_then(|b| b.engines.get(e)),
                 c.and_then(|c| c.engines.get(e)),
             );
-            let rows: [Row<EngineSummary, Option<f64>>; 4] = [
+            let rows: [Row<EngineSummary, Option<f64>>; 5] = [
                 ("drift max", |x| x.drift_max),
+                ("agreement with lcp (max)", |x| x.agreement_max),
                 ("drift final", |x| x.drift_final),
                 ("mode agreement (min)", |x| x.mode_agreement),
                 ("mode edit distance", |x| x.edit_distance.map(|d| d as f64)),

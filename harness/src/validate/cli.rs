@@ -45,10 +45,48 @@ pub struct ValidateFlags {
     /// period in which the replay first leaves the plan.
     #[arg(long, default_value_t = 1)]
     pub periods: usize,
+    /// Largest allowed engine disagreement: position-error norm between an engine's replay and
+    /// the LCP stepper's at the same step (the open-loop gate of every engine but lcp).
+    #[arg(long, default_value_t = 0.05)]
+    pub agreement_threshold: f64,
+    /// Finest refinement of the discretisation check: the plan against the LCP stepper's
+    /// replay with 1, 2, 4, ... up to this many steps per knot interval (0: no check).
+    #[arg(long, default_value_t = 16)]
+    pub refinement: usize,
+    /// Also check the plan's discretisation error (its drift from the finest refinement)
+    /// against this [default: reported, not checked].
+    #[arg(long)]
+    pub max_discretisation_error: Option<f64>,
+    /// Feedback in the replays: `none` (open loop) or `tvlqr` (time-varying LQR about the
+    /// plan, linearised with its active contacts held; every engine then replays open and
+    /// closed loop, and the closed-loop replays are checked).
+    #[arg(long, value_enum, default_value_t = ControllerArg::None)]
+    pub controller: ControllerArg,
+    /// TVLQR state weights per knot: two values (every position, every velocity) or one per
+    /// position then one per velocity.
+    #[arg(long, value_delimiter = ',', default_values_t = [100.0, 1.0])]
+    pub q_weights: Vec<f64>,
+    /// TVLQR input weights per knot: one value (every input) or one per actuator.
+    #[arg(long, value_delimiter = ',', default_values_t = [0.01])]
+    pub r_weights: Vec<f64>,
+    /// TVLQR weight per N^2 of the held contact and limit forces' deviation from the plan's
+    /// (keeps the feedback from pulling a foot off the ground or out of its friction cone).
+    #[arg(long, default_value_t = 0.0)]
+    pub force_weight: f64,
     /// Model to validate against (built-in name or model file) [default: the plan's `model`,
     /// loaded from its `model_file` when it has one].
     #[arg(long)]
     pub model: Option<String>,
+}
+
+/// The feedback of a replay, as a command-line value.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum ControllerArg {
+    /// Open loop: the plan's inputs.
+    #[default]
+    None,
+    /// Time-varying LQR about the plan through contact.
+    Tvlqr,
 }
 
 /// Arguments of `ctopt validate`.
@@ -130,7 +168,26 @@ impl ValidateFlags {
                 .max_plan_residual
                 .map(|x| pos("max-plan-residual", x))
                 .transpose()?,
+            agreement: pos("agreement-threshold", self.agreement_threshold)?,
+            max_discretisation_error: self
+                .max_discretisation_error
+                .map(|x| pos("max-discretisation-error", x))
+                .transpose()?,
         };
+        if self.refinement > 4096 {
+            return Err(format!(
+                "--refinement {}: at most 4096 steps per interval are supported",
+                self.refinement
+            ));
+        }
+        o.refinement = self.refinement;
+        if self.controller == ControllerArg::Tvlqr {
+            o.controller = Some(crate::control::TvlqrSettings {
+                q_weights: self.q_weights.clone(),
+                r_weights: self.r_weights.clone(),
+                force_weight: self.force_weight,
+            });
+        }
         Ok(o)
     }
 }

@@ -282,11 +282,21 @@ pub(crate) fn source_color(src: &str) -> [f64; 4] {
     if src == "plan" {
         return PLAN;
     }
-    crate::engines::names()
+    // A closed-loop replay (`ENGINE_CONTROLLER`) is its engine's colour, darker.
+    let (engine, closed) = match src.split_once('_') {
+        Some((e, _)) => (e, true),
+        None => (src, false),
+    };
+    let c = crate::engines::names()
         .iter()
-        .position(|n| *n == src)
+        .position(|n| *n == engine)
         .and_then(|i| ENGINES.get(i).copied())
-        .unwrap_or(OTHER)
+        .unwrap_or(OTHER);
+    if closed {
+        [0.6 * c[0], 0.6 * c[1], 0.6 * c[2], c[3]]
+    } else {
+        c
+    }
 }
 
 fn line(kind: u8, pts: Vec<Value>, c: [f64; 4], thickness: f64) -> Value {
@@ -604,7 +614,7 @@ pub fn mcap_bytes(model: &Model, o: &Outcome, raw: &Value) -> mcap::McapResult<V
         o.report
             .engines
             .iter()
-            .map(|e| format!("{} (substeps {})", e.engine, e.substeps))
+            .map(|e| format!("{} (substeps {})", e.label(), e.substeps))
             .collect::<Vec<_>>()
             .join(", "),
     );

@@ -284,13 +284,17 @@ pub fn energy_series(model: &Model, tr: &Trajectory) -> Vec<f64> {
     robots::dynamics::energies(model, &tr.q, &tr.v, &tr.clutch)
 }
 
-/// Energy, work of the inputs and cost of transport of a trajectory with knot length `h`.
-pub fn energetics(model: &Model, tr: &Trajectory, h: f64) -> Energetics {
+/// Energy, work of the inputs and cost of transport of a trajectory (interval `k` lasting
+/// `t[k+1] - t[k]`).
+pub fn energetics(model: &Model, tr: &Trajectory) -> Energetics {
     let series = energy_series(model, tr);
     let b = model.input_matrix();
     let (mut work, mut abs_work) = (0.0, 0.0);
     for (k, u) in tr.u.iter().enumerate() {
-        let Some(v) = tr.v.get(k + 1) else { break };
+        let (Some(v), Some(t1)) = (tr.v.get(k + 1), tr.t.get(k + 1)) else {
+            break;
+        };
+        let h = t1 - tr.t[k];
         for (j, uj) in u.iter().enumerate() {
             let qdot: f64 = (0..model.dof()).map(|i| b[(i, j)] * v[i]).sum();
             work += uj * qdot * h;

@@ -14,6 +14,7 @@ pub mod metrics;
 pub mod modes;
 pub mod periods;
 
+use crate::control::{Feedback, Periodicity, Tvlqr, TvlqrSettings};
 use crate::engines::{self, Engine, EngineError, ReplayInput, Trajectory};
 use metrics::{Drift, Energetics, ModeAgreement, Violations};
 use optimizer::transcription::{evaluate, Plan, PlanResiduals};
@@ -37,6 +38,19 @@ pub struct Thresholds {
     /// Largest allowed constraint residual of the plan itself (dynamics, complementarity,
     /// penetration, friction cone, joint limits, recomputed); None: not checked (default).
     pub max_plan_residual: Option<f64>,
+    /// Largest allowed engine disagreement: position-error norm between an engine's replay
+    /// and the LCP stepper's at the same step, sampled at the same knots (the gate of every
+    /// engine but the LCP stepper itself in an open-loop replay). Default 0.05.
+    #[serde(default = "default_agreement")]
+    pub agreement: f64,
+    /// Largest allowed discretisation error of the plan: its position error against the LCP
+    /// stepper's replay at the finest refinement; None: reported, not checked (default).
+    #[serde(default)]
+    pub max_discretisation_error: Option<f64>,
+}
+
+fn default_agreement() -> f64 {
+    0.05
 }
 
 impl Default for Thresholds {
@@ -47,6 +61,8 @@ impl Default for Thresholds {
             max_penetration: 5e-3,
             max_limit_violation: 1e-2,
             max_plan_residual: None,
+            agreement: default_agreement(),
+            max_discretisation_error: None,
         }
     }
 }
@@ -68,6 +84,14 @@ pub struct Options {
     /// Periods of a periodic plan to replay (its inputs repeated under the mirror map,
     /// [`periods`]); 1 (the default): the plan as it is.
     pub periods: usize,
+    /// Finest LCP refinement of the discretisation check: the plan is replayed in the LCP
+    /// stepper with 1, 2, 4, ... up to this many steps per knot interval ([`Discretisation`]);
+    /// 0 or 1: no check. Default 16.
+    pub refinement: usize,
+    /// A feedback controller about the plan (`--controller tvlqr`): every engine then also
+    /// replays closed loop, and the closed-loop replays are the ones checked. None (the
+    /// default): open loop only.
+    pub controller: Option<TvlqrSettings>,
 }
 
 impl Default for Options {
@@ -79,6 +103,8 @@ impl Default for Options {
             thresholds: Thresholds::default(),
             tolerances: ModeTolerances::default(),
             periods: 1,
+            refinement: 16,
+            controller: None,
         }
     }
 }
@@ -134,7 +160,54 @@ pub struct PlanReport {
     /// For a periodic plan: its stride, duration and mean speed (one period).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gait: Option<Gait>,
+    /// The plan against finer steps of its own discretisation ([`Options::refinement`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub discretisation: Option<Discretisation>,
     pub checks: Vec<Check>,
+}
+
+/// The plan's discretisation error: its knots against the LCP stepper's replay of the same
+/// inputs (open loop, from the same initial state) with `s = 1, 2, 4, ...` steps per knot
+/// interval. `s = 1` is the plan's own step (backward Euler, eq. 7), so its error is the
+/// plan's residual; as `s` grows the replay converges to the motion the inputs make in
+/// continuous time, and the error to the plan's discretisation error (`change` shrinks
+/// about in half per level for a first-order method).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Discretisation {
+    /// The finest level's steps per knot interval.
+    pub substeps: usize,
+    /// The plan against the finest level (None when a level's replay failed).
+    pub drift: Option<Drift>,
+    pub levels: Vec<RefinementLevel>,
+    /// Why a level's replay failed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// One level of [`Discretisation`].
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct RefinementLevel {
+    pub substeps: usize,
+    /// Largest position-error norm over the knots against the plan.
+    pub error: f64,
+    /// Largest position-error norm over the knots against the previous level (None for the
+    /// first).
+    pub change: Option<f64>,
+}
+
+/// An engine's replay against the LCP stepper's at the same step, sampled at the same knots:
+/// what the engines disagree on, with backward Euler's lag at the plan's step not counted.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Agreement {
+    /// The reference engine (`lcp`) and its steps per knot interval (the engine's own).
+    pub reference: String,
+    pub substeps: usize,
+    /// This replay minus the reference's (None when the reference failed).
+    pub drift: Option<Drift>,
+    /// Mode agreement with the reference's modes.
+    pub modes: Option<ModeAgreement>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
 }
 
 /// The gait of a periodic plan: stride and speed recomputed from its q over one period.
@@ -196,6 +269,13 @@ fn gait_of(
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct EngineReport {
     pub engine: String,
+    /// The feedback of a closed-loop replay (`tvlqr`); None: open loop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
+    /// Whether this replay's checks count toward the report's `pass` (with a controller, the
+    /// open-loop replays are reported beside the closed-loop ones and do not).
+    #[serde(default = "yes")]
+    pub gating: bool,
     /// Engine steps per knot interval.
     pub substeps: usize,
     pub wall_time_s: f64,
@@ -212,8 +292,33 @@ pub struct EngineReport {
     /// the drift threshold (at `drift.first_exceed_time`); None: never.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub divergence_period: Option<usize>,
+    /// Against the LCP stepper at the same step (every engine but `lcp`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agreement: Option<Agreement>,
+    /// A closed-loop replay's feedback effort.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub feedback: Option<Feedback>,
     pub checks: Vec<Check>,
     pub pass: bool,
+}
+
+impl EngineReport {
+    /// The replay's name in reports, MCAP channels and pictures: the engine's, with
+    /// `_CONTROLLER` for a closed-loop replay (`rapier_tvlqr`).
+    pub fn label(&self) -> String {
+        label(&self.engine, self.controller.as_deref())
+    }
+}
+
+fn label(engine: &str, controller: Option<&str>) -> String {
+    match controller {
+        Some(c) => format!("{engine}_{c}"),
+        None => engine.to_string(),
+    }
+}
+
+fn yes() -> bool {
+    true
 }
 
 /// An engine that was not run.
@@ -344,15 +449,6 @@ pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
         if let Some(k) = p.dt.iter().position(|d| !(d.is_finite() && *d > 0.0)) {
             return Err(format!("dt[{k}] = {} is not a positive step", p.dt[k]));
         }
-        // Both engines step uniformly: a plan with per-step h would be replayed at the wrong
-        // times.
-        if let Some(k) = p.dt.iter().position(|d| (d - p.h).abs() > 1e-9 * p.h) {
-            return Err(format!(
-                "dt[{k}] = {} differs from h = {}: plans with per-step h (eq. 35) cannot be \
-                 replayed (the engines take uniform steps)",
-                p.dt[k], p.h
-            ));
-        }
     }
     // Not greater, NaN included.
     if let Some(k) = (1..p.t.len())
@@ -387,6 +483,20 @@ pub fn check_plan(model: &Model, p: &Plan) -> Result<(), String> {
     }
     if !p.t.is_empty() && p.t.len() != nk {
         return Err(format!("t has {} times, expected {nk}", p.t.len()));
+    }
+    // The engines step by dt (or h): times that say otherwise would be compared wrongly.
+    if p.t.len() == nk {
+        for k in 0..nk - 1 {
+            let step = p.dt.get(k).copied().unwrap_or(p.h);
+            let gap = p.t[k + 1] - p.t[k];
+            if (gap - step).abs() > 1e-9 * (1.0 + p.t[k + 1].abs()) {
+                return Err(format!(
+                    "t[{}] - t[{k}] = {gap} but the interval lasts {step} ({})",
+                    k + 1,
+                    if p.dt.is_empty() { "h" } else { "dt" }
+                ));
+            }
+        }
     }
     if !p.modes.is_empty() {
         if p.modes.len() != nk - 1 {
@@ -458,7 +568,11 @@ pub fn plan_trajectory(
     let t = if p.t.len() == nk {
         p.t.clone()
     } else {
-        (0..nk).map(|k| k as f64 * p.h).collect()
+        let mut t = vec![0.0; nk];
+        for k in 1..nk {
+            t[k] = t[k - 1] + p.dt.get(k - 1).copied().unwrap_or(p.h);
+        }
+        t
     };
     let tr = Trajectory {
         engine: "plan".into(),
@@ -506,6 +620,149 @@ fn one() -> usize {
     1
 }
 
+/// A plan's duration: its intervals' lengths (`dt`, eq. 35) or its intervals times `h`.
+pub fn duration(p: &Plan) -> f64 {
+    if p.dt.len() == p.u.len() && !p.dt.is_empty() {
+        p.dt.iter().sum()
+    } else {
+        p.h * p.u.len() as f64
+    }
+}
+
+/// The LCP stepper's replays of the plan's inputs, open and closed loop, by steps per knot
+/// interval: the references of [`Discretisation`] and [`Agreement`], each computed once.
+struct References<'a> {
+    model: &'a Model,
+    input: &'a ReplayInput<'a>,
+    /// The LCP engine (the one in the options, so with their settings).
+    engine: Arc<dyn Engine>,
+    /// The controllers, by steps per interval.
+    lqrs: &'a [(usize, Tvlqr)],
+    done: Vec<((usize, bool), Result<Trajectory, String>)>,
+}
+
+impl References<'_> {
+    fn insert(&mut self, substeps: usize, closed: bool, tr: Result<Trajectory, String>) {
+        if !self.done.iter().any(|(k, _)| *k == (substeps, closed)) {
+            self.done.push(((substeps, closed), tr));
+        }
+    }
+
+    /// The replay with `substeps` steps per interval, closed loop about the plan or not.
+    fn get(&mut self, substeps: usize, closed: bool) -> &Result<Trajectory, String> {
+        if !self.done.iter().any(|(k, _)| *k == (substeps, closed)) {
+            let lqr = self.lqrs.iter().find(|(s, _)| closed && *s == substeps);
+            let res = match lqr {
+                Some((_, l)) => {
+                    let mut pol = l.policy();
+                    self.engine
+                        .replay_with(self.model, self.input, substeps, &mut pol)
+                }
+                None => self.engine.replay(self.model, self.input, substeps),
+            };
+            self.done
+                .push(((substeps, closed), res.map_err(|e| e.to_string())));
+        }
+        let i = self
+            .done
+            .iter()
+            .position(|(k, _)| *k == (substeps, closed))
+            .expect("inserted above");
+        &self.done[i].1
+    }
+}
+
+/// The LCP engine of the options, or one with default settings.
+fn reference_engine(o: &Options) -> Arc<dyn Engine> {
+    o.engines
+        .iter()
+        .find(|e| e.name() == "lcp")
+        .cloned()
+        .unwrap_or_else(|| Arc::new(engines::lcp::Lcp::default()))
+}
+
+/// The plan against the LCP stepper at 1, 2, 4, ... `finest` steps per knot interval.
+fn discretisation(
+    model: &Model,
+    plan: &Trajectory,
+    refs: &mut References<'_>,
+    finest: usize,
+    threshold: f64,
+) -> Discretisation {
+    let mut out = Discretisation {
+        substeps: finest,
+        ..Default::default()
+    };
+    let mut prev: Option<Trajectory> = None;
+    let mut s = 1;
+    loop {
+        match refs.get(s, false) {
+            Ok(tr) => {
+                let d = metrics::drift(model, plan, tr, threshold);
+                out.levels.push(RefinementLevel {
+                    substeps: s,
+                    error: d.position.max,
+                    change: prev
+                        .as_ref()
+                        .map(|p| metrics::drift(model, p, tr, threshold).position.max),
+                });
+                prev = Some(tr.clone());
+                if s >= finest {
+                    out.drift = Some(d);
+                    break;
+                }
+            }
+            Err(e) => {
+                out.error = Some(format!("{s} steps per interval: {e}"));
+                break;
+            }
+        }
+        s = (2 * s).min(finest);
+    }
+    out
+}
+
+/// `tr` (an engine's replay with `substeps` per interval) against the LCP stepper's replay at
+/// the same step, closed loop if `tr` is.
+fn agreement(
+    model: &Model,
+    tr: &Trajectory,
+    refs: &mut References<'_>,
+    substeps: usize,
+    closed: bool,
+    threshold: f64,
+) -> Agreement {
+    let reference = refs.engine.name().to_string();
+    match refs.get(substeps, closed) {
+        Ok(r) => Agreement {
+            reference,
+            substeps,
+            drift: Some(metrics::drift(model, r, tr, threshold)),
+            modes: Some(metrics::mode_agreement(model, r, tr)),
+            error: None,
+        },
+        Err(e) => Agreement {
+            reference,
+            substeps,
+            error: Some(e.clone()),
+            ..Default::default()
+        },
+    }
+}
+
+/// The symmetry the gains of a periodic plan repeat under, when its task is periodic and the
+/// map is a symmetry of the model; None otherwise (the gains are then those of a finite
+/// horizon).
+fn periodicity(model: &Model, p: &Plan, intervals: usize) -> Option<Periodicity> {
+    let mirror = periods::Mirror::new(model, p.periodic.as_ref()?).ok()?;
+    mirror.stride(p).ok()?;
+    Some(Periodicity {
+        coordinates: mirror.coordinates.clone(),
+        actuators: mirror.actuators.clone(),
+        intervals,
+    })
+}
+
 /// Validate a plan against `model` (over [`Options::periods`] periods of a periodic plan).
 pub fn validate(
     model: &Model,
@@ -514,8 +771,7 @@ pub fn validate(
     o: &Options,
 ) -> Result<Outcome, BadInput> {
     check_plan(model, p).map_err(|m| BadInput(format!("{plan_file}: {m}")))?;
-    // Steps are uniform (checked above): one period is the plan's intervals times h.
-    let period_s = p.h * p.u.len() as f64;
+    let period_s = duration(p);
     let (one_period, half_intervals) = (p, p.u.len());
     let repeated;
     let p = if o.periods > 1 {
@@ -561,6 +817,50 @@ pub fn validate(
         period_s,
         &mode_runs[..model.n_contacts()],
     );
+    let input = ReplayInput {
+        q0: &p.q[0],
+        v0: &p.v[0],
+        inputs: &p.u,
+        clutch: &ptr.clutch,
+        h: p.h,
+        steps: &p.dt,
+    };
+    // One controller per engine step length: it runs at the engine's step.
+    let mut lqrs: Vec<(usize, Tvlqr)> = Vec::new();
+    if let Some(settings) = &o.controller {
+        let periodicity = periodicity(model, one_period, half_intervals);
+        for e in &o.engines {
+            let sub = o.substeps.unwrap_or_else(|| e.default_substeps());
+            if lqrs.iter().any(|(s, _)| *s == sub) {
+                continue;
+            }
+            let l = Tvlqr::new(
+                model,
+                p,
+                &ptr.contact_modes,
+                &ptr.limit_modes,
+                settings,
+                periodicity.as_ref(),
+                sub,
+            )
+            .map_err(|m| BadInput(format!("{plan_file}: --controller tvlqr: {m}")))?;
+            lqrs.push((sub, l));
+        }
+    }
+    let closed_loop = o.controller.is_some();
+    let mut refs = References {
+        model,
+        input: &input,
+        engine: reference_engine(o),
+        lqrs: &lqrs,
+        done: Vec::new(),
+    };
+    let discretisation =
+        (o.refinement > 1).then(|| discretisation(model, &ptr, &mut refs, o.refinement, th.drift));
+    if let (Some(t), Some(d)) = (th.max_discretisation_error, &discretisation) {
+        let e = d.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max);
+        plan_checks.push(Check::max("discretisation_error", e, t));
+    }
     let plan_report = PlanReport {
         status: p.status.to_string(),
         objective: p.objective,
@@ -569,84 +869,117 @@ pub fn validate(
         residuals,
         stored_residuals: p.residuals.clone(),
         stored_mode_mismatches,
-        energetics: metrics::energetics(model, &ptr, p.h),
+        energetics: metrics::energetics(model, &ptr),
         mode_runs,
         gait,
+        discretisation,
         checks: plan_checks,
     };
     let mut engines = Vec::new();
     let mut skipped = Vec::new();
     let mut replays = Vec::new();
-    let input = ReplayInput {
-        q0: &p.q[0],
-        v0: &p.v[0],
-        inputs: &p.u,
-        clutch: &ptr.clutch,
-        h: p.h,
-    };
-    for e in &o.engines {
+    'engines: for e in &o.engines {
         let substeps = o.substeps.unwrap_or_else(|| e.default_substeps());
-        let t0 = std::time::Instant::now();
-        let res = e.replay(model, &input, substeps);
-        let wall = t0.elapsed().as_secs_f64();
-        match res {
-            Err(why @ EngineError::Unavailable { .. }) if !o.explicit => {
-                skipped.push(Skipped {
-                    engine: e.name().into(),
-                    reason: why.to_string(),
-                });
+        for closed in [false, true] {
+            if closed && !closed_loop {
+                continue;
             }
-            Err(why @ EngineError::Unavailable { .. }) => {
-                return Err(BadInput(format!(
-                    "engine {} was requested but is not available for this plan: {why}",
-                    e.name()
-                )))
-            }
-            Err(why) => engines.push(EngineReport {
+            let controller = closed.then(|| "tvlqr".to_string());
+            let t0 = std::time::Instant::now();
+            let mut policy = lqrs
+                .iter()
+                .find(|(s, _)| closed && *s == substeps)
+                .map(|(_, l)| l.policy());
+            let res = match &mut policy {
+                Some(pol) => e.replay_with(model, &input, substeps, pol),
+                None => e.replay(model, &input, substeps),
+            };
+            let wall = t0.elapsed().as_secs_f64();
+            let feedback = policy.as_ref().map(|pol| Feedback::of(pol, &p.u));
+            let base = EngineReport {
                 engine: e.name().into(),
+                controller: controller.clone(),
+                gating: closed || !closed_loop,
                 substeps,
                 wall_time_s: wall,
-                error: Some(why.to_string()),
-                checks: vec![Check::max("replay_failed", 1.0, 0.0)],
-                pass: false,
+                feedback,
                 ..Default::default()
-            }),
-            Ok(tr) => {
-                let drift = metrics::drift(model, &ptr, &tr, th.drift);
-                let viol = metrics::violations(model, &tr);
-                let modes = metrics::mode_agreement(model, &ptr, &tr);
-                let en = metrics::energetics(model, &tr, p.h);
-                let (period_drift, divergence_period) = if o.periods > 1 {
-                    metrics::period_drift(&ptr, &tr, half_intervals, th.drift)
-                } else {
-                    (Vec::new(), None)
-                };
-                let checks = vec![
-                    Check::max("drift", drift.position.max, th.drift),
-                    Check::min("mode_agreement", modes.min, th.min_mode_agreement),
-                    Check::max("penetration", viol.penetration, th.max_penetration),
-                    Check::max("joint_limits", viol.joint_limits, th.max_limit_violation),
-                ];
-                let pass = checks.iter().all(|c| c.pass);
-                engines.push(EngineReport {
-                    engine: e.name().into(),
-                    substeps,
-                    wall_time_s: wall,
-                    error: None,
-                    drift: Some(drift),
-                    violations: Some(viol),
-                    modes: Some(modes),
-                    energetics: Some(en),
-                    period_drift,
-                    divergence_period,
-                    checks,
-                    pass,
-                });
-                replays.push(tr);
+            };
+            let mut tr = match res {
+                Err(why @ EngineError::Unavailable { .. }) if !o.explicit => {
+                    skipped.push(Skipped {
+                        engine: e.name().into(),
+                        reason: why.to_string(),
+                    });
+                    continue 'engines;
+                }
+                Err(why @ EngineError::Unavailable { .. }) => {
+                    return Err(BadInput(format!(
+                        "engine {} was requested but is not available for this plan: {why}",
+                        e.name()
+                    )))
+                }
+                Err(why) => {
+                    engines.push(EngineReport {
+                        error: Some(why.to_string()),
+                        checks: vec![Check::max("replay_failed", 1.0, 0.0)],
+                        pass: false,
+                        ..base
+                    });
+                    continue;
+                }
+                Ok(tr) => tr,
+            };
+            if e.name() == refs.engine.name() {
+                refs.insert(substeps, closed, Ok(tr.clone()));
             }
+            let agreement = (e.name() != refs.engine.name())
+                .then(|| agreement(model, &tr, &mut refs, substeps, closed, th.agreement));
+            let drift = metrics::drift(model, &ptr, &tr, th.drift);
+            let viol = metrics::violations(model, &tr);
+            let modes = metrics::mode_agreement(model, &ptr, &tr);
+            let en = metrics::energetics(model, &tr);
+            let (period_drift, divergence_period) = if o.periods > 1 {
+                metrics::period_drift(&ptr, &tr, half_intervals, th.drift)
+            } else {
+                (Vec::new(), None)
+            };
+            // Open loop, an engine other than the planner's own stepper is held to what it
+            // can be asked: agreement with that stepper at its own step.
+            let position = match &agreement {
+                Some(a) if !closed => Check::max(
+                    "engine_agreement",
+                    a.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max),
+                    th.agreement,
+                ),
+                _ => Check::max("drift", drift.position.max, th.drift),
+            };
+            let checks = vec![
+                position,
+                Check::min("mode_agreement", modes.min, th.min_mode_agreement),
+                Check::max("penetration", viol.penetration, th.max_penetration),
+                Check::max("joint_limits", viol.joint_limits, th.max_limit_violation),
+            ];
+            let pass = checks.iter().all(|c| c.pass);
+            let report = EngineReport {
+                drift: Some(drift),
+                violations: Some(viol),
+                modes: Some(modes),
+                energetics: Some(en),
+                period_drift,
+                divergence_period,
+                agreement,
+                checks,
+                pass,
+                ..base
+            };
+            tr.engine = report.label();
+            engines.push(report);
+            replays.push(tr);
         }
     }
-    let pass = plan_report.checks.iter().all(|c| c.pass) && engines.iter().all(|e| e.pass);
+    let pass = plan_report.checks.iter().all(|c| c.pass)
+        && engines.iter().filter(|e| e.gating).all(|e| e.pass);
     let report = Report {
         software_version: env!("CARGO_PKG_VERSION").into(),
         plan_file: plan_file.into(),
@@ -708,7 +1041,11 @@ pub fn write_pictures(dir: &Path, model: &Model, o: &Outcome) -> Result<(), Stri
             q: &tr.q,
         })
         .collect();
-    let title = format!("{}: plan and open-loop replays", o.report.task);
+    let title = if o.report.engines.iter().any(|e| e.controller.is_some()) {
+        format!("{}: plan, open- and closed-loop replays", o.report.task)
+    } else {
+        format!("{}: plan and open-loop replays", o.report.task)
+    };
     crate::pictures::write_pictures(model, &motions, &title, dir, "validation_")
 }
 
@@ -756,6 +1093,30 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
             modes.join(", ")
         ));
     }
+    if let Some(d) = &r.plan.discretisation {
+        let levels: Vec<String> = d
+            .levels
+            .iter()
+            .map(|l| {
+                format!(
+                    "{}: {:.2e}{}",
+                    l.substeps,
+                    l.error,
+                    l.change
+                        .map(|c| format!(" (change {c:.1e})"))
+                        .unwrap_or_default()
+                )
+            })
+            .collect();
+        out.push(format!(
+            "discretisation: the plan against lcp with steps per interval {}{}",
+            levels.join(", "),
+            d.error
+                .as_ref()
+                .map(|e| format!("; stopped: {e}"))
+                .unwrap_or_default()
+        ));
+    }
     if r.periods > 1 {
         out.push(format!(
             "periods: {} of {:.3} s, the mirror map applied every other one",
@@ -763,7 +1124,13 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
         ));
     }
     for e in &r.engines {
-        let verdict = if e.pass { "PASS" } else { "FAIL" };
+        let verdict = match (e.gating, e.pass) {
+            (false, true) => "pass (not gating)",
+            (false, false) => "fail (not gating)",
+            (true, true) => "PASS",
+            (true, false) => "FAIL",
+        };
+        let name = e.label();
         let failed: Vec<&str> = e
             .checks
             .iter()
@@ -776,10 +1143,10 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
             format!(" [failed: {}]", failed.join(", "))
         };
         match (&e.error, &e.drift, &e.modes, &e.violations) {
-            (Some(err), ..) => out.push(format!("{}: {verdict} replay failed: {err}{failed}", e.engine)),
+            (Some(err), ..) => out.push(format!("{name}: {verdict} replay failed: {err}{failed}")),
             (None, Some(d), Some(m), Some(v)) => out.push(format!(
                 "{}: {verdict} drift max {:.2e} (rms {:.2e}), final {:.2e}, first > {} {}; modes min {:.1}% all {:.1}% (edit {}); penetration {:.1e}, limits {:.1e}; {:.1} ms{failed}",
-                e.engine,
+                name,
                 d.position.max,
                 d.position.rms,
                 d.final_position_error,
@@ -792,13 +1159,36 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
                 v.joint_limits,
                 1e3 * e.wall_time_s
             )),
-            _ => out.push(format!("{}: {verdict}{failed}", e.engine)),
+            _ => out.push(format!("{name}: {verdict}{failed}")),
+        }
+        if let Some(a) = &e.agreement {
+            match (&a.drift, &a.modes, &a.error) {
+                (Some(d), Some(m), _) => out.push(format!(
+                    "{name}: against {} at the same {} steps per interval: drift max {:.2e}, final {:.2e}; modes min {:.1}%",
+                    a.reference,
+                    a.substeps,
+                    d.position.max,
+                    d.final_position_error,
+                    100.0 * m.min
+                )),
+                (_, _, Some(err)) => out.push(format!(
+                    "{name}: against {}: its replay failed: {err}",
+                    a.reference
+                )),
+                _ => {}
+            }
+        }
+        if let Some(f) = &e.feedback {
+            out.push(format!(
+                "{name}: feedback |K dx| rms {:.3e}, max {:.3e} (the plan's inputs: rms {:.3e}); clipped in {} steps",
+                f.rms, f.max, f.plan_rms, f.clipped_steps
+            ));
         }
         if !e.period_drift.is_empty() {
             let per: Vec<String> = e.period_drift.iter().map(|d| format!("{d:.2e}")).collect();
             out.push(format!(
                 "{}: drift per period {}; leaves the plan {}",
-                e.engine,
+                name,
                 per.join(", "),
                 e.divergence_period
                     .map(|k| format!("in period {k}"))

@@ -273,8 +273,7 @@ impl Mirror {
         let (mut q, mut v) = (p.q.clone(), p.v.clone());
         let (mut u, mut lambda, mut lambda_l) = (p.u.clone(), p.lambda.clone(), p.lambda_l.clone());
         let (mut gamma, mut modes) = (p.gamma.clone(), p.modes.clone());
-        // Steps are uniform (`check_plan`): a period is the plan's intervals times h.
-        let period = p.h * p.u.len() as f64;
+        let period = super::duration(p);
         for j in 1..periods {
             for row in q.iter_mut() {
                 *row = self.q(row);

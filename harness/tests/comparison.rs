@@ -1,0 +1,174 @@
+//! Like with like: the plan's discretisation error against finer steps of the LCP stepper
+//! (shrinking with the plan's step), each other engine checked against the LCP stepper at its
+//! own step, and closed-loop replays gating the report when a controller is given.
+
+use harness::control::TvlqrSettings;
+use harness::engines::{self, lcp};
+use harness::validate::{plan_from_rollout, validate, Options};
+use robots::builtin;
+use simulator::rollout::{simulate_feedback, InputSchedule};
+use simulator::stepper::Stepper;
+
+mod common;
+use common::brick_push;
+
+fn options(names: &[&str]) -> Options {
+    Options {
+        engines: names.iter().map(|n| engines::by_name(n).unwrap()).collect(),
+        explicit: true,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn the_discretisation_error_converges_in_the_refinement_and_halves_with_the_plan_s_step() {
+    let mut errors = Vec::new();
+    for h in [0.04, 0.02] {
+        let (m, p) = brick_push(h);
+        let o = Options {
+            refinement: 32,
+            ..options(&["lcp"])
+        };
+        let out = validate(&m, &p, "brick", &o).unwrap();
+        let d = out.report.plan.discretisation.clone().unwrap();
+        let subs: Vec<usize> = d.levels.iter().map(|l| l.substeps).collect();
+        assert_eq!(subs, vec![1, 2, 4, 8, 16, 32]);
+        // One step per interval is the plan's own discretisation.
+        assert!(d.levels[0].error < 1e-9, "{:?}", d.levels[0]);
+        // First order: each refinement changes the replay about half as much as the last.
+        let changes: Vec<f64> = d.levels.iter().filter_map(|l| l.change).collect();
+        for w in changes.windows(2) {
+            assert!(
+                w[1] < 0.7 * w[0] && w[1] > 0.3 * w[0],
+                "changes {changes:?}"
+            );
+        }
+        errors.push(d.drift.unwrap().position.max);
+    }
+    // The plan at half the step is about half as far from the continuous motion.
+    let ratio = errors[0] / errors[1];
+    assert!((1.6..2.5).contains(&ratio), "errors {errors:?}");
+    assert!(errors[1] > 1e-3, "the error is measurable: {errors:?}");
+}
+
+#[test]
+fn rapier_is_held_to_the_lcp_stepper_at_its_own_step_not_to_backward_euler() {
+    let (m, p) = brick_push(0.04);
+    let out = validate(&m, &p, "brick", &options(&["lcp", "rapier"])).unwrap();
+    let rapier = out
+        .report
+        .engines
+        .iter()
+        .find(|e| e.engine == "rapier")
+        .unwrap();
+    let a = rapier.agreement.as_ref().unwrap();
+    assert_eq!((a.reference.as_str(), a.substeps), ("lcp", rapier.substeps));
+    let agreement = a.drift.as_ref().unwrap().position.max;
+    let drift = rapier.drift.as_ref().unwrap().position.max;
+    // Rapier lags the plan by about h v / 2 (v up to 1.3 m/s) but agrees with the LCP stepper
+    // taking the same steps.
+    assert!(drift > 0.01, "drift from the plan {drift:.3e}");
+    assert!(
+        agreement < 0.3 * drift,
+        "agreement {agreement:.3e}, drift {drift:.3e}"
+    );
+    let names: Vec<&str> = rapier.checks.iter().map(|c| c.name.as_str()).collect();
+    assert!(names.contains(&"engine_agreement") && !names.contains(&"drift"));
+    let lcp = out
+        .report
+        .engines
+        .iter()
+        .find(|e| e.engine == "lcp")
+        .unwrap();
+    assert!(lcp.agreement.is_none());
+    assert!(lcp.checks.iter().any(|c| c.name == "drift"));
+    assert!(out.report.pass);
+}
+
+#[test]
+fn with_a_controller_the_closed_loop_replays_gate_the_report() {
+    // The plan's push is 0.4 N short of what its motion needs: open loop, the brick overshoots.
+    let (m, mut p) = brick_push(0.04);
+    for u in p.u.iter_mut().filter(|u| u[0] > 0.0) {
+        u[0] -= 0.4;
+    }
+    let o = Options {
+        controller: Some(TvlqrSettings::default()),
+        ..options(&["lcp", "rapier"])
+    };
+    let out = validate(&m, &p, "brick", &o).unwrap();
+    let labels: Vec<String> = out.report.engines.iter().map(|e| e.label()).collect();
+    assert_eq!(labels, ["lcp", "lcp_tvlqr", "rapier", "rapier_tvlqr"]);
+    let by = |l: &str| out.report.engines.iter().find(|e| e.label() == l).unwrap();
+    for (open, closed) in [("lcp", "lcp_tvlqr"), ("rapier", "rapier_tvlqr")] {
+        let (o, c) = (by(open), by(closed));
+        assert!(!o.gating && c.gating);
+        assert!(c.pass, "{closed} fails: {:?}", c.checks);
+        let (dopen, dclosed) = (
+            o.drift.as_ref().unwrap().position.max,
+            c.drift.as_ref().unwrap().position.max,
+        );
+        assert!(dopen > 0.05, "{open} open loop drifts only {dopen:.3e}");
+        assert!(
+            dclosed < 0.3 * dopen,
+            "{closed}: {dclosed:.3e} vs open {dopen:.3e}"
+        );
+        let f = c.feedback.as_ref().unwrap();
+        // The correction is about the missing 0.4 N, small against the plan's inputs.
+        assert!(f.rms > 0.05 && f.rms < 0.5 * f.plan_rms, "{f:?}");
+        assert!(o.feedback.is_none());
+    }
+    // Open loop, the LCP stepper (the plan's own step) finds the plan wrong; Rapier agrees
+    // with it, so its open-loop checks pass: the two engines make the same of these inputs.
+    assert!(!by("lcp").pass);
+    assert!(by("rapier").pass);
+    assert!(out.report.pass);
+    assert_eq!(out.replays.len(), 4);
+    assert_eq!(out.replays[1].engine, "lcp_tvlqr");
+}
+
+#[test]
+fn a_plan_with_a_step_per_interval_is_replayed_with_its_own_steps() {
+    // Eq. 35: a plan whose intervals last 0.01 to 0.05 s (an LCP rollout with those steps).
+    let m = builtin("brick").unwrap();
+    let steps: Vec<f64> = (0..30)
+        .map(|k| 0.01 + 0.04 * ((k % 5) as f64) / 4.0)
+        .collect();
+    let mut stepper = Stepper::new(m.clone(), lcp::default_stepper());
+    let r = simulate_feedback(
+        &mut stepper,
+        &[0.0, 0.1, 0.0],
+        &[0.0; 3],
+        &mut |k, _, _| vec![if k < 15 { 8.0 } else { 2.0 }],
+        &InputSchedule::Zero,
+        &steps,
+    )
+    .unwrap();
+    let mut p = plan_from_rollout(&m, &r, "brick, a step per interval (test)");
+    p.dt = steps.clone();
+    let out = validate(&m, &p, "brick", &options(&["lcp", "rapier"])).unwrap();
+    let lcp = &out.report.engines[0];
+    // The plan's own steps reproduce it; its times are the replay's.
+    assert!(
+        lcp.drift.as_ref().unwrap().position.max < 1e-9,
+        "{:?}",
+        lcp.drift
+    );
+    assert_eq!(out.replays[0].t, p.t);
+    assert!((out.replays[1].t[30] - p.t[30]).abs() < 1e-12);
+    assert!((out.report.period_s - steps.iter().sum::<f64>()).abs() < 1e-12);
+    // Work over each interval's own length: the push's work is the energy it left behind plus
+    // what friction took, and a uniform h would have counted it wrong.
+    let e = &out.report.plan.energetics;
+    let direct: f64 = (0..30).map(|k| p.u[k][0] * p.v[k + 1][0] * steps[k]).sum();
+    assert!(
+        (e.work - direct).abs() < 1e-12 * direct.abs().max(1.0),
+        "{} vs {direct}",
+        e.work
+    );
+    // The same plan claimed at a uniform step is refused.
+    let mut wrong = p.clone();
+    wrong.dt.clear();
+    let err = validate(&m, &wrong, "wrong", &options(&["lcp"])).unwrap_err();
+    assert!(err.0.contains("but the interval lasts"), "{}", err.0);
+}
