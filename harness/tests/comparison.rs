@@ -172,3 +172,59 @@ fn a_plan_with_a_step_per_interval_is_replayed_with_its_own_steps() {
     let err = validate(&m, &wrong, "wrong", &options(&["lcp"])).unwrap_err();
     assert!(err.0.contains("but the interval lasts"), "{}", err.0);
 }
+
+#[test]
+fn the_robustness_replays_perturb_the_physics_and_the_controller_holds_the_brick() {
+    let (m, p) = brick_push(0.02);
+    let run = |controller: Option<TvlqrSettings>| {
+        let o = Options {
+            controller,
+            robustness: true,
+            ..options(&["lcp"])
+        };
+        validate(&m, &p, "brick", &o).unwrap()
+    };
+    let open = run(None);
+    let rb = open.report.robustness.as_ref().unwrap();
+    let names: Vec<&str> = rb.cases.iter().map(|c| c.case.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "mass +10%",
+            "mass -10%",
+            "friction +30%",
+            "friction -30%",
+            "push 10 N at t = 0.500 s for 0.1 s"
+        ]
+    );
+    // Open loop, each perturbation moves the brick the way physics says: heavier or with more
+    // friction it stops short of the plan's final x, lighter, more slippery or pushed it
+    // overshoots; the 1 N s push by about as much as all the friction lost.
+    let x_final = |label: &str| {
+        let tr = open.perturbed.iter().find(|t| t.engine == label).unwrap();
+        tr.q.last().unwrap()[0] - p.q.last().unwrap()[0]
+    };
+    assert!(x_final("lcp_mass_up") < -1e-3);
+    assert!(x_final("lcp_mass_down") > 1e-3);
+    assert!(x_final("lcp_friction_up") < -1e-3);
+    assert!(x_final("lcp_friction_down") > 1e-3);
+    assert!(x_final("lcp_push") > 0.05, "{}", x_final("lcp_push"));
+    assert!(rb.cases.iter().all(|c| c.error.is_none()));
+    // Closed loop the same cases end nearer the plan, each of them.
+    let closed = run(Some(TvlqrSettings::default()));
+    let rc = closed.report.robustness.as_ref().unwrap();
+    assert_eq!(rc.controller, "tvlqr");
+    for (a, b) in rb.cases.iter().zip(&rc.cases) {
+        assert_eq!(b.replay, "lcp_tvlqr");
+        let (d_open, d_closed) = (a.drift_final.unwrap(), b.drift_final.unwrap());
+        assert!(
+            d_closed < 0.5 * d_open,
+            "{}: closed loop ends {d_closed:.3e} from the plan, open loop {d_open:.3e}",
+            a.case
+        );
+    }
+    assert!(
+        rc.cases.iter().filter(|c| c.survived).count()
+            >= rb.cases.iter().filter(|c| c.survived).count()
+    );
+}

@@ -66,6 +66,8 @@ for d in out_dirs:
         v = copy.deepcopy(val)
         v["engines"][1]["feedback"]["extra"] = 1
         assert errors("validation", v), (d, "unknown feedback field passed")
+        cases = val["robustness"]["cases"]
+        assert [c["replay"] for c in cases] == ["lcp_tvlqr"] * 5 + ["rapier_tvlqr"] * 5, (d, cases)
     levels = val["plan"]["discretisation"]["levels"]
     assert [l["substeps"] for l in levels] == [1, 2, 4, 8, 16], (d, levels)
 
@@ -207,7 +209,13 @@ fn plan_and_validation_files_match_their_schemas() {
         &dir,
         "clutch_bounce",
         &clutch,
-        &["--engines", "lcp,rapier", "--controller", "tvlqr"],
+        &[
+            "--engines",
+            "lcp,rapier",
+            "--controller",
+            "tvlqr",
+            "--robustness",
+        ],
     );
     // A periodic plan replayed over three periods: `periodic` in plan.json, the per-period
     // drift in validation.json.

@@ -73,6 +73,11 @@ pub struct ValidateFlags {
     /// (keeps the feedback from pulling a foot off the ground or out of its friction cone).
     #[arg(long, default_value_t = 0.0)]
     pub force_weight: f64,
+    /// Also replay with the model perturbed (masses and inertias +-10%, friction +-30%, a 10 N
+    /// push on the base for 0.1 s from mid-period), closed loop with a controller, and report
+    /// which replays stay within the drift threshold.
+    #[arg(long)]
+    pub robustness: bool,
     /// Model to validate against (built-in name or model file) [default: the plan's `model`,
     /// loaded from its `model_file` when it has one].
     #[arg(long)]
@@ -181,6 +186,7 @@ impl ValidateFlags {
             ));
         }
         o.refinement = self.refinement;
+        o.robustness = self.robustness;
         if self.controller == ControllerArg::Tvlqr {
             o.controller = Some(crate::control::TvlqrSettings {
                 q_weights: self.q_weights.clone(),

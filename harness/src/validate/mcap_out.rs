@@ -573,7 +573,10 @@ pub fn mcap_bytes(model: &Model, o: &Outcome, raw: &Value) -> mcap::McapResult<V
     )?;
     let none = BTreeMap::new();
     let mut sources: Vec<(&Trajectory, Channels)> = Vec::new();
-    for tr in std::iter::once(&o.plan).chain(o.replays.iter()) {
+    for tr in std::iter::once(&o.plan)
+        .chain(o.replays.iter())
+        .chain(o.perturbed.iter())
+    {
         let src = tr.engine.as_str();
         let ch = Channels {
             state: w.add_channel(s_state, &format!("/{src}/state"), "json", &none)?,

@@ -13,6 +13,7 @@ pub mod mcap_out;
 pub mod metrics;
 pub mod modes;
 pub mod periods;
+pub mod robustness;
 
 use crate::control::{Feedback, Periodicity, Tvlqr, TvlqrSettings};
 use crate::engines::{self, Engine, EngineError, ReplayInput, Trajectory};
@@ -92,6 +93,8 @@ pub struct Options {
     /// replays closed loop, and the closed-loop replays are the ones checked. None (the
     /// default): open loop only.
     pub controller: Option<TvlqrSettings>,
+    /// Also replay with the model perturbed ([`robustness`]; closed loop with a controller).
+    pub robustness: bool,
 }
 
 impl Default for Options {
@@ -105,6 +108,7 @@ impl Default for Options {
             periods: 1,
             refinement: 16,
             controller: None,
+            robustness: false,
         }
     }
 }
@@ -348,7 +352,10 @@ pub struct Report {
     pub plan: PlanReport,
     pub engines: Vec<EngineReport>,
     pub skipped: Vec<Skipped>,
-    /// Every check of the plan and of every engine passed.
+    /// With `--robustness`: the replays with the model perturbed (reported, not checked).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robustness: Option<robustness::Robustness>,
+    /// Every check of the plan and of every gating replay passed.
     pub pass: bool,
 }
 
@@ -360,6 +367,8 @@ pub struct Outcome {
     pub plan: Trajectory,
     /// The completed replays, in the order of `report.engines` (failed ones are missing).
     pub replays: Vec<Trajectory>,
+    /// The completed replays of the perturbed models (`ENGINE[_CONTROLLER]_CASE`).
+    pub perturbed: Vec<Trajectory>,
 }
 
 /// Errors that are the input's fault (exit code 2).
@@ -980,6 +989,40 @@ pub fn validate(
     }
     let pass = plan_report.checks.iter().all(|c| c.pass)
         && engines.iter().filter(|e| e.gating).all(|e| e.pass);
+    let mut perturbed = Vec::new();
+    let robustness = o.robustness.then(|| {
+        let setup = robustness::Setup {
+            model,
+            input: &input,
+            plan: &ptr,
+            lqr: None,
+            threshold: th.drift,
+        };
+        let mut cases = Vec::new();
+        for e in o
+            .engines
+            .iter()
+            .filter(|e| !skipped.iter().any(|s| s.engine == e.name()))
+        {
+            let substeps = o.substeps.unwrap_or_else(|| e.default_substeps());
+            let lqr = lqrs.iter().find(|(s, _)| *s == substeps).map(|(_, l)| l);
+            let name = label(e.name(), lqr.map(|_| "tvlqr"));
+            let setup = robustness::Setup { lqr, ..setup };
+            for case in robustness::cases(period_s) {
+                let (r, tr) = robustness::run_case(&setup, e.as_ref(), substeps, &case, &name);
+                if let Some(mut tr) = tr {
+                    tr.engine = format!("{name}_{}", case.slug());
+                    perturbed.push(tr);
+                }
+                cases.push(r);
+            }
+        }
+        robustness::Robustness {
+            controller: if closed_loop { "tvlqr" } else { "none" }.into(),
+            threshold: th.drift,
+            cases,
+        }
+    });
     let report = Report {
         software_version: env!("CARGO_PKG_VERSION").into(),
         plan_file: plan_file.into(),
@@ -994,12 +1037,14 @@ pub fn validate(
         plan: plan_report,
         engines,
         skipped,
+        robustness,
         pass,
     };
     Ok(Outcome {
         report,
         plan: ptr,
         replays,
+        perturbed,
     })
 }
 
@@ -1198,6 +1243,45 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
     }
     for s in &r.skipped {
         out.push(format!("{}: skipped: {}", s.engine, s.reason));
+    }
+    if let Some(rb) = &r.robustness {
+        let mut names: Vec<&str> = Vec::new();
+        for c in &rb.cases {
+            if !names.contains(&c.case.as_str()) {
+                names.push(&c.case);
+            }
+        }
+        let survived = rb.cases.iter().filter(|c| c.survived).count();
+        out.push(format!(
+            "robustness ({}, within {} of the plan): {survived} of {} replays survive",
+            if rb.controller == "none" {
+                "open loop".to_string()
+            } else {
+                format!("closed loop, {}", rb.controller)
+            },
+            rb.threshold,
+            rb.cases.len()
+        ));
+        for n in names {
+            let cells: Vec<String> = rb
+                .cases
+                .iter()
+                .filter(|c| c.case == n)
+                .map(|c| match (&c.error, c.drift_max) {
+                    (Some(e), _) => format!("{} fails ({e})", c.replay),
+                    (None, Some(d)) => format!(
+                        "{} {} (drift {d:.2e}{})",
+                        c.replay,
+                        if c.survived { "survives" } else { "leaves" },
+                        c.first_exceed_time
+                            .map(|t| format!(", first > {} at t = {t:.3} s", rb.threshold))
+                            .unwrap_or_default()
+                    ),
+                    _ => format!("{} -", c.replay),
+                })
+                .collect();
+            out.push(format!("  {n}: {}", cells.join("; ")));
+        }
     }
     out
 }
