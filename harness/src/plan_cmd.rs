@@ -146,12 +146,12 @@ pub fn solve_task(task: &Path, out: &Path, o: &SolveOptions) -> Result<Plan, Str
     }
     write_json(&out.join("plan.json"), &p)?;
     if plots {
-        crate::plots::plan_plots(&lt.model, &p, out)?;
-        // The guess as the solver started from it, for the centre-of-mass picture.
+        // The guess as the solver started from it, for the mode-sequence and centre-of-mass
+        // pictures.
         let guess = optimizer::transcription::Transcription::with_guess(&lt)
             .ok()
             .map(|tr| tr.extract(tr.builder.initial_guess()));
-        crate::plots::com_plot(&lt.model, &p, guess.as_ref(), out)?;
+        crate::plots::plan_plots(&lt.model, &p, guess.as_ref(), out)?;
         let motion = crate::pictures::Motion {
             label: "plan".into(),
             color: crate::pictures::color_of("plan"),

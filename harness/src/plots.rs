@@ -137,12 +137,18 @@ pub fn lines_xy(
 /// Tolerance (m or rad) within which a coordinate counts as held at its joint limit.
 const AT_BOUND_TOL: f64 = 1e-6;
 
-/// One row per contact and joint limit, one coloured cell per interval (paper Fig. 6). A limit
-/// is black over an interval whose limit force is on (complementarity limits), grey where the
-/// coordinate sits at its limit at the interval's end with no force (a task's
-/// `joint_limits = "bounds"` holds it there by a bound), white where it is free.
-fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), String> {
-    let rows: Vec<String> = model
+/// One row per contact, joint limit and clutch, one coloured cell per interval (paper Fig. 6);
+/// with several sources (the guess and the plan) one row per element and source, the
+/// sources' rows of an element side by side. A limit is black over an interval whose limit
+/// force is on (complementarity limits), grey where the coordinate sits at its limit at the
+/// interval's end with no force (a task's `joint_limits = "bounds"` holds it there by a
+/// bound), white where it is free.
+fn modes_chart(
+    path: &Path,
+    model: &robots::Model,
+    sources: &[(&str, &Plan)],
+) -> Result<(), String> {
+    let elements: Vec<String> = model
         .contacts
         .iter()
         .map(|c| c.name.clone())
@@ -154,14 +160,38 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
         )
         .chain(model.clutches.iter().map(|c| format!("clutch {c}")))
         .collect();
-    let nk = p.modes.len();
+    let ns = sources.len().max(1);
+    // Row e * ns + j is element e of source j; the first source is drawn on top.
+    let rows: Vec<String> = elements
+        .iter()
+        .flat_map(|e| {
+            sources.iter().rev().map(move |(label, _)| {
+                if ns > 1 {
+                    format!("{e} ({label})")
+                } else {
+                    e.clone()
+                }
+            })
+        })
+        .collect();
+    if sources.is_empty() {
+        return Err("no mode sequence to draw".into());
+    }
     let mut svg = String::new();
     {
         let height = 90 + 22 * rows.len() as u32;
         let root = SVGBackend::with_string(&mut svg, (W, height.max(160))).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
-        let t0 = p.t.first().copied().unwrap_or(0.0);
-        let t1 = p.t.last().copied().unwrap_or(1.0).max(t0 + 1e-9);
+        // Every source's time span (a guess of a free-duration task lasts its own time).
+        let t0 = sources
+            .iter()
+            .filter_map(|(_, p)| p.t.first().copied())
+            .fold(f64::INFINITY, f64::min);
+        let t0 = if t0.is_finite() { t0 } else { 0.0 };
+        let t1 = sources
+            .iter()
+            .filter_map(|(_, p)| p.t.last().copied())
+            .fold(t0 + 1e-9, f64::max);
         let name_w = 12 + 8 * rows.iter().map(|r| r.len()).max().unwrap_or(4) as u32;
         let mut chart = ChartBuilder::on(&root)
             .caption("mode sequence (separated white, sticking blue, sliding+ orange, sliding- red; limit force on black, held at bound grey; clutch engaged green)", ("sans-serif", 13))
@@ -186,47 +216,10 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
         }
         let mut cells = Vec::new();
         let mut phi_l = vec![0.0; model.n_limits()];
-        for k in 0..nk {
-            let (a, b) = (p.t[k], p.t[k + 1]);
-            for (c, m) in p.modes[k].contacts.iter().enumerate() {
-                let col = match m {
-                    ContactMode::Separated => WHITE,
-                    ContactMode::Sticking => RGBColor(31, 119, 180),
-                    ContactMode::SlidingPositive => RGBColor(255, 127, 14),
-                    ContactMode::SlidingNegative => RGBColor(214, 39, 40),
-                };
-                cells.push(Rectangle::new(
-                    [(a, c as f64 + 0.1), (b, c as f64 + 0.9)],
-                    col.filled(),
-                ));
-            }
-            // Interval k's limit distances at knot k+1, where its dynamics are evaluated.
-            if let Some(q) = p.q.get(k + 1).filter(|q| q.len() == model.dof()) {
-                model.limit_distances(q, &mut phi_l);
-            } else {
-                phi_l.fill(f64::INFINITY);
-            }
-            for (l, m) in p.modes[k].limits.iter().enumerate() {
-                let y = (model.n_contacts() + l) as f64;
-                let col = if *m == LimitMode::AtLimit {
-                    BLACK
-                } else if phi_l.get(l).is_some_and(|d| *d <= AT_BOUND_TOL) {
-                    RGBColor(150, 150, 150)
-                } else {
-                    WHITE
-                };
-                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
-            }
-            // Interval k runs with knot k+1's engagement, as the dynamics do.
-            for (j, &c) in p.clutch.get(k + 1).into_iter().flatten().enumerate() {
-                let y = (model.n_contacts() + model.n_limits() + j) as f64;
-                let col = if c >= 0.5 {
-                    RGBColor(44, 160, 44)
-                } else {
-                    WHITE
-                };
-                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
-            }
+        for (j, (_, p)) in sources.iter().rev().enumerate() {
+            // Element e's row of this source.
+            let row = |e: usize| (e * ns + j) as f64;
+            modes_cells(model, p, &row, &mut phi_l, &mut cells);
         }
         chart.draw_series(cells).map_err(|e| e.to_string())?;
         // Row outlines, so a white (separated, free) row is visible.
@@ -241,6 +234,59 @@ fn modes_chart(path: &Path, model: &robots::Model, p: &Plan) -> Result<(), Strin
         root.present().map_err(|e| e.to_string())?;
     }
     crate::io::write_atomic(path, svg.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// The cells of `p`'s mode sequence, element `e` in row `row(e)`.
+fn modes_cells(
+    model: &robots::Model,
+    p: &Plan,
+    row: &dyn Fn(usize) -> f64,
+    phi_l: &mut [f64],
+    cells: &mut Vec<Rectangle<(f64, f64)>>,
+) {
+    let nk = p.modes.len().min(p.t.len().saturating_sub(1));
+    {
+        for k in 0..nk {
+            let (a, b) = (p.t[k], p.t[k + 1]);
+            for (c, m) in p.modes[k].contacts.iter().enumerate() {
+                let col = match m {
+                    ContactMode::Separated => WHITE,
+                    ContactMode::Sticking => RGBColor(31, 119, 180),
+                    ContactMode::SlidingPositive => RGBColor(255, 127, 14),
+                    ContactMode::SlidingNegative => RGBColor(214, 39, 40),
+                };
+                let y = row(c);
+                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
+            }
+            // Interval k's limit distances at knot k+1, where its dynamics are evaluated.
+            if let Some(q) = p.q.get(k + 1).filter(|q| q.len() == model.dof()) {
+                model.limit_distances(q, phi_l);
+            } else {
+                phi_l.fill(f64::INFINITY);
+            }
+            for (l, m) in p.modes[k].limits.iter().enumerate() {
+                let y = row(model.n_contacts() + l);
+                let col = if *m == LimitMode::AtLimit {
+                    BLACK
+                } else if phi_l.get(l).is_some_and(|d| *d <= AT_BOUND_TOL) {
+                    RGBColor(150, 150, 150)
+                } else {
+                    WHITE
+                };
+                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
+            }
+            // Interval k runs with knot k+1's engagement, as the dynamics do.
+            for (j, &c) in p.clutch.get(k + 1).into_iter().flatten().enumerate() {
+                let y = row(model.n_contacts() + model.n_limits() + j);
+                let col = if c >= 0.5 {
+                    RGBColor(44, 160, 44)
+                } else {
+                    WHITE
+                };
+                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
+            }
+        }
+    }
 }
 
 /// The unit of coordinate `i` ([`robots::JointKind::unit`]).
@@ -292,10 +338,17 @@ pub fn com_plot(
     )
 }
 
-/// Write states.svg, velocities.svg, inputs.svg, forces.svg and modes.svg into `out`. States
-/// are drawn through the knots; inputs and contact forces, which are held over each interval
-/// (the plan's `u[k]` and `lambda[k]` belong to `[t_k, t_k+1]`), as steps from `t_0`.
-pub fn plan_plots(model: &robots::Model, p: &Plan, out: &Path) -> Result<(), String> {
+/// Write states.svg, velocities.svg, inputs.svg, forces.svg, modes.svg and com.svg into
+/// `out`; modes.svg and com.svg show the guess the solver started from beside the plan when it
+/// is given (the paper's Figs. 6 and 5b). States are drawn through the knots; inputs and
+/// contact forces, which are held over each interval (the plan's `u[k]` and `lambda[k]` belong
+/// to `[t_k, t_k+1]`), as steps from `t_0`.
+pub fn plan_plots(
+    model: &robots::Model,
+    p: &Plan,
+    guess: Option<&Plan>,
+    out: &Path,
+) -> Result<(), String> {
     let n = p.coordinates.len();
     let col = |rows: &[Vec<f64>], i: usize| rows.iter().map(|r| r[i]).collect::<Vec<f64>>();
     let qs: Vec<(String, Vec<(f64, f64)>)> = (0..n)
@@ -356,5 +409,11 @@ pub fn plan_plots(model: &robots::Model, p: &Plan, out: &Path) -> Result<(), Str
         "force (N)",
         &fs,
     )?;
-    modes_chart(&out.join("modes.svg"), model, p)
+    let sources: Vec<(&str, &Plan)> = guess
+        .map(|g| ("guess", g))
+        .into_iter()
+        .chain(std::iter::once(("plan", p)))
+        .collect();
+    modes_chart(&out.join("modes.svg"), model, &sources)?;
+    com_plot(model, p, guess, out)
 }

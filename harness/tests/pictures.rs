@@ -269,7 +269,7 @@ fn the_inputs_plot_draws_each_input_as_a_step_from_the_first_knot() {
     ];
     let dir = std::env::temp_dir().join(format!("ctopt-pictures-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    harness::plots::plan_plots(&m, &p, &dir).unwrap();
+    harness::plots::plan_plots(&m, &p, None, &dir).unwrap();
     let svg = std::fs::read_to_string(dir.join("inputs.svg")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     // The longest polyline is the input's path: two points per interval, level within an
@@ -340,9 +340,59 @@ fn a_coordinate_held_at_its_bound_is_not_drawn_free() {
     };
     let dir = std::env::temp_dir().join(format!("ctopt-modes-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    harness::plots::plan_plots(&m, &p, &dir).unwrap();
+    harness::plots::plan_plots(&m, &p, None, &dir).unwrap();
     let svg = std::fs::read_to_string(dir.join("modes.svg")).unwrap();
     std::fs::remove_dir_all(&dir).ok();
     // One grey cell per interval, for the one limit at its bound (r lower).
     assert_eq!(svg.matches("fill=\"#969696\"").count(), n - 1, "{svg}");
+}
+
+#[test]
+fn the_mode_sequence_shows_the_guess_above_the_plan() {
+    // The hopper's plan flies (foot separated) while its guess stands (foot sticking): one row
+    // per element and source, the guess's foot row blue in every interval, the plan's white.
+    let m = robots::builtin("hopper").unwrap();
+    let n = 5;
+    let modes = |c: robots::ContactMode| {
+        vec![
+            optimizer::transcription::IntervalModes {
+                contacts: vec![c; m.n_contacts()],
+                limits: vec![robots::LimitMode::Free; m.n_limits()],
+            };
+            n - 1
+        ]
+    };
+    let plan = optimizer::transcription::Plan {
+        t: (0..n).map(|k| 0.05 * k as f64).collect(),
+        coordinates: m.coordinates().iter().map(|s| s.to_string()).collect(),
+        q: vec![vec![0.0, 0.6, 0.0, 0.0, 0.5]; n],
+        v: vec![vec![0.0; m.dof()]; n],
+        u: vec![vec![0.0; m.n_inputs()]; n - 1],
+        lambda: vec![vec![[0.0, 0.0]; m.n_contacts()]; n - 1],
+        lambda_l: vec![vec![0.0; m.n_limits()]; n - 1],
+        modes: modes(robots::ContactMode::Separated),
+        ..Default::default()
+    };
+    let guess = optimizer::transcription::Plan {
+        modes: modes(robots::ContactMode::Sticking),
+        ..plan.clone()
+    };
+    let dir = std::env::temp_dir().join(format!("ctopt-modes-guess-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    harness::plots::plan_plots(&m, &plan, Some(&guess), &dir).unwrap();
+    let svg = std::fs::read_to_string(dir.join("modes.svg")).unwrap();
+    assert!(dir.join("com.svg").is_file());
+    std::fs::remove_dir_all(&dir).ok();
+    assert!(
+        svg.contains("foot (guess)") && svg.contains("foot (plan)"),
+        "{svg}"
+    );
+    // Sticking blue: the guess's foot in each of its intervals, nothing of the plan's.
+    assert_eq!(svg.matches("fill=\"#1F77B4\"").count(), n - 1, "{svg}");
+    // Every limit has two rows.
+    assert_eq!(
+        svg.matches(" (guess)").count(),
+        m.n_contacts() + m.n_limits(),
+        "{svg}"
+    );
 }
