@@ -781,21 +781,138 @@ pub fn validate(
 ) -> Result<Outcome, BadInput> {
     check_plan(model, p).map_err(|m| BadInput(format!("{plan_file}: {m}")))?;
     let period_s = duration(p);
-    let (one_period, half_intervals) = (p, p.u.len());
-    let repeated;
-    let p = if o.periods > 1 {
-        let bad = |m: String| BadInput(format!("{plan_file}: --periods {}: {m}", o.periods));
-        let spec = p.periodic.as_ref().ok_or_else(|| {
-            bad("the plan is not periodic (its task has no [periodic] table)".into())
-        })?;
-        let mirror = periods::Mirror::new(model, spec).map_err(bad)?;
-        repeated = mirror.repeat(p, o.periods).map_err(bad)?;
-        &repeated
-    } else {
-        p
-    };
-    let th = &o.thresholds;
+    let one_period = p;
+    let repeated = repeat_periods(model, p, o, plan_file)?;
+    let p = repeated.as_ref().unwrap_or(p);
     let (ptr, residuals) = plan_trajectory(model, p, &o.tolerances);
+    let input = ReplayInput {
+        q0: &p.q[0],
+        v0: &p.v[0],
+        inputs: &p.u,
+        clutch: &ptr.clutch,
+        h: p.h,
+        steps: &p.dt,
+    };
+    let lqrs = controllers(model, p, one_period, &ptr, o)
+        .map_err(|m| BadInput(format!("{plan_file}: --controller tvlqr: {m}")))?;
+    let mut refs = References {
+        model,
+        input: &input,
+        engine: reference_engine(o),
+        lqrs: &lqrs,
+        done: Vec::new(),
+    };
+    let plan = plan_report(model, p, one_period, &ptr, residuals, o, &mut refs);
+    let run = Run {
+        model,
+        plan: &ptr,
+        input: &input,
+        lqrs: &lqrs,
+        o,
+        period_intervals: one_period.u.len(),
+    };
+    let mut replays = Replays::default();
+    for e in &o.engines {
+        run.engine(e.as_ref(), &mut refs, &mut replays)?;
+    }
+    let skipped_names: Vec<&str> = replays.skipped.iter().map(|s| s.engine.as_str()).collect();
+    let (robustness, perturbed) = if o.robustness {
+        let (r, t) = run.robustness(period_s, &skipped_names);
+        (Some(r), t)
+    } else {
+        (None, Vec::new())
+    };
+    let pass = plan.checks.iter().all(|c| c.pass)
+        && replays.reports.iter().filter(|e| e.gating).all(|e| e.pass);
+    let report = Report {
+        software_version: env!("CARGO_PKG_VERSION").into(),
+        plan_file: plan_file.into(),
+        task: p.task.clone(),
+        model: p.model.clone(),
+        h: p.h,
+        knots: p.q.len(),
+        intervals: p.u.len(),
+        periods: o.periods.max(1),
+        period_s,
+        thresholds: Some(o.thresholds.clone()),
+        plan,
+        engines: replays.reports,
+        skipped: replays.skipped,
+        robustness,
+        pass,
+    };
+    Ok(Outcome {
+        report,
+        plan: ptr,
+        replays: replays.trajectories,
+        perturbed,
+    })
+}
+
+/// With several periods, the plan repeated under its mirror map; None for one period.
+fn repeat_periods(
+    model: &Model,
+    p: &Plan,
+    o: &Options,
+    plan_file: &str,
+) -> Result<Option<Plan>, BadInput> {
+    if o.periods <= 1 {
+        return Ok(None);
+    }
+    let bad = |m: String| BadInput(format!("{plan_file}: --periods {}: {m}", o.periods));
+    let spec = p
+        .periodic
+        .as_ref()
+        .ok_or_else(|| bad("the plan is not periodic (its task has no [periodic] table)".into()))?;
+    let mirror = periods::Mirror::new(model, spec).map_err(bad)?;
+    mirror.repeat(p, o.periods).map(Some).map_err(bad)
+}
+
+/// The controllers of [`Options::controller`], one per engine step length (a controller runs
+/// at its engine's step); empty without a controller.
+fn controllers(
+    model: &Model,
+    p: &Plan,
+    one_period: &Plan,
+    ptr: &Trajectory,
+    o: &Options,
+) -> Result<Vec<(usize, Tvlqr)>, String> {
+    let Some(settings) = &o.controller else {
+        return Ok(Vec::new());
+    };
+    let periodicity = periodicity(model, one_period, one_period.u.len());
+    let mut lqrs: Vec<(usize, Tvlqr)> = Vec::new();
+    for e in &o.engines {
+        let sub = o.substeps.unwrap_or_else(|| e.default_substeps());
+        if lqrs.iter().any(|(s, _)| *s == sub) {
+            continue;
+        }
+        let l = Tvlqr::new(
+            model,
+            p,
+            &ptr.contact_modes,
+            &ptr.limit_modes,
+            settings,
+            periodicity.as_ref(),
+            sub,
+        )?;
+        lqrs.push((sub, l));
+    }
+    Ok(lqrs)
+}
+
+/// The plan's own metrics: residuals, stored-mode mismatches, energetics, mode runs, gait and
+/// discretisation error, with the plan's checks.
+fn plan_report(
+    model: &Model,
+    p: &Plan,
+    one_period: &Plan,
+    ptr: &Trajectory,
+    residuals: PlanResiduals,
+    o: &Options,
+    refs: &mut References<'_>,
+) -> PlanReport {
+    let th = &o.thresholds;
     let stored_mode_mismatches = ptr
         .contact_modes
         .iter()
@@ -807,9 +924,9 @@ pub fn validate(
                 .is_none_or(|m| &m.contacts != *c || &m.limits != *l)
         })
         .count();
-    let mut plan_checks = Vec::new();
+    let mut checks = Vec::new();
     if let Some(t) = th.max_plan_residual {
-        plan_checks.push(Check::max("plan_residual", max_residual(&residuals), t));
+        checks.push(Check::max("plan_residual", max_residual(&residuals), t));
     }
     let mut mode_runs = Vec::new();
     for (c, ct) in model.contacts.iter().enumerate() {
@@ -823,54 +940,16 @@ pub fn validate(
     let gait = gait_of(
         model,
         one_period,
-        period_s,
+        duration(one_period),
         &mode_runs[..model.n_contacts()],
     );
-    let input = ReplayInput {
-        q0: &p.q[0],
-        v0: &p.v[0],
-        inputs: &p.u,
-        clutch: &ptr.clutch,
-        h: p.h,
-        steps: &p.dt,
-    };
-    // One controller per engine step length: it runs at the engine's step.
-    let mut lqrs: Vec<(usize, Tvlqr)> = Vec::new();
-    if let Some(settings) = &o.controller {
-        let periodicity = periodicity(model, one_period, half_intervals);
-        for e in &o.engines {
-            let sub = o.substeps.unwrap_or_else(|| e.default_substeps());
-            if lqrs.iter().any(|(s, _)| *s == sub) {
-                continue;
-            }
-            let l = Tvlqr::new(
-                model,
-                p,
-                &ptr.contact_modes,
-                &ptr.limit_modes,
-                settings,
-                periodicity.as_ref(),
-                sub,
-            )
-            .map_err(|m| BadInput(format!("{plan_file}: --controller tvlqr: {m}")))?;
-            lqrs.push((sub, l));
-        }
-    }
-    let closed_loop = o.controller.is_some();
-    let mut refs = References {
-        model,
-        input: &input,
-        engine: reference_engine(o),
-        lqrs: &lqrs,
-        done: Vec::new(),
-    };
     let discretisation =
-        (o.refinement > 1).then(|| discretisation(model, &ptr, &mut refs, o.refinement, th.drift));
+        (o.refinement > 1).then(|| discretisation(model, ptr, refs, o.refinement, th.drift));
     if let (Some(t), Some(d)) = (th.max_discretisation_error, &discretisation) {
         let e = d.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max);
-        plan_checks.push(Check::max("discretisation_error", e, t));
+        checks.push(Check::max("discretisation_error", e, t));
     }
-    let plan_report = PlanReport {
+    PlanReport {
         status: p.status.to_string(),
         objective: p.objective,
         iterations: p.iterations,
@@ -878,49 +957,81 @@ pub fn validate(
         residuals,
         stored_residuals: p.residuals.clone(),
         stored_mode_mismatches,
-        energetics: metrics::energetics(model, &ptr),
+        energetics: metrics::energetics(model, ptr),
         mode_runs,
         gait,
         discretisation,
-        checks: plan_checks,
-    };
-    let mut engines = Vec::new();
-    let mut skipped = Vec::new();
-    let mut replays = Vec::new();
-    'engines: for e in &o.engines {
-        let substeps = o.substeps.unwrap_or_else(|| e.default_substeps());
+        checks,
+    }
+}
+
+/// What every replay of one validation shares.
+struct Run<'a> {
+    model: &'a Model,
+    plan: &'a Trajectory,
+    input: &'a ReplayInput<'a>,
+    lqrs: &'a [(usize, Tvlqr)],
+    o: &'a Options,
+    period_intervals: usize,
+}
+
+/// The replays' reports, the skipped engines and the completed trajectories.
+#[derive(Default)]
+struct Replays {
+    reports: Vec<EngineReport>,
+    skipped: Vec<Skipped>,
+    trajectories: Vec<Trajectory>,
+}
+
+impl Run<'_> {
+    fn substeps(&self, e: &dyn Engine) -> usize {
+        self.o.substeps.unwrap_or_else(|| e.default_substeps())
+    }
+
+    fn lqr(&self, substeps: usize) -> Option<&Tvlqr> {
+        self.lqrs
+            .iter()
+            .find(|(s, _)| *s == substeps)
+            .map(|(_, l)| l)
+    }
+
+    /// Replay in `e`, open loop and (with a controller) closed loop, into `out`.
+    fn engine(
+        &self,
+        e: &dyn Engine,
+        refs: &mut References<'_>,
+        out: &mut Replays,
+    ) -> Result<(), BadInput> {
+        let substeps = self.substeps(e);
+        let closed_loop = self.o.controller.is_some();
         for closed in [false, true] {
             if closed && !closed_loop {
                 continue;
             }
-            let controller = closed.then(|| "tvlqr".to_string());
             let t0 = std::time::Instant::now();
-            let mut policy = lqrs
-                .iter()
-                .find(|(s, _)| closed && *s == substeps)
-                .map(|(_, l)| l.policy());
+            let mut policy = self.lqr(substeps).filter(|_| closed).map(|l| l.policy());
             let res = match &mut policy {
-                Some(pol) => e.replay_with(model, &input, substeps, pol),
-                None => e.replay(model, &input, substeps),
+                Some(pol) => e.replay_with(self.model, self.input, substeps, pol),
+                None => e.replay(self.model, self.input, substeps),
             };
-            let wall = t0.elapsed().as_secs_f64();
-            let feedback = policy.as_ref().map(|pol| Feedback::of(pol, &p.u));
             let base = EngineReport {
                 engine: e.name().into(),
-                controller: controller.clone(),
+                controller: closed.then(|| "tvlqr".to_string()),
                 gating: closed || !closed_loop,
                 substeps,
-                wall_time_s: wall,
-                feedback,
+                wall_time_s: t0.elapsed().as_secs_f64(),
+                feedback: policy
+                    .as_ref()
+                    .map(|pol| Feedback::of(pol, self.input.inputs)),
                 ..Default::default()
             };
             let mut tr = match res {
-                Err(why @ EngineError::Unavailable { .. }) if !o.explicit => {
-                    skipped.push(Skipped {
+                Err(why @ EngineError::Unavailable { .. }) if !self.o.explicit => {
+                    out.skipped.push(Skipped {
                         engine: e.name().into(),
                         reason: why.to_string(),
                     });
-                    continue 'engines;
+                    return Ok(());
                 }
                 Err(why @ EngineError::Unavailable { .. }) => {
                     return Err(BadInput(format!(
@@ -929,7 +1040,7 @@ pub fn validate(
                     )))
                 }
                 Err(why) => {
-                    engines.push(EngineReport {
+                    out.reports.push(EngineReport {
                         error: Some(why.to_string()),
                         checks: vec![Check::max("replay_failed", 1.0, 0.0)],
                         pass: false,
@@ -942,72 +1053,96 @@ pub fn validate(
             if e.name() == refs.engine.name() {
                 refs.insert(substeps, closed, Ok(tr.clone()));
             }
-            let agreement = (e.name() != refs.engine.name())
-                .then(|| agreement(model, &tr, &mut refs, substeps, closed, th.agreement));
-            let drift = metrics::drift(model, &ptr, &tr, th.drift);
-            let viol = metrics::violations(model, &tr);
-            let modes = metrics::mode_agreement(model, &ptr, &tr);
-            let en = metrics::energetics(model, &tr);
-            let (period_drift, divergence_period) = if o.periods > 1 {
-                metrics::period_drift(&ptr, &tr, half_intervals, th.drift)
-            } else {
-                (Vec::new(), None)
-            };
-            // Open loop, an engine other than the planner's own stepper is held to what it
-            // can be asked: agreement with that stepper at its own step.
-            let position = match &agreement {
-                Some(a) if !closed => Check::max(
-                    "engine_agreement",
-                    a.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max),
-                    th.agreement,
-                ),
-                _ => Check::max("drift", drift.position.max, th.drift),
-            };
-            let checks = vec![
-                position,
-                Check::min("mode_agreement", modes.min, th.min_mode_agreement),
-                Check::max("penetration", viol.penetration, th.max_penetration),
-                Check::max("joint_limits", viol.joint_limits, th.max_limit_violation),
-            ];
-            let pass = checks.iter().all(|c| c.pass);
-            let report = EngineReport {
-                drift: Some(drift),
-                violations: Some(viol),
-                modes: Some(modes),
-                energetics: Some(en),
-                period_drift,
-                divergence_period,
-                agreement,
-                checks,
-                pass,
-                ..base
-            };
+            let agreement = (e.name() != refs.engine.name()).then(|| {
+                agreement(
+                    self.model,
+                    &tr,
+                    refs,
+                    substeps,
+                    closed,
+                    self.o.thresholds.agreement,
+                )
+            });
+            let report = self.metrics(&tr, agreement, closed, base);
             tr.engine = report.label();
-            engines.push(report);
-            replays.push(tr);
+            out.reports.push(report);
+            out.trajectories.push(tr);
+        }
+        Ok(())
+    }
+
+    /// The metrics and checks of the completed replay `tr`.
+    fn metrics(
+        &self,
+        tr: &Trajectory,
+        agreement: Option<Agreement>,
+        closed: bool,
+        base: EngineReport,
+    ) -> EngineReport {
+        let (model, th) = (self.model, &self.o.thresholds);
+        let drift = metrics::drift(model, self.plan, tr, th.drift);
+        let viol = metrics::violations(model, tr);
+        let modes = metrics::mode_agreement(model, self.plan, tr);
+        let (period_drift, divergence_period) = if self.o.periods > 1 {
+            metrics::period_drift(self.plan, tr, self.period_intervals, th.drift)
+        } else {
+            (Vec::new(), None)
+        };
+        // Open loop, an engine other than the planner's own stepper is held to what it can
+        // be asked: agreement with that stepper at its own step.
+        let position = match &agreement {
+            Some(a) if !closed => Check::max(
+                "engine_agreement",
+                a.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max),
+                th.agreement,
+            ),
+            _ => Check::max("drift", drift.position.max, th.drift),
+        };
+        let checks = vec![
+            position,
+            Check::min("mode_agreement", modes.min, th.min_mode_agreement),
+            Check::max("penetration", viol.penetration, th.max_penetration),
+            Check::max("joint_limits", viol.joint_limits, th.max_limit_violation),
+        ];
+        let pass = checks.iter().all(|c| c.pass);
+        EngineReport {
+            drift: Some(drift),
+            violations: Some(viol),
+            modes: Some(modes),
+            energetics: Some(metrics::energetics(model, tr)),
+            period_drift,
+            divergence_period,
+            agreement,
+            checks,
+            pass,
+            ..base
         }
     }
-    let pass = plan_report.checks.iter().all(|c| c.pass)
-        && engines.iter().filter(|e| e.gating).all(|e| e.pass);
-    let mut perturbed = Vec::new();
-    let robustness = o.robustness.then(|| {
-        let setup = robustness::Setup {
-            model,
-            input: &input,
-            plan: &ptr,
-            lqr: None,
-            threshold: th.drift,
-        };
+
+    /// The robustness table over every engine not skipped, and the perturbed trajectories.
+    fn robustness(
+        &self,
+        period_s: f64,
+        skipped: &[&str],
+    ) -> (robustness::Robustness, Vec<Trajectory>) {
         let mut cases = Vec::new();
-        for e in o
+        let mut perturbed = Vec::new();
+        for e in self
+            .o
             .engines
             .iter()
-            .filter(|e| !skipped.iter().any(|s| s.engine == e.name()))
+            .filter(|e| !skipped.contains(&e.name()))
         {
-            let substeps = o.substeps.unwrap_or_else(|| e.default_substeps());
-            let lqr = lqrs.iter().find(|(s, _)| *s == substeps).map(|(_, l)| l);
+            let substeps = self.substeps(e.as_ref());
+            let lqr = self.lqr(substeps);
             let name = label(e.name(), lqr.map(|_| "tvlqr"));
-            let setup = robustness::Setup { lqr, ..setup };
+            let setup = robustness::Setup {
+                model: self.model,
+                input: self.input,
+                plan: self.plan,
+                lqr,
+                threshold: self.o.thresholds.drift,
+            };
             for case in robustness::cases(period_s) {
                 let (r, tr) = robustness::run_case(&setup, e.as_ref(), substeps, &case, &name);
                 if let Some(mut tr) = tr {
@@ -1017,35 +1152,20 @@ pub fn validate(
                 cases.push(r);
             }
         }
-        robustness::Robustness {
-            controller: if closed_loop { "tvlqr" } else { "none" }.into(),
-            threshold: th.drift,
-            cases,
-        }
-    });
-    let report = Report {
-        software_version: env!("CARGO_PKG_VERSION").into(),
-        plan_file: plan_file.into(),
-        task: p.task.clone(),
-        model: p.model.clone(),
-        h: p.h,
-        knots: p.q.len(),
-        intervals: p.u.len(),
-        periods: o.periods.max(1),
-        period_s,
-        thresholds: Some(th.clone()),
-        plan: plan_report,
-        engines,
-        skipped,
-        robustness,
-        pass,
-    };
-    Ok(Outcome {
-        report,
-        plan: ptr,
-        replays,
-        perturbed,
-    })
+        let controller = if self.lqrs.is_empty() {
+            "none"
+        } else {
+            "tvlqr"
+        };
+        (
+            robustness::Robustness {
+                controller: controller.into(),
+                threshold: self.o.thresholds.drift,
+                cases,
+            },
+            perturbed,
+        )
+    }
 }
 
 /// Write `dir/validation.json`, `dir/validation.mcap` (both atomically) and the pictures of
