@@ -144,8 +144,13 @@ fn a_plan_with_a_step_per_interval_is_replayed_with_its_own_steps() {
         &steps,
     )
     .unwrap();
-    let mut p = plan_from_rollout(&m, &r, "brick, a step per interval (test)");
-    p.dt = steps.clone();
+    let p = plan_from_rollout(&m, &r, "brick, a step per interval (test)");
+    for (a, b) in p.dt.iter().zip(&steps) {
+        assert!(
+            (a - b).abs() < 1e-15,
+            "the plan's dt is the rollout's steps"
+        );
+    }
     let out = validate(&m, &p, "brick", &options(&["lcp", "rapier"])).unwrap();
     let lcp = &out.report.engines[0];
     // The plan's own steps reproduce it; its times are the replay's.
@@ -227,4 +232,41 @@ fn the_robustness_replays_perturb_the_physics_and_the_controller_holds_the_brick
         rc.cases.iter().filter(|c| c.survived).count()
             >= rb.cases.iter().filter(|c| c.survived).count()
     );
+}
+
+#[test]
+fn controller_weights_that_do_not_fit_the_model_are_refused_by_name() {
+    let (m, p) = brick_push(0.04);
+    let with = |q: Vec<f64>, r: Vec<f64>, force: f64| Options {
+        controller: Some(TvlqrSettings {
+            q_weights: q,
+            r_weights: r,
+            force_weight: force,
+        }),
+        ..options(&["lcp"])
+    };
+    for (o, want) in [
+        (
+            with(vec![1.0, 2.0, 3.0], vec![0.1], 0.0),
+            "q weights: 3 values given; give 2",
+        ),
+        (
+            with(vec![1.0, 1.0], vec![0.1, 0.2], 0.0),
+            "r weights: 2 values given; give 1 or 1",
+        ),
+        (
+            with(vec![1.0, 1.0], vec![0.0], 0.0),
+            "r weights: 0 is not a finite positive number",
+        ),
+        (
+            with(vec![1.0, 1.0], vec![0.1], f64::NAN),
+            "force weight NaN",
+        ),
+    ] {
+        let err = validate(&m, &p, "brick.json", &o).unwrap_err().0;
+        assert!(
+            err.starts_with("brick.json: --controller tvlqr: ") && err.contains(want),
+            "{err}"
+        );
+    }
 }

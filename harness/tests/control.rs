@@ -348,3 +348,42 @@ fn closed_loop_the_pushed_brick_returns_to_its_plan_from_a_wrong_start() {
         assert!(policy.feedback.iter().any(|f| *f > 0.1));
     }
 }
+
+#[test]
+fn a_sticking_foot_under_a_rotating_leg_linearises_as_the_stepper_steps() {
+    // The hopper on its foot, tipped by the hip torque and pushed by the leg: the foot sticks
+    // while the leg rotates about it, so the sticking row's d(Jt v)/dq term is not zero.
+    let mut m = builtin("hopper").unwrap();
+    // Enough friction that the foot does not slip.
+    m.contacts[0].mu = 3.0;
+    let u: Vec<Vec<f64>> = (0..12).map(|_| vec![1.0, 8.0]).collect();
+    let r = simulate(
+        &m,
+        &[0.0, 0.5, 0.0, 0.1, 0.5 / 0.1f64.cos()],
+        &[0.0; 5],
+        &InputSchedule::PerStep(u),
+        0.01,
+        12,
+        &lcp::default_stepper(),
+    )
+    .unwrap();
+    let p = plan_from_rollout(&m, &r, "hopper tipping (test)");
+    let (ptr, _) = plan_trajectory(&m, &p, &ModeTolerances::default());
+    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1).unwrap();
+    let theta = m.coordinate("theta").unwrap();
+    let k = (0..p.u.len())
+        .rev()
+        .find(|&k| {
+            ptr.contact_modes[k][0] == robots::ContactMode::Sticking
+                && p.v[k + 1][theta].abs() > 0.05
+        })
+        .unwrap_or_else(|| {
+            panic!(
+                "no interval sticking with the leg rotating: {:?} {:?}",
+                ptr.contact_modes, p.v
+            )
+        });
+    let (a, b) = stepper_jacobian(&m, &p, k);
+    assert_close(&format!("A of interval {k}"), &lin[k].a, &a, 1e-6);
+    assert_close(&format!("B of interval {k}"), &lin[k].b, &b, 1e-6);
+}

@@ -389,7 +389,7 @@ fn the_mode_sequence_shows_the_guess_above_the_plan() {
     );
     // Sticking blue: the guess's foot in each of its intervals, nothing of the plan's.
     assert_eq!(svg.matches("fill=\"#1F77B4\"").count(), n - 1, "{svg}");
-    // Every limit has two rows.
+    // Every contact and limit has a guess row beside its plan row.
     assert_eq!(
         svg.matches(" (guess)").count(),
         m.n_contacts() + m.n_limits(),

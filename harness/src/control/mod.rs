@@ -53,6 +53,45 @@ const MAX_SWEEPS: usize = 500;
 const PERIODIC_TOL: f64 = 1e-9;
 
 impl TvlqrSettings {
+    /// What is wrong with these settings for `model` and, for a periodic plan, its mirror map
+    /// (whose gains repeat only if the map leaves the weights as they are).
+    pub fn check(&self, model: &Model, periodic: Option<&Periodicity>) -> Result<(), String> {
+        let (q, r) = self.matrices(model)?;
+        if !(self.force_weight.is_finite() && self.force_weight >= 0.0) {
+            return Err(format!(
+                "force weight {} is not a finite non-negative number",
+                self.force_weight
+            ));
+        }
+        if let Some(s) = periodic {
+            let n = model.dof();
+            for (i, &j) in s.coordinates.iter().enumerate() {
+                for b in 0..2 {
+                    let (a, c) = (q[(b * n + i, b * n + i)], q[(b * n + j, b * n + j)]);
+                    if a != c {
+                        return Err(format!(
+                            "q weights: the mirror map exchanges {} and {}, whose {} weights \
+                             differ ({a} and {c}): the periodic gains need them equal",
+                            model.joints[i].name,
+                            model.joints[j].name,
+                            if b == 0 { "position" } else { "velocity" }
+                        ));
+                    }
+                }
+            }
+            for (i, &j) in s.actuators.iter().enumerate() {
+                if r[(i, i)] != r[(j, j)] {
+                    return Err(format!(
+                        "r weights: the mirror map exchanges actuators {} and {}, whose \
+                         weights differ: the periodic gains need them equal",
+                        model.actuators[i].name, model.actuators[j].name
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// `Q` and `R` for `model`, or what is wrong with the weights.
     pub fn matrices(&self, model: &Model) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
         let (n, nu) = (model.dof(), model.n_inputs());
@@ -122,7 +161,9 @@ fn permutation(perm: &[usize], blocks: usize) -> DMatrix<f64> {
 pub struct Tvlqr {
     /// `K_k` per interval (`n_inputs x 2 dof`).
     pub gains: Vec<DMatrix<f64>>,
-    /// Backward sweeps of the periodic solution (1: finite horizon, `P_N = Q`).
+    /// Whether the gains are the periodic solution (else a finite horizon from `P_N = Q`).
+    pub periodic: bool,
+    /// Backward sweeps of the periodic solution (1 for a finite horizon).
     pub sweeps: usize,
     /// Most constraint rows held in one interval, and the most redundant ones.
     pub max_held: usize,
@@ -173,12 +214,7 @@ impl Tvlqr {
         let sub = substeps.max(1);
         let (q, r) = settings.matrices(model)?;
         let (q, r) = (q / sub as f64, r / sub as f64);
-        if !(settings.force_weight.is_finite() && settings.force_weight >= 0.0) {
-            return Err(format!(
-                "force weight {} is not a finite non-negative number",
-                settings.force_weight
-            ));
-        }
+        settings.check(model, periodic)?;
         let cost = StageCost {
             q: &q,
             r: &r,
@@ -229,6 +265,7 @@ impl Tvlqr {
         };
         Ok(Tvlqr {
             gains,
+            periodic: per.is_some(),
             sweeps: sol.sweeps,
             max_held: steps.iter().map(|s| s.held).max().unwrap_or(0),
             max_rank_deficiency: steps.iter().map(|s| s.rank_deficiency).max().unwrap_or(0),
@@ -301,11 +338,14 @@ pub struct Feedback {
     pub plan_rms: f64,
     /// Engine steps in which an input was clipped to its effort limit.
     pub clipped_steps: usize,
+    /// The Riccati solution the gains came from: `periodic, N sweeps` or `finite horizon`.
+    #[serde(default)]
+    pub recursion: String,
 }
 
 impl Feedback {
-    /// The feedback `policy` recorded about the plan inputs `u_plan`.
-    pub fn of(policy: &TvlqrPolicy<'_>, u_plan: &[Vec<f64>]) -> Feedback {
+    /// The feedback `policy` (of `lqr`) recorded about the plan inputs `u_plan`.
+    pub fn of(policy: &TvlqrPolicy<'_>, lqr: &Tvlqr, u_plan: &[Vec<f64>]) -> Feedback {
         let rms = |x: &mut dyn Iterator<Item = f64>, n: usize| {
             (x.map(|e| e * e).sum::<f64>() / n.max(1) as f64).sqrt()
         };
@@ -319,6 +359,11 @@ impl Feedback {
                 u_plan.len(),
             ),
             clipped_steps: policy.clipped,
+            recursion: if lqr.periodic {
+                format!("periodic, {} sweeps", lqr.sweeps)
+            } else {
+                "finite horizon".into()
+            },
         }
     }
 }

@@ -345,6 +345,8 @@ pub struct RapierSim<'m> {
     /// Engagement of each clutch in the passive forces (0: disengaged, the default).
     pub clutch: Vec<f64>,
     steps: usize,
+    /// Simulated time so far (s): the sum of the steps taken.
+    time: f64,
 }
 
 fn inv(f: &Frame) -> Frame {
@@ -678,6 +680,7 @@ impl<'m> RapierSim<'m> {
             v: v0.to_vec(),
             clutch: vec![0.0; model.clutches.len()],
             steps: 0,
+            time: 0.0,
         };
         sim.init_state(q0, v0);
         let (q, v) = sim.read_state();
@@ -934,7 +937,7 @@ impl<'m> RapierSim<'m> {
         // Kinematics at the knot's start; each substep updates it at its own end.
         self.ws.update(model, &self.q);
         for sub in 0..self.settings.substeps {
-            let time = (knot as f64) * h + (sub + 1) as f64 * dt;
+            let time = self.time + dt;
             let u = input(sub, &self.q, &self.v);
             check_vec(&format!("inputs[{knot}]"), &u, model.n_inputs())?;
             bu.iter_mut().for_each(|b| *b = 0.0);
@@ -952,6 +955,7 @@ impl<'m> RapierSim<'m> {
             self.apply_generalized_forces(&tau);
             self.world.step();
             self.steps += 1;
+            self.time += dt;
             if !self.world.quarantine().is_empty() {
                 return Err(EngineError::Diverged {
                     engine: "rapier",

@@ -388,7 +388,7 @@ pub fn compare(
                         &format!("agreement/{e}"),
                         a <= lim.drift_threshold,
                         format!(
-                            "max {a:.3e} against lcp at the same step (limit {}); drift from                              the plan {:.3e}",
+                            "max {a:.3e} against lcp at the same step (limit {}); drift from the plan {:.3e}",
                             lim.drift_threshold,
                             s.drift_max.unwrap_or(f64::NAN)
                         ),
@@ -460,6 +460,8 @@ pub fn options_for(lim: &Limits) -> Options {
         thresholds: Thresholds {
             drift: lim.drift_threshold,
             min_mode_agreement: lim.min_mode_agreement,
+            // The suite's agreement/ENGINE check uses the same threshold.
+            agreement: lim.drift_threshold,
             ..Thresholds::default()
         },
         controller: lim

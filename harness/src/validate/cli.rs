@@ -136,6 +136,7 @@ impl ValidateFlags {
             }
             o.engines = chosen;
             o.explicit = true;
+            o.reference = engines::by_name_with("lcp", &settings).ok();
         } else {
             o.engines = engines::all_with(&settings);
         }

@@ -282,11 +282,10 @@ pub(crate) fn source_color(src: &str) -> [f64; 4] {
     if src == "plan" {
         return PLAN;
     }
-    // A closed-loop replay (`ENGINE_CONTROLLER`) is its engine's colour, darker.
-    let (engine, closed) = match src.split_once('_') {
-        Some((e, _)) => (e, true),
-        None => (src, false),
-    };
+    // A replay's label is its engine's name, then `_tvlqr` closed loop, then `_CASE` for a
+    // perturbed model; closed loop is the engine's colour, darker.
+    let engine = src.split('_').next().unwrap_or(src);
+    let closed = src.split('_').any(|part| part == "tvlqr");
     let c = crate::engines::names()
         .iter()
         .position(|n| *n == engine)

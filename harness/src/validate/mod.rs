@@ -95,6 +95,9 @@ pub struct Options {
     pub controller: Option<TvlqrSettings>,
     /// Also replay with the model perturbed ([`robustness`]; closed loop with a controller).
     pub robustness: bool,
+    /// The LCP engine of the discretisation and agreement references when `engines` has none
+    /// (so that its settings are the command line's); None: default settings.
+    pub reference: Option<Arc<dyn Engine>>,
 }
 
 impl Default for Options {
@@ -109,6 +112,7 @@ impl Default for Options {
             refinement: 16,
             controller: None,
             robustness: false,
+            reference: None,
         }
     }
 }
@@ -645,8 +649,8 @@ struct References<'a> {
     input: &'a ReplayInput<'a>,
     /// The LCP engine (the one in the options, so with their settings).
     engine: Arc<dyn Engine>,
-    /// The controllers, by steps per interval.
-    lqrs: &'a [(usize, Tvlqr)],
+    /// The controllers, by steps per interval (or why one could not be made).
+    lqrs: &'a [(usize, Result<Tvlqr, String>)],
     done: Vec<((usize, bool), Result<Trajectory, String>)>,
 }
 
@@ -660,17 +664,22 @@ impl References<'_> {
     /// The replay with `substeps` steps per interval, closed loop about the plan or not.
     fn get(&mut self, substeps: usize, closed: bool) -> &Result<Trajectory, String> {
         if !self.done.iter().any(|(k, _)| *k == (substeps, closed)) {
-            let lqr = self.lqrs.iter().find(|(s, _)| closed && *s == substeps);
-            let res = match lqr {
-                Some((_, l)) => {
+            let lqr = self.lqrs.iter().find(|(s, _)| *s == substeps);
+            let res = match (closed, lqr) {
+                (true, Some((_, Ok(l)))) => {
                     let mut pol = l.policy();
                     self.engine
                         .replay_with(self.model, self.input, substeps, &mut pol)
+                        .map_err(|e| e.to_string())
                 }
-                None => self.engine.replay(self.model, self.input, substeps),
+                (true, Some((_, Err(e)))) => Err(format!("no controller: {e}")),
+                (true, None) => Err(format!("no controller for {substeps} steps per interval")),
+                (false, _) => self
+                    .engine
+                    .replay(self.model, self.input, substeps)
+                    .map_err(|e| e.to_string()),
             };
-            self.done
-                .push(((substeps, closed), res.map_err(|e| e.to_string())));
+            self.done.push(((substeps, closed), res));
         }
         let i = self
             .done
@@ -681,11 +690,13 @@ impl References<'_> {
     }
 }
 
-/// The LCP engine of the options, or one with default settings.
+/// The LCP engine of the options' engines, else [`Options::reference`], else one with
+/// default settings.
 fn reference_engine(o: &Options) -> Arc<dyn Engine> {
     o.engines
         .iter()
         .find(|e| e.name() == "lcp")
+        .or(o.reference.as_ref())
         .cloned()
         .unwrap_or_else(|| Arc::new(engines::lcp::Lcp::default()))
 }
@@ -868,20 +879,26 @@ fn repeat_periods(
     mirror.repeat(p, o.periods).map(Some).map_err(bad)
 }
 
+/// Per engine step length, its controller or why it could not be made.
+type Controllers = Vec<(usize, Result<Tvlqr, String>)>;
+
 /// The controllers of [`Options::controller`], one per engine step length (a controller runs
-/// at its engine's step); empty without a controller.
+/// at its engine's step), each made or why it could not be (then its closed-loop replays fail
+/// the check `controller_failed`); empty without a controller. Weights that do not fit the
+/// model (or, for a periodic plan, its mirror map) are an error.
 fn controllers(
     model: &Model,
     p: &Plan,
     one_period: &Plan,
     ptr: &Trajectory,
     o: &Options,
-) -> Result<Vec<(usize, Tvlqr)>, String> {
+) -> Result<Controllers, String> {
     let Some(settings) = &o.controller else {
         return Ok(Vec::new());
     };
     let periodicity = periodicity(model, one_period, one_period.u.len());
-    let mut lqrs: Vec<(usize, Tvlqr)> = Vec::new();
+    settings.check(model, periodicity.as_ref())?;
+    let mut lqrs: Controllers = Vec::new();
     for e in &o.engines {
         let sub = o.substeps.unwrap_or_else(|| e.default_substeps());
         if lqrs.iter().any(|(s, _)| *s == sub) {
@@ -895,7 +912,7 @@ fn controllers(
             settings,
             periodicity.as_ref(),
             sub,
-        )?;
+        );
         lqrs.push((sub, l));
     }
     Ok(lqrs)
@@ -970,7 +987,7 @@ struct Run<'a> {
     model: &'a Model,
     plan: &'a Trajectory,
     input: &'a ReplayInput<'a>,
-    lqrs: &'a [(usize, Tvlqr)],
+    lqrs: &'a [(usize, Result<Tvlqr, String>)],
     o: &'a Options,
     period_intervals: usize,
 }
@@ -988,7 +1005,7 @@ impl Run<'_> {
         self.o.substeps.unwrap_or_else(|| e.default_substeps())
     }
 
-    fn lqr(&self, substeps: usize) -> Option<&Tvlqr> {
+    fn lqr(&self, substeps: usize) -> Option<&Result<Tvlqr, String>> {
         self.lqrs
             .iter()
             .find(|(s, _)| *s == substeps)
@@ -1009,7 +1026,21 @@ impl Run<'_> {
                 continue;
             }
             let t0 = std::time::Instant::now();
-            let mut policy = self.lqr(substeps).filter(|_| closed).map(|l| l.policy());
+            let lqr = self.lqr(substeps).filter(|_| closed);
+            if let Some(Err(why)) = lqr {
+                out.reports.push(EngineReport {
+                    engine: e.name().into(),
+                    controller: Some("tvlqr".into()),
+                    gating: true,
+                    substeps,
+                    error: Some(format!("no controller: {why}")),
+                    checks: vec![Check::max("controller_failed", 1.0, 0.0)],
+                    ..Default::default()
+                });
+                continue;
+            }
+            let lqr = lqr.and_then(|l| l.as_ref().ok());
+            let mut policy = lqr.map(|l| l.policy());
             let res = match &mut policy {
                 Some(pol) => e.replay_with(self.model, self.input, substeps, pol),
                 None => e.replay(self.model, self.input, substeps),
@@ -1022,11 +1053,13 @@ impl Run<'_> {
                 wall_time_s: t0.elapsed().as_secs_f64(),
                 feedback: policy
                     .as_ref()
-                    .map(|pol| Feedback::of(pol, self.input.inputs)),
+                    .zip(lqr)
+                    .map(|(pol, l)| Feedback::of(pol, l, self.input.inputs)),
                 ..Default::default()
             };
             let mut tr = match res {
-                Err(why @ EngineError::Unavailable { .. }) if !self.o.explicit => {
+                // Open loop decides: closed loop the model is no less representable.
+                Err(why @ EngineError::Unavailable { .. }) if !self.o.explicit && !closed => {
                     out.skipped.push(Skipped {
                         engine: e.name().into(),
                         reason: why.to_string(),
@@ -1134,7 +1167,7 @@ impl Run<'_> {
             .filter(|e| !skipped.contains(&e.name()))
         {
             let substeps = self.substeps(e.as_ref());
-            let lqr = self.lqr(substeps);
+            let lqr = self.lqr(substeps).and_then(|l| l.as_ref().ok());
             let name = label(e.name(), lqr.map(|_| "tvlqr"));
             let setup = robustness::Setup {
                 model: self.model,
@@ -1143,7 +1176,8 @@ impl Run<'_> {
                 lqr,
                 threshold: self.o.thresholds.drift,
             };
-            for case in robustness::cases(period_s) {
+            let t0 = self.plan.t.first().copied().unwrap_or(0.0);
+            for case in robustness::cases(t0, period_s) {
                 let (r, tr) = robustness::run_case(&setup, e.as_ref(), substeps, &case, &name);
                 if let Some(mut tr) = tr {
                     tr.engine = format!("{name}_{}", case.slug());
@@ -1345,8 +1379,8 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
         }
         if let Some(f) = &e.feedback {
             out.push(format!(
-                "{name}: feedback |K dx| rms {:.3e}, max {:.3e} (the plan's inputs: rms {:.3e}); clipped in {} steps",
-                f.rms, f.max, f.plan_rms, f.clipped_steps
+                "{name}: feedback |K dx| rms {:.3e}, max {:.3e} (the plan's inputs: rms {:.3e}); clipped in {} steps; gains {}",
+                f.rms, f.max, f.plan_rms, f.clipped_steps, f.recursion
             ));
         }
         if !e.period_drift.is_empty() {
@@ -1420,6 +1454,9 @@ pub fn plan_from_rollout(model: &Model, r: &simulator::rollout::Rollout, task: &
         solver: "simulator".into(),
         h: r.h,
         t: r.t.clone(),
+        // Each interval's length, so that a rollout with varying steps is a plan with a step
+        // per interval (eq. 35).
+        dt: r.t.windows(2).map(|w| w[1] - w[0]).collect(),
         coordinates: model.coordinates().iter().map(|s| s.to_string()).collect(),
         contacts: model.contacts.iter().map(|c| c.name.clone()).collect(),
         q: r.q.clone(),

@@ -4,7 +4,8 @@
 //! Cases: every body's mass and rotational inertia scaled by 1.1 and 0.9, every contact's
 //! friction coefficient by 1.3 and 0.7, and a 10 N horizontal push on the floating base (a
 //! generalized force on its horizontal coordinate, a force at the base's origin: the torso of
-//! a walker) for 0.1 s from the middle of the first period. A case survives in an engine when
+//! a walker) for 0.1 s from the middle of the first period (the force scaled by each engine
+//! step's share of that window, so the impulse is 1 N s). A case survives in an engine when
 //! its replay completes and stays within the drift threshold of the plan.
 
 use super::metrics;
@@ -97,8 +98,8 @@ fn horizontal_base(model: &Model) -> Option<usize> {
     })
 }
 
-/// The standard cases for a plan whose first period lasts `period` s.
-pub fn cases(period: f64) -> Vec<Perturbation> {
+/// The standard cases for a plan starting at `t0` whose first period lasts `period` s.
+pub fn cases(t0: f64, period: f64) -> Vec<Perturbation> {
     vec![
         Perturbation::Mass(1.1),
         Perturbation::Mass(0.9),
@@ -106,7 +107,7 @@ pub fn cases(period: f64) -> Vec<Perturbation> {
         Perturbation::Friction(0.7),
         Perturbation::Push {
             force: PUSH_FORCE,
-            start: 0.5 * period,
+            start: t0 + 0.5 * period,
             duration: PUSH_DURATION,
         },
     ]
@@ -158,10 +159,12 @@ impl Policy for Pushed<'_> {
     fn input(&mut self, knot: usize, step: usize, q: &[f64], v: &[f64]) -> Vec<f64> {
         let mut u = self.inner.input(knot, step, q, v);
         u.truncate(self.inputs);
-        let h = self.t[knot + 1] - self.t[knot];
-        let t = self.t[knot] + step as f64 * h / self.substeps as f64;
-        let on = t >= self.window.0 - 1e-12 && t < self.window.1 - 1e-12;
-        u.push(if on { self.force } else { 0.0 });
+        // The step's share of the window, so the impulse is the force times the duration
+        // whatever the steps.
+        let dt = (self.t[knot + 1] - self.t[knot]) / self.substeps as f64;
+        let start = self.t[knot] + step as f64 * dt;
+        let overlap = (start + dt).min(self.window.1) - start.max(self.window.0);
+        u.push(self.force * overlap.max(0.0) / dt);
         u
     }
 }
