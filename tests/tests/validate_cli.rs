@@ -403,6 +403,38 @@ fn validate_replays_several_periods_of_a_periodic_plan() {
         assert!(d.as_f64().unwrap() <= 1e-6, "drift per period {per:?}");
     }
     assert!(e.get("divergence_period").is_none(), "{e}");
+    // Closed loop over the three periods: the periodic Riccati solution, and the plan's own
+    // step reproduces the plan with no feedback to speak of.
+    let o = run(
+        &[
+            "validate",
+            "p/plan.json",
+            "--engines",
+            "lcp",
+            "--periods",
+            "3",
+            "--controller",
+            "tvlqr",
+            "--out",
+            "vc",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let vc: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("vc/validation.json")).unwrap())
+            .unwrap();
+    let closed = &vc["engines"][1];
+    assert_eq!(closed["controller"], "tvlqr", "{closed}");
+    let recursion = closed["feedback"]["recursion"].as_str().unwrap();
+    assert!(recursion.starts_with("periodic, "), "{recursion}");
+    assert!(
+        closed["feedback"]["rms"].as_f64().unwrap() < 1e-6,
+        "{closed}"
+    );
+    for d in closed["period_drift"].as_array().unwrap() {
+        assert!(d.as_f64().unwrap() <= 1e-6, "{closed}");
+    }
     let x0 = p["q"][0][0].as_f64().unwrap();
     let stride = p["q"][n - 1][0].as_f64().unwrap() - x0;
     assert!(stride >= 0.5 - 1e-6, "stride {stride}");
