@@ -62,44 +62,63 @@ $quick && exit 0
     echo
     echo "\`./target/release/task_bench robots/tasks/NAME.toml ...\`: status, objective, SQP iterations"
     echo "over all stages, wall time, the shares of time in the QP solver and in evaluations, QPs"
-    echo "(of them by the active-set shortcut), the MPCC's strong-stationarity residual."
+    echo "(of them by the active-set shortcut), the MPCC's strong-stationarity residual and the peak"
+    echo "resident memory of the solve (each task in its own process)."
     echo
     cat "$tmp/tasks.md"
     echo
-    echo "## Open-loop replays of every plan"
+    echo "## Replays of every plan, open and closed loop"
     echo
-    echo "\`ctopt plan robots/tasks/NAME.toml\` then \`ctopt validate plan.json\` (default thresholds,"
-    echo "docs/harness.md): per engine the largest position drift, when it first exceeds 0.05, the"
-    echo "final drift, the smallest per-contact mode agreement, and whether every check passed."
+    echo "\`ctopt plan robots/tasks/NAME.toml\` then \`ctopt validate plan.json --controller tvlqr\`"
+    echo "(default thresholds and weights, docs/harness.md): per replay (\`_tvlqr\`: closed loop) the"
+    echo "largest position drift from the plan, when it first exceeds 0.05, the final drift, the"
+    echo "smallest per-contact mode agreement, the largest disagreement with the LCP stepper taking"
+    echo "the same steps (engines but lcp), and whether its checks passed (the open-loop ones are"
+    echo "reported, the closed-loop ones gate). Then each plan's discretisation error: its largest"
+    echo "position error against the LCP stepper with 1, 2, 4, 8 and 16 steps per interval."
     echo
-    echo "| task | engine | drift max | first > 0.05 at (s) | final drift | modes (min) | checks |"
-    echo "|---|---|---|---|---|---|---|"
+    echo "| task | replay | drift max | first > 0.05 at (s) | final drift | modes (min) | vs lcp, same step | checks |"
+    echo "|---|---|---|---|---|---|---|---|"
+    : >"$tmp/discretisation.md"
     for t in "${tasks[@]}"; do
         d="$tmp/plans/$t"
         "$bin/ctopt" plan "robots/tasks/$t.toml" --out "$d" --no-plots >/dev/null 2>&1 || true
-        "$bin/ctopt" validate "$d/plan.json" --out "$d" >/dev/null 2>&1 || true
-        python3 - "$t" "$d/validation.json" <<'PY'
+        "$bin/ctopt" validate "$d/plan.json" --controller tvlqr --out "$d" >/dev/null 2>&1 || true
+        python3 - "$t" "$d/validation.json" "$tmp/discretisation.md" <<'PY'
 import json, sys
-task, path = sys.argv[1], sys.argv[2]
+task, path, disc = sys.argv[1], sys.argv[2], sys.argv[3]
 try:
     report = json.load(open(path))
 except (OSError, ValueError) as e:
-    print(f"| {task} | - | no validation.json ({e.__class__.__name__}) | | | | |")
+    print(f"| {task} | - | no validation.json ({e.__class__.__name__}) | | | | | |")
     sys.exit(0)
 for e in report["engines"]:
+    name = e["engine"] + ("_" + e["controller"] if e.get("controller") else "")
     if e["error"]:
-        print(f"| {task} | {e['engine']} | failed: {e['error'][:80]} | | | | fail |")
+        print(f"| {task} | {name} | failed: {e['error'][:80]} | | | | | fail |")
         continue
     d = e["drift"]
     first = d["first_exceed_time"]
     first = "never" if first is None else f"{first:.2f}"
-    print(f"| {task} | {e['engine']} | {d['position']['max']:.1e} | {first} | "
-          f"{d['final_position_error']:.1e} | {100 * e['modes']['min']:.0f}% | "
+    a = (e.get("agreement") or {}).get("drift")
+    a = "-" if a is None else f"{a['position']['max']:.1e}"
+    print(f"| {task} | {name} | {d['position']['max']:.1e} | {first} | "
+          f"{d['final_position_error']:.1e} | {100 * e['modes']['min']:.0f}% | {a} | "
           f"{'pass' if e['pass'] else 'fail'} |")
 for s in report["skipped"]:
-    print(f"| {task} | {s['engine']} | skipped: {s.get('reason', '')} | | | | |")
+    print(f"| {task} | {s['engine']} | skipped: {s.get('reason', '')} | | | | | |")
+dz = report["plan"].get("discretisation") or {}
+levels = {l["substeps"]: l["error"] for l in dz.get("levels", [])}
+cells = " | ".join(f"{levels[s]:.1e}" if s in levels else "-" for s in (1, 2, 4, 8, 16))
+note = f" ({dz['error'][:60]})" if dz.get("error") else ""
+with open(disc, "a") as f:
+    f.write(f"| {task} | {cells} |{note}\n")
 PY
     done
+    echo
+    echo "| task | 1 | 2 | 4 | 8 | 16 steps per interval |"
+    echo "|---|---|---|---|---|---|"
+    cat "$tmp/discretisation.md"
     echo
     echo "## SQP on the Hock-Schittkowski and MacMPEC problems"
     echo
