@@ -110,9 +110,9 @@ for s in report["skipped"]:
 dz = report["plan"].get("discretisation") or {}
 levels = {l["substeps"]: l["error"] for l in dz.get("levels", [])}
 cells = " | ".join(f"{levels[s]:.1e}" if s in levels else "-" for s in (1, 2, 4, 8, 16))
-note = f" ({dz['error'][:60]})" if dz.get("error") else ""
+note = f" (stopped: {dz['error'][:60]})" if dz.get("error") else ""
 with open(disc, "a") as f:
-    f.write(f"| {task} | {cells} |{note}\n")
+    f.write(f"| {task} | {cells}{note} |\n")
 PY
     done
     echo
