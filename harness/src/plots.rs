@@ -245,46 +245,44 @@ fn modes_cells(
     cells: &mut Vec<Rectangle<(f64, f64)>>,
 ) {
     let nk = p.modes.len().min(p.t.len().saturating_sub(1));
-    {
-        for k in 0..nk {
-            let (a, b) = (p.t[k], p.t[k + 1]);
-            for (c, m) in p.modes[k].contacts.iter().enumerate() {
-                let col = match m {
-                    ContactMode::Separated => WHITE,
-                    ContactMode::Sticking => RGBColor(31, 119, 180),
-                    ContactMode::SlidingPositive => RGBColor(255, 127, 14),
-                    ContactMode::SlidingNegative => RGBColor(214, 39, 40),
-                };
-                let y = row(c);
-                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
-            }
-            // Interval k's limit distances at knot k+1, where its dynamics are evaluated.
-            if let Some(q) = p.q.get(k + 1).filter(|q| q.len() == model.dof()) {
-                model.limit_distances(q, phi_l);
+    for k in 0..nk {
+        let (a, b) = (p.t[k], p.t[k + 1]);
+        for (c, m) in p.modes[k].contacts.iter().enumerate() {
+            let col = match m {
+                ContactMode::Separated => WHITE,
+                ContactMode::Sticking => RGBColor(31, 119, 180),
+                ContactMode::SlidingPositive => RGBColor(255, 127, 14),
+                ContactMode::SlidingNegative => RGBColor(214, 39, 40),
+            };
+            let y = row(c);
+            cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
+        }
+        // Interval k's limit distances at knot k+1, where its dynamics are evaluated.
+        if let Some(q) = p.q.get(k + 1).filter(|q| q.len() == model.dof()) {
+            model.limit_distances(q, phi_l);
+        } else {
+            phi_l.fill(f64::INFINITY);
+        }
+        for (l, m) in p.modes[k].limits.iter().enumerate() {
+            let y = row(model.n_contacts() + l);
+            let col = if *m == LimitMode::AtLimit {
+                BLACK
+            } else if phi_l.get(l).is_some_and(|d| *d <= AT_BOUND_TOL) {
+                RGBColor(150, 150, 150)
             } else {
-                phi_l.fill(f64::INFINITY);
-            }
-            for (l, m) in p.modes[k].limits.iter().enumerate() {
-                let y = row(model.n_contacts() + l);
-                let col = if *m == LimitMode::AtLimit {
-                    BLACK
-                } else if phi_l.get(l).is_some_and(|d| *d <= AT_BOUND_TOL) {
-                    RGBColor(150, 150, 150)
-                } else {
-                    WHITE
-                };
-                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
-            }
-            // Interval k runs with knot k+1's engagement, as the dynamics do.
-            for (j, &c) in p.clutch.get(k + 1).into_iter().flatten().enumerate() {
-                let y = row(model.n_contacts() + model.n_limits() + j);
-                let col = if c >= 0.5 {
-                    RGBColor(44, 160, 44)
-                } else {
-                    WHITE
-                };
-                cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
-            }
+                WHITE
+            };
+            cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
+        }
+        // Interval k runs with knot k+1's engagement, as the dynamics do.
+        for (j, &c) in p.clutch.get(k + 1).into_iter().flatten().enumerate() {
+            let y = row(model.n_contacts() + model.n_limits() + j);
+            let col = if c >= 0.5 {
+                RGBColor(44, 160, 44)
+            } else {
+                WHITE
+            };
+            cells.push(Rectangle::new([(a, y + 0.1), (b, y + 0.9)], col.filled()));
         }
     }
 }

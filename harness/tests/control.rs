@@ -220,7 +220,7 @@ fn assert_close(name: &str, got: &DMatrix<f64>, want: &DMatrix<f64>, tol: f64) {
 fn the_mode_constrained_linearisation_is_the_stepper_s_derivative() {
     let (m, p) = brick_push(0.02);
     let (ptr, _) = plan_trajectory(&m, &p, &ModeTolerances::default());
-    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1).unwrap();
+    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1, p.u.len()).unwrap();
     // Interval 10 slides on both corners, interval 45 sticks on both (four constraint rows
     // on three coordinates: one redundant).
     use robots::ContactMode::*;
@@ -276,7 +276,7 @@ fn the_linearisation_of_an_articulated_robot_in_flight_is_the_stepper_s_derivati
         .iter()
         .flatten()
         .all(|c| *c == robots::ContactMode::Separated));
-    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1).unwrap();
+    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1, p.u.len()).unwrap();
     let (a, b) = stepper_jacobian(&m, &p, 1);
     assert_close("A in flight", &lin[1].a, &a, 1e-6);
     assert_close("B in flight", &lin[1].b, &b, 1e-6);
@@ -369,7 +369,7 @@ fn a_sticking_foot_under_a_rotating_leg_linearises_as_the_stepper_steps() {
     .unwrap();
     let p = plan_from_rollout(&m, &r, "hopper tipping (test)");
     let (ptr, _) = plan_trajectory(&m, &p, &ModeTolerances::default());
-    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1).unwrap();
+    let lin = linearize(&m, &p, &ptr.contact_modes, &ptr.limit_modes, 1, p.u.len()).unwrap();
     let theta = m.coordinate("theta").unwrap();
     let k = (0..p.u.len())
         .rev()

@@ -14,6 +14,11 @@ fn run(args: &[&str], cwd: &Path) -> Output {
         .expect("run ctopt")
 }
 
+fn read_json(path: &Path) -> Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 fn text(o: &Output) -> String {
     format!(
         "status {:?}\nstdout:\n{}\nstderr:\n{}",
@@ -96,9 +101,7 @@ fn validate_a_stepper_plan_passes_and_writes_json_and_mcap() {
         "{out}"
     );
     assert!(out.lines().any(|l| l.starts_with("rapier: PASS")), "{out}");
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
-            .unwrap();
+    let v: Value = read_json(&dir.join("v/validation.json"));
     assert_eq!(v["pass"], true);
     assert_eq!(v["engines"][0]["engine"], "lcp");
     assert_eq!(v["engines"][0]["modes"]["edit_distance"], 0);
@@ -154,9 +157,7 @@ fn validate_a_corrupted_plan_exits_1_with_large_drift() {
             .any(|l| l.starts_with("lcp: FAIL") && l.contains("[failed: drift")),
         "{out}"
     );
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
-            .unwrap();
+    let v: Value = read_json(&dir.join("v/validation.json"));
     assert_eq!(v["pass"], false);
     assert!(
         v["engines"][0]["drift"]["position"]["max"]
@@ -287,9 +288,7 @@ fn regress_reports_infeasible_tasks_and_writes_baselines() {
         &dir,
     );
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    let b: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("baselines/pt.json")).unwrap())
-            .unwrap();
+    let b: Value = read_json(&dir.join("baselines/pt.json"));
     // One iteration per solve: either a solve stops at the limit, or a piece is optimal but
     // its flipped re-solve stops there (acceptable); never optimal.
     assert!(
@@ -341,9 +340,7 @@ fn validate_recomputes_the_planned_cost_of_transport() {
         &dir,
     );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
-            .unwrap();
+    let v: Value = read_json(&dir.join("v/validation.json"));
     let e = &v["plan"]["energetics"];
     assert!((e["displacement"].as_f64().unwrap() - 1.0).abs() < 1e-9);
     let cot = e["cost_of_transport"].as_f64().unwrap();
@@ -386,9 +383,7 @@ fn validate_replays_several_periods_of_a_periodic_plan() {
         "{}",
         text(&o)
     );
-    let v: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("v/validation.json")).unwrap())
-            .unwrap();
+    let v: Value = read_json(&dir.join("v/validation.json"));
     assert_eq!(v["periods"], 3);
     assert_eq!(v["knots"].as_u64().unwrap() as usize, 3 * (n - 1) + 1);
     let dynamics = v["plan"]["residuals"]["dynamics"].as_f64().unwrap();
@@ -421,9 +416,7 @@ fn validate_replays_several_periods_of_a_periodic_plan() {
         &dir,
     );
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
-    let vc: Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("vc/validation.json")).unwrap())
-            .unwrap();
+    let vc: Value = read_json(&dir.join("vc/validation.json"));
     let closed = &vc["engines"][1];
     assert_eq!(closed["controller"], "tvlqr", "{closed}");
     let recursion = closed["feedback"]["recursion"].as_str().unwrap();

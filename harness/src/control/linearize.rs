@@ -22,9 +22,12 @@
 //! least-squares sense of a truncated SVD, whose state part is unique.
 
 use nalgebra::DMatrix;
+use optimizer::ad::{AnyResidual, Erased};
+use optimizer::transcription::residuals::GammaPsi;
 use optimizer::transcription::Plan;
 use robots::residual::{KnotInputs, KnotJacobian, KnotJacobianBlocks};
 use robots::{ContactMode, LimitMode, Model, Workspace};
+use std::sync::Arc;
 
 /// Widest model the linearisation handles (the dual-number width of its Jacobian).
 pub const MAX_DOF: usize = 32;
@@ -50,30 +53,23 @@ pub struct Linearization {
     pub rank_deficiency: usize,
 }
 
-/// Linearise the plan's step about the plan: `substeps` steps of `h / substeps` per knot
-/// interval, each about the plan's own motion within the interval (backward Euler moves `q`
-/// linearly from `q_k` to `q_k+1` at the velocity `v_k+1`), with the modes `contact_modes[k]`
-/// and `limit_modes[k]` of interval `k` held and its forces. With one step per interval this
-/// is the planner's own step about each knot.
+/// Linearise the plan's step about the plan over its first `intervals` intervals:
+/// `substeps` steps of `h / substeps` per knot interval, each about the plan's own motion
+/// within the interval ([`within`]), with the modes `contact_modes[k]` and `limit_modes[k]` of
+/// interval `k` held and its forces. With one step per interval this is the planner's own step
+/// about each knot.
 pub fn linearize(
     model: &Model,
     p: &Plan,
     contact_modes: &[Vec<ContactMode>],
     limit_modes: &[Vec<LimitMode>],
     substeps: usize,
+    intervals: usize,
 ) -> Result<Vec<Linearization>, String> {
-    let n = model.dof();
     let s = substeps.max(1);
-    let mut jac = KnotJacobian::<MAX_DOF>::new(model).ok_or_else(|| {
-        format!(
-            "model {} has {n} degrees of freedom; the linearisation handles at most {MAX_DOF}",
-            model.name
-        )
-    })?;
-    let mut blocks = KnotJacobianBlocks::new(model);
-    let mut ws = Workspace::<f64>::new(model);
-    let mut out = Vec::with_capacity(p.u.len() * s);
-    for k in 0..p.u.len() {
+    let mut scratch = Scratch::new(model)?;
+    let mut out = Vec::with_capacity(intervals * s);
+    for k in 0..intervals.min(p.u.len()) {
         let h = p.dt.get(k).copied().unwrap_or(p.h) / s as f64;
         let lambda_n: Vec<f64> = p.lambda[k].iter().map(|l| l[0]).collect();
         let lambda_t: Vec<f64> = p.lambda[k].iter().map(|l| l[1]).collect();
@@ -82,10 +78,8 @@ pub fn linearize(
             .get(k + 1)
             .cloned()
             .unwrap_or_else(|| vec![0.0; model.clutches.len()]);
-        let (qa, qb) = (&p.q[k], &p.q[k + 1]);
         for j in 0..s {
-            let w = (j + 1) as f64 / s as f64;
-            let q1: Vec<f64> = qa.iter().zip(qb).map(|(a, b)| a + w * (b - a)).collect();
+            let q1 = within(p, k, (j + 1) as f64 / s as f64);
             let point = KnotInputs {
                 q1: &q1,
                 v1: &p.v[k + 1],
@@ -97,20 +91,158 @@ pub fn linearize(
                 clutch: &clutch,
                 h,
             };
-            let step = linearize_step(
-                model,
-                &mut jac,
-                &mut blocks,
-                &mut ws,
-                &point,
-                &contact_modes[k],
-                &limit_modes[k],
-            )
-            .map_err(|e| format!("interval {k}, step {j}: {e}"))?;
+            let step = scratch
+                .step(model, &point, &contact_modes[k], &limit_modes[k])
+                .map_err(|e| format!("interval {k}, step {j}: {e}"))?;
             out.push(step);
         }
     }
     Ok(out)
+}
+
+/// The plan's configuration a fraction `w` into interval `k`: backward Euler moves `q`
+/// linearly from `q_k` to `q_k+1` (at the velocity `v_k+1`).
+pub fn within(p: &Plan, k: usize, w: f64) -> Vec<f64> {
+    p.q[k]
+        .iter()
+        .zip(&p.q[k + 1])
+        .map(|(a, b)| a + w * (b - a))
+        .collect()
+}
+
+/// What every step's linearisation reuses: the knot residual's Jacobian, the kinematics, and
+/// the transcription's sliding-velocity residual `gamma + psi(q, v)` (eq. 11), whose exact
+/// Jacobian gives a sticking contact's row `d(Jt(q) v)/dq dq + Jt dv`.
+struct Scratch {
+    jac: KnotJacobian<MAX_DOF>,
+    blocks: KnotJacobianBlocks,
+    ws: Workspace<f64>,
+    psi: Erased<GammaPsi>,
+    /// `[q, v, gamma]` and the psi residual's values and row-major Jacobian.
+    psi_x: Vec<f64>,
+    psi_out: Vec<f64>,
+    psi_jac: Vec<f64>,
+}
+
+impl Scratch {
+    fn new(model: &Model) -> Result<Scratch, String> {
+        let (n, nc) = (model.dof(), model.n_contacts());
+        let jac = KnotJacobian::<MAX_DOF>::new(model).ok_or_else(|| {
+            format!(
+                "model {} has {n} degrees of freedom; the linearisation handles at most {MAX_DOF}",
+                model.name
+            )
+        })?;
+        Ok(Scratch {
+            jac,
+            blocks: KnotJacobianBlocks::new(model),
+            ws: Workspace::new(model),
+            psi: Erased(GammaPsi {
+                model: Arc::new(model.clone()),
+                sign: 1.0,
+            }),
+            psi_x: vec![0.0; 2 * n + nc],
+            psi_out: vec![0.0; nc],
+            psi_jac: vec![0.0; nc * (2 * n + nc)],
+        })
+    }
+
+    /// The step about `point` (its end state, start velocity, inputs, forces and length) with
+    /// the given modes held.
+    fn step(
+        &mut self,
+        model: &Model,
+        point: &KnotInputs<f64>,
+        contact_modes: &[ContactMode],
+        limit_modes: &[LimitMode],
+    ) -> Result<Linearization, String> {
+        let (n, nu) = (model.dof(), model.n_inputs());
+        let (q1, v1, h) = (point.q1, point.v1, point.h);
+        let blocks = &mut self.blocks;
+        self.jac.evaluate(model, point, blocks);
+        let (contacts, limits) = held(contact_modes, limit_modes);
+        let sticking = contacts.iter().filter(|(_, s)| s.is_none()).count();
+        let extra = contacts.len() + sticking + limits.len();
+        let m = 2 * n + extra;
+        // Unknowns: dq1, dv1, then one force per held row; rows: dynamics, kinematics, held.
+        let mut e = DMatrix::<f64>::zeros(m, m);
+        let mut f = DMatrix::<f64>::zeros(m, 2 * n + nu);
+        e.view_mut((0, 0), (n, n)).copy_from(&blocks.d_q1);
+        e.view_mut((0, n), (n, n)).copy_from(&blocks.d_v1);
+        f.view_mut((0, n), (n, n)).copy_from(&(-&blocks.d_v0));
+        f.view_mut((0, 2 * n), (n, nu)).copy_from(&(-&blocks.d_u));
+        for i in 0..n {
+            e[(n + i, i)] = 1.0;
+            e[(n + i, n + i)] = -h;
+            f[(n + i, i)] = 1.0;
+        }
+        if sticking > 0 {
+            self.psi_x[..n].copy_from_slice(q1);
+            self.psi_x[n..2 * n].copy_from_slice(v1);
+            self.psi
+                .jacobian(&self.psi_x, &mut self.psi_out, &mut self.psi_jac);
+        }
+        let width = self.psi_x.len();
+        self.ws.update(model, q1);
+        let (mut jn, mut jt) = (vec![0.0; n], vec![0.0; n]);
+        let (mut col, mut row) = (2 * n, 2 * n);
+        for &(c, slide) in &contacts {
+            model.contact_jacobians(&self.ws, c, &mut jn, &mut jt);
+            // The normal force's column, with the sliding friction it drags along.
+            let mu = model.contacts[c].mu;
+            for i in 0..n {
+                e[(i, col)] = blocks.d_lambda_n[(i, c)]
+                    + slide.map_or(0.0, |s| -mu * s * blocks.d_lambda_t[(i, c)]);
+                e[(row, i)] = jn[i];
+            }
+            col += 1;
+            row += 1;
+            if slide.is_none() {
+                // psi's Jacobian row: d psi / dq, then Jt (d psi / dv).
+                let dpsi = &self.psi_jac[c * width..c * width + 2 * n];
+                for i in 0..n {
+                    e[(i, col)] = blocks.d_lambda_t[(i, c)];
+                }
+                for (i, &d) in dpsi.iter().enumerate() {
+                    e[(row, i)] = d;
+                }
+                col += 1;
+                row += 1;
+            }
+        }
+        for &l in &limits {
+            let j = model.limits[l].joint;
+            for i in 0..n {
+                e[(i, col)] = blocks.d_lambda_l[(i, l)];
+            }
+            e[(row, j)] = 1.0;
+            col += 1;
+            row += 1;
+        }
+        if let Some((r, c)) = first_non_finite(&e).or_else(|| first_non_finite(&f)) {
+            return Err(format!(
+                "the step's derivatives are not finite (row {r}, column {c})"
+            ));
+        }
+        let svd = e.svd(true, true);
+        let smax = svd.singular_values.max();
+        if !(smax > 0.0) {
+            return Err("the step's matrix is zero".into());
+        }
+        let tol = RANK_TOL * smax;
+        let rank_deficiency = svd.singular_values.iter().filter(|s| **s <= tol).count();
+        let y = svd
+            .solve(&f, tol)
+            .map_err(|e| format!("the step's matrix cannot be solved: {e}"))?;
+        Ok(Linearization {
+            a: y.view((0, 0), (2 * n, 2 * n)).into_owned(),
+            b: y.view((0, 2 * n), (2 * n, nu)).into_owned(),
+            c: y.view((2 * n, 0), (extra, 2 * n)).into_owned(),
+            d: y.view((2 * n, 2 * n), (extra, nu)).into_owned(),
+            held: extra,
+            rank_deficiency,
+        })
+    }
 }
 
 /// The step's held constraints of interval `k`: for each contact that pushes, whether it
@@ -135,125 +267,7 @@ fn held(contact: &[ContactMode], limit: &[LimitMode]) -> (Vec<(usize, Option<f64
     (contacts, limits)
 }
 
-/// The step about `point` (its end state, start velocity, inputs, forces and length) with the
-/// given modes held.
-fn linearize_step(
-    model: &Model,
-    jac: &mut KnotJacobian<MAX_DOF>,
-    blocks: &mut KnotJacobianBlocks,
-    ws: &mut Workspace<f64>,
-    point: &KnotInputs<f64>,
-    contact_modes: &[ContactMode],
-    limit_modes: &[LimitMode],
-) -> Result<Linearization, String> {
-    let (n, nu) = (model.dof(), model.n_inputs());
-    let (q1, v1, h) = (point.q1, point.v1, point.h);
-    jac.evaluate(model, point, blocks);
-    let (contacts, limits) = held(contact_modes, limit_modes);
-    let sticking = contacts.iter().filter(|(_, s)| s.is_none()).count();
-    let extra = contacts.len() + sticking + limits.len();
-    let m = 2 * n + extra;
-    // Unknowns: dq1, dv1, then one force per held row; rows: dynamics, kinematics, held.
-    let mut e = DMatrix::<f64>::zeros(m, m);
-    let mut f = DMatrix::<f64>::zeros(m, 2 * n + nu);
-    e.view_mut((0, 0), (n, n)).copy_from(&blocks.d_q1);
-    e.view_mut((0, n), (n, n)).copy_from(&blocks.d_v1);
-    f.view_mut((0, n), (n, n)).copy_from(&(-&blocks.d_v0));
-    f.view_mut((0, 2 * n), (n, nu)).copy_from(&(-&blocks.d_u));
-    for i in 0..n {
-        e[(n + i, i)] = 1.0;
-        e[(n + i, n + i)] = -h;
-        f[(n + i, i)] = 1.0;
-    }
-    ws.update(model, q1);
-    let (mut jn, mut jt) = (vec![0.0; n], vec![0.0; n]);
-    let (mut col, mut row) = (2 * n, 2 * n);
-    for &(c, slide) in &contacts {
-        model.contact_jacobians(ws, c, &mut jn, &mut jt);
-        // The normal force's column, with the sliding friction it drags along.
-        let mu = model.contacts[c].mu;
-        for i in 0..n {
-            e[(i, col)] = blocks.d_lambda_n[(i, c)]
-                + slide.map_or(0.0, |s| -mu * s * blocks.d_lambda_t[(i, c)]);
-        }
-        for i in 0..n {
-            e[(row, i)] = jn[i];
-        }
-        col += 1;
-        row += 1;
-        if slide.is_none() {
-            for i in 0..n {
-                e[(i, col)] = blocks.d_lambda_t[(i, c)];
-                e[(row, n + i)] = jt[i];
-            }
-            let dpsi = psi_gradient(model, q1, v1, c);
-            for i in 0..n {
-                e[(row, i)] = dpsi[i];
-            }
-            col += 1;
-            row += 1;
-        }
-    }
-    for &l in &limits {
-        let j = model.limits[l].joint;
-        for i in 0..n {
-            e[(i, col)] = blocks.d_lambda_l[(i, l)];
-        }
-        e[(row, j)] = 1.0;
-        col += 1;
-        row += 1;
-    }
-    if let Some((r, c)) = first_non_finite(&e).or_else(|| first_non_finite(&f)) {
-        return Err(format!(
-            "the step's derivatives are not finite (row {r}, column {c})"
-        ));
-    }
-    let svd = e.svd(true, true);
-    let smax = svd.singular_values.max();
-    if !(smax > 0.0) {
-        return Err("the step's matrix is zero".into());
-    }
-    let tol = RANK_TOL * smax;
-    let rank_deficiency = svd.singular_values.iter().filter(|s| **s <= tol).count();
-    let y = svd
-        .solve(&f, tol)
-        .map_err(|e| format!("the step's matrix cannot be solved: {e}"))?;
-    Ok(Linearization {
-        a: y.view((0, 0), (2 * n, 2 * n)).into_owned(),
-        b: y.view((0, 2 * n), (2 * n, nu)).into_owned(),
-        c: y.view((2 * n, 0), (extra, 2 * n)).into_owned(),
-        d: y.view((2 * n, 2 * n), (extra, nu)).into_owned(),
-        held: extra,
-        rank_deficiency,
-    })
-}
-
 fn first_non_finite(m: &DMatrix<f64>) -> Option<(usize, usize)> {
     let i = m.iter().position(|x| !x.is_finite())?;
     Some((i % m.nrows(), i / m.nrows()))
-}
-
-/// `d (Jt_c(q) v) / d q` at `q`, `v` fixed, by central differences (the term of a rotating
-/// body's sticking constraint that the contact Jacobian does not give).
-fn psi_gradient(model: &Model, q: &[f64], v: &[f64], c: usize) -> Vec<f64> {
-    let n = model.dof();
-    let mut ws = Workspace::<f64>::new(model);
-    let (mut jn, mut jt) = (vec![0.0; n], vec![0.0; n]);
-    let mut psi = |x: &[f64]| {
-        ws.update(model, x);
-        model.contact_jacobians(&ws, c, &mut jn, &mut jt);
-        jt.iter().zip(v).map(|(a, b)| a * b).sum::<f64>()
-    };
-    let mut x = q.to_vec();
-    (0..n)
-        .map(|i| {
-            let d = 1e-6 * (1.0 + q[i].abs());
-            x[i] = q[i] + d;
-            let up = psi(&x);
-            x[i] = q[i] - d;
-            let down = psi(&x);
-            x[i] = q[i];
-            (up - down) / (2.0 * d)
-        })
-        .collect()
 }

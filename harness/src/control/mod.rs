@@ -53,47 +53,14 @@ const MAX_SWEEPS: usize = 500;
 const PERIODIC_TOL: f64 = 1e-9;
 
 impl TvlqrSettings {
-    /// What is wrong with these settings for `model` and, for a periodic plan, its mirror map
-    /// (whose gains repeat only if the map leaves the weights as they are).
-    pub fn check(&self, model: &Model, periodic: Option<&Periodicity>) -> Result<(), String> {
-        let (q, r) = self.matrices(model)?;
-        if !(self.force_weight.is_finite() && self.force_weight >= 0.0) {
-            return Err(format!(
-                "force weight {} is not a finite non-negative number",
-                self.force_weight
-            ));
-        }
-        if let Some(s) = periodic {
-            let n = model.dof();
-            for (i, &j) in s.coordinates.iter().enumerate() {
-                for b in 0..2 {
-                    let (a, c) = (q[(b * n + i, b * n + i)], q[(b * n + j, b * n + j)]);
-                    if a != c {
-                        return Err(format!(
-                            "q weights: the mirror map exchanges {} and {}, whose {} weights \
-                             differ ({a} and {c}): the periodic gains need them equal",
-                            model.joints[i].name,
-                            model.joints[j].name,
-                            if b == 0 { "position" } else { "velocity" }
-                        ));
-                    }
-                }
-            }
-            for (i, &j) in s.actuators.iter().enumerate() {
-                if r[(i, i)] != r[(j, j)] {
-                    return Err(format!(
-                        "r weights: the mirror map exchanges actuators {} and {}, whose \
-                         weights differ: the periodic gains need them equal",
-                        model.actuators[i].name, model.actuators[j].name
-                    ));
-                }
-            }
-        }
-        Ok(())
-    }
-
-    /// `Q` and `R` for `model`, or what is wrong with the weights.
-    pub fn matrices(&self, model: &Model) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
+    /// `Q` and `R` for `model`, or what is wrong with the settings: weights that do not fit
+    /// the model, a force weight that is not a non-negative number, or, for a periodic plan,
+    /// weights its mirror map does not leave as they are (its gains then would not repeat).
+    pub fn matrices(
+        &self,
+        model: &Model,
+        periodic: Option<&Periodicity>,
+    ) -> Result<(DMatrix<f64>, DMatrix<f64>), String> {
         let (n, nu) = (model.dof(), model.n_inputs());
         let qd: Vec<f64> = match self.q_weights.len() {
             2 => (0..2 * n)
@@ -124,6 +91,36 @@ impl TvlqrSettings {
         }
         if let Some(w) = rd.iter().find(|w| !(w.is_finite() && **w > 0.0)) {
             return Err(format!("r weights: {w} is not a finite positive number"));
+        }
+        if !(self.force_weight.is_finite() && self.force_weight >= 0.0) {
+            return Err(format!(
+                "force weight {} is not a finite non-negative number",
+                self.force_weight
+            ));
+        }
+        if let Some(s) = periodic {
+            let name = |i: usize| &model.joints[i % n].name;
+            if let Some((i, j)) = (0..2 * n)
+                .map(|i| (i, (i / n) * n + s.coordinates[i % n]))
+                .find(|&(i, j)| qd[i] != qd[j])
+            {
+                return Err(format!(
+                    "q weights: the mirror map exchanges {} and {}, whose {} weights differ ({} \
+                     and {}): the periodic gains need them equal",
+                    name(i),
+                    name(j),
+                    if i < n { "position" } else { "velocity" },
+                    qd[i],
+                    qd[j]
+                ));
+            }
+            if let Some(i) = (0..nu).find(|&i| rd[i] != rd[s.actuators[i]]) {
+                return Err(format!(
+                    "r weights: the mirror map exchanges actuators {} and {}, whose weights \
+                     differ: the periodic gains need them equal",
+                    model.actuators[i].name, model.actuators[s.actuators[i]].name
+                ));
+            }
         }
         Ok((
             DMatrix::from_diagonal(&DVector::from_vec(qd)),
@@ -165,9 +162,6 @@ pub struct Tvlqr {
     pub periodic: bool,
     /// Backward sweeps of the periodic solution (1 for a finite horizon).
     pub sweeps: usize,
-    /// Most constraint rows held in one interval, and the most redundant ones.
-    pub max_held: usize,
-    pub max_rank_deficiency: usize,
     /// The plan's state at the start of every engine step (`(q, v)`).
     x_plan: Vec<Vec<f64>>,
     u_plan: Vec<Vec<f64>>,
@@ -181,16 +175,9 @@ fn reference(p: &Plan, sub: usize) -> Vec<Vec<f64>> {
     let mut out = Vec::with_capacity(p.u.len() * sub);
     for k in 0..p.u.len() {
         for j in 0..sub {
-            let w = j as f64 / sub as f64;
-            let v = if j == 0 { &p.v[k] } else { &p.v[k + 1] };
-            out.push(
-                p.q[k]
-                    .iter()
-                    .zip(&p.q[k + 1])
-                    .map(|(a, b)| a + w * (b - a))
-                    .chain(v.iter().copied())
-                    .collect(),
-            );
+            let mut x = linearize::within(p, k, j as f64 / sub as f64);
+            x.extend_from_slice(if j == 0 { &p.v[k] } else { &p.v[k + 1] });
+            out.push(x);
         }
     }
     out
@@ -212,36 +199,27 @@ impl Tvlqr {
         substeps: usize,
     ) -> Result<Tvlqr, String> {
         let sub = substeps.max(1);
-        let (q, r) = settings.matrices(model)?;
+        let (q, r) = settings.matrices(model, periodic)?;
         let (q, r) = (q / sub as f64, r / sub as f64);
-        settings.check(model, periodic)?;
         let cost = StageCost {
             q: &q,
             r: &r,
             force: settings.force_weight / sub as f64,
         };
         let total = p.u.len() * sub;
-        let (steps, sol, per) = match periodic {
+        let (sol, per) = match periodic {
             Some(s) => {
-                let mut one = p.clone();
-                one.q.truncate(s.intervals + 1);
-                one.v.truncate(s.intervals + 1);
-                one.u.truncate(s.intervals);
-                one.lambda.truncate(s.intervals);
-                one.lambda_l.truncate(s.intervals);
-                let steps = linearize(model, &one, contact_modes, limit_modes, sub)?;
+                let steps = linearize(model, p, contact_modes, limit_modes, sub, s.intervals)?;
                 let mx = permutation(&s.coordinates, 2);
                 let sol = periodic_riccati_with(&steps, &cost, &mx, PERIODIC_TOL, MAX_SWEEPS)?;
                 (
-                    steps,
                     sol,
                     Some((mx, permutation(&s.actuators, 1), s.intervals * sub)),
                 )
             }
             None => {
-                let steps = linearize(model, p, contact_modes, limit_modes, sub)?;
-                let sol = riccati_with(&steps, &cost, q.clone() * sub as f64)?;
-                (steps, sol, None)
+                let steps = linearize(model, p, contact_modes, limit_modes, sub, p.u.len())?;
+                (riccati_with(&steps, &cost, q.clone() * sub as f64)?, None)
             }
         };
         let gains = match &per {
@@ -267,8 +245,6 @@ impl Tvlqr {
             gains,
             periodic: per.is_some(),
             sweeps: sol.sweeps,
-            max_held: steps.iter().map(|s| s.held).max().unwrap_or(0),
-            max_rank_deficiency: steps.iter().map(|s| s.rank_deficiency).max().unwrap_or(0),
             x_plan: reference(p, sub),
             u_plan: p.u.clone(),
             substeps: sub,
@@ -344,8 +320,9 @@ pub struct Feedback {
 }
 
 impl Feedback {
-    /// The feedback `policy` (of `lqr`) recorded about the plan inputs `u_plan`.
-    pub fn of(policy: &TvlqrPolicy<'_>, lqr: &Tvlqr, u_plan: &[Vec<f64>]) -> Feedback {
+    /// The feedback `policy` recorded, against its plan's inputs.
+    pub fn of(policy: &TvlqrPolicy<'_>) -> Feedback {
+        let lqr = policy.lqr;
         let rms = |x: &mut dyn Iterator<Item = f64>, n: usize| {
             (x.map(|e| e * e).sum::<f64>() / n.max(1) as f64).sqrt()
         };
@@ -353,10 +330,11 @@ impl Feedback {
             rms: rms(&mut policy.feedback.iter().copied(), policy.feedback.len()),
             max: policy.feedback.iter().fold(0.0, |a, b| a.max(*b)),
             plan_rms: rms(
-                &mut u_plan
+                &mut lqr
+                    .u_plan
                     .iter()
                     .map(|u| u.iter().map(|x| x * x).sum::<f64>().sqrt()),
-                u_plan.len(),
+                lqr.u_plan.len(),
             ),
             clipped_steps: policy.clipped,
             recursion: if lqr.periodic {

@@ -63,22 +63,24 @@ pub fn riccati_with(
     for k in (0..n).rev() {
         let st = &steps[k];
         let (a, b) = (&st.a, &st.b);
-        let (mut q, mut r) = (cost.q.clone(), cost.r.clone());
-        let mut cross = DMatrix::zeros(a.ncols(), b.ncols());
-        if cost.force > 0.0 && st.c.nrows() > 0 {
-            let w = cost.force;
-            q += st.c.transpose() * &st.c * w;
-            r += st.d.transpose() * &st.d * w;
-            cross = st.c.transpose() * &st.d * w;
-        }
         let p = &cost_to_go[k + 1];
         let pb = p * b;
-        let s = &r + b.transpose() * &pb;
+        // R + B'PB, B'PA and Q + A'PA, each with its force term (R', N', Q') when forces are held.
+        let mut s = cost.r + b.transpose() * &pb;
+        let mut bpa = pb.transpose() * a;
+        let mut pk = cost.q + a.transpose() * p * a;
+        if cost.force > 0.0 && st.c.nrows() > 0 {
+            let w = cost.force;
+            s += st.d.transpose() * &st.d * w;
+            bpa += st.d.transpose() * &st.c * w;
+            pk += st.c.transpose() * &st.c * w;
+        }
         let chol = s.cholesky().ok_or_else(|| {
             format!("interval {k}: R + B' P B is not positive definite (R must be)")
         })?;
-        let kk = chol.solve(&(pb.transpose() * a + cross.transpose()));
-        let mut pk = &q + a.transpose() * p * a - (a.transpose() * &pb + cross) * &kk;
+        let kk = chol.solve(&bpa);
+        // (A'PB + N) = (B'PA + N')'.
+        pk -= bpa.transpose() * &kk;
         // Symmetric in exact arithmetic; keep it so.
         pk = (&pk + pk.transpose()) * 0.5;
         if pk.iter().any(|x| !x.is_finite()) {

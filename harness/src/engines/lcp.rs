@@ -102,28 +102,12 @@ pub fn replay(
         h,
         steps: &[],
     };
-    replay_input(model, &input, substeps, settings)
+    replay_policy(model, &input, substeps, settings, &mut OpenLoop(inputs))
 }
 
-/// [`replay`] of a whole [`ReplayInput`], with its clutch engagements `clutch[k]` held over
-/// knot interval `k` (a plan's clutch variables, eqs. 41-42; empty: all disengaged).
-pub fn replay_input(
-    model: &Model,
-    input: &ReplayInput<'_>,
-    substeps: usize,
-    settings: &StepperSettings,
-) -> Result<(Trajectory, Rollout), EngineError> {
-    replay_policy(
-        model,
-        input,
-        substeps,
-        settings,
-        &mut OpenLoop(input.inputs),
-    )
-}
-
-/// [`replay_input`] with each knot interval's inputs chosen by `policy` from the state at its
-/// start.
+/// Replay a whole [`ReplayInput`] (its clutch engagements `clutch[k]` held over knot interval
+/// `k`, a plan's clutch variables, eqs. 41-42; its interval lengths) with the inputs of every
+/// stepper step chosen by `policy` from the state at its start.
 pub fn replay_policy(
     model: &Model,
     input: &ReplayInput<'_>,

@@ -770,16 +770,16 @@ fn agreement(
     }
 }
 
-/// The symmetry the gains of a periodic plan repeat under, when its task is periodic and the
-/// map is a symmetry of the model; None otherwise (the gains are then those of a finite
-/// horizon).
-fn periodicity(model: &Model, p: &Plan, intervals: usize) -> Option<Periodicity> {
-    let mirror = periods::Mirror::new(model, p.periodic.as_ref()?).ok()?;
+/// The symmetry the gains of the periodic plan `p` repeat under, when its mirror map is a
+/// symmetry of the model and `p` is periodic under it; None otherwise (the gains are then
+/// those of a finite horizon).
+fn periodicity(mirror: Option<&periods::Mirror>, p: &Plan) -> Option<Periodicity> {
+    let mirror = mirror?;
     mirror.stride(p).ok()?;
     Some(Periodicity {
         coordinates: mirror.coordinates.clone(),
         actuators: mirror.actuators.clone(),
-        intervals,
+        intervals: p.u.len(),
     })
 }
 
@@ -793,7 +793,12 @@ pub fn validate(
     check_plan(model, p).map_err(|m| BadInput(format!("{plan_file}: {m}")))?;
     let period_s = duration(p);
     let one_period = p;
-    let repeated = repeat_periods(model, p, o, plan_file)?;
+    // The mirror map of a periodic plan, or why the model does not have it.
+    let mirror = p
+        .periodic
+        .as_ref()
+        .map(|spec| periods::Mirror::new(model, spec));
+    let repeated = repeat_periods(p, mirror.as_ref(), o, plan_file)?;
     let p = repeated.as_ref().unwrap_or(p);
     let (ptr, residuals) = plan_trajectory(model, p, &o.tolerances);
     let input = ReplayInput {
@@ -804,7 +809,8 @@ pub fn validate(
         h: p.h,
         steps: &p.dt,
     };
-    let lqrs = controllers(model, p, one_period, &ptr, o)
+    let mirror = mirror.and_then(Result::ok);
+    let lqrs = controllers(model, p, periodicity(mirror.as_ref(), one_period), &ptr, o)
         .map_err(|m| BadInput(format!("{plan_file}: --controller tvlqr: {m}")))?;
     let mut refs = References {
         model,
@@ -860,10 +866,11 @@ pub fn validate(
     })
 }
 
-/// With several periods, the plan repeated under its mirror map; None for one period.
+/// With several periods, the plan repeated under its mirror map (`mirror`: the map of its
+/// `periodic`, or why the model has none); None for one period.
 fn repeat_periods(
-    model: &Model,
     p: &Plan,
+    mirror: Option<&Result<periods::Mirror, String>>,
     o: &Options,
     plan_file: &str,
 ) -> Result<Option<Plan>, BadInput> {
@@ -871,11 +878,10 @@ fn repeat_periods(
         return Ok(None);
     }
     let bad = |m: String| BadInput(format!("{plan_file}: --periods {}: {m}", o.periods));
-    let spec = p
-        .periodic
+    let mirror = mirror
+        .ok_or_else(|| bad("the plan is not periodic (its task has no [periodic] table)".into()))?
         .as_ref()
-        .ok_or_else(|| bad("the plan is not periodic (its task has no [periodic] table)".into()))?;
-    let mirror = periods::Mirror::new(model, spec).map_err(bad)?;
+        .map_err(|e| bad(e.clone()))?;
     mirror.repeat(p, o.periods).map(Some).map_err(bad)
 }
 
@@ -889,15 +895,14 @@ type Controllers = Vec<(usize, Result<Tvlqr, String>)>;
 fn controllers(
     model: &Model,
     p: &Plan,
-    one_period: &Plan,
+    periodicity: Option<Periodicity>,
     ptr: &Trajectory,
     o: &Options,
 ) -> Result<Controllers, String> {
     let Some(settings) = &o.controller else {
         return Ok(Vec::new());
     };
-    let periodicity = periodicity(model, one_period, one_period.u.len());
-    settings.check(model, periodicity.as_ref())?;
+    settings.matrices(model, periodicity.as_ref())?;
     let mut lqrs: Controllers = Vec::new();
     for e in &o.engines {
         let sub = o.substeps.unwrap_or_else(|| e.default_substeps());
@@ -1051,10 +1056,7 @@ impl Run<'_> {
                 gating: closed || !closed_loop,
                 substeps,
                 wall_time_s: t0.elapsed().as_secs_f64(),
-                feedback: policy
-                    .as_ref()
-                    .zip(lqr)
-                    .map(|(pol, l)| Feedback::of(pol, l, self.input.inputs)),
+                feedback: policy.as_ref().map(Feedback::of),
                 ..Default::default()
             };
             let mut tr = match res {
