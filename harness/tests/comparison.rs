@@ -270,3 +270,98 @@ fn controller_weights_that_do_not_fit_the_model_are_refused_by_name() {
         );
     }
 }
+
+/// A pendulum (1 kg at 1 m on a pin, `theta'' = -g sin(theta)`): its backward-Euler step
+/// `v1 = v0 - h g sin(theta0 + h v1)` has three solutions at `h = 0.5`, `theta0 = 0`,
+/// `v0 = 6 rad/s`.
+fn pendulum() -> robots::Model {
+    let urdf = r#"<?xml version="1.0"?>
+<robot name="pendulum">
+  <link name="world"/>
+  <joint name="theta" type="revolute">
+    <parent link="world"/>
+    <child link="bob"/>
+    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="-1000" upper="1000" effort="0" velocity="1000"/>
+  </joint>
+  <link name="bob">
+    <inertial>
+      <origin xyz="0 0 -1" rpy="0 0 0"/>
+      <mass value="1.0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>
+    </inertial>
+  </link>
+</robot>"#;
+    let companion = "name = \"pendulum\"\nurdf = \"pendulum.urdf\"\nbase = \"fixed\"\ngravity = 9.81\nhome = [0.0]\n";
+    robots::loader::load_model_from_strings(companion, "pendulum.toml", urdf, "pendulum.urdf")
+        .unwrap()
+}
+
+#[test]
+fn a_plan_on_a_solution_of_its_step_that_the_stepper_does_not_take_is_found_interval_by_interval() {
+    let m = pendulum();
+    let (h, g, v0) = (0.5, 9.81, 6.0);
+    // The three solutions of f(v) = v - v0 + h g sin(h v) = 0, by bisection on its sign
+    // changes (f' = 1 + h^2 g cos(h v) changes sign, so f is not monotone).
+    let f = |v: f64| v - v0 + h * g * (h * v).sin();
+    let mut roots = Vec::new();
+    let grid: Vec<f64> = (0..=4000).map(|i| -10.0 + 0.01 * i as f64).collect();
+    for w in grid.windows(2) {
+        let (mut a, mut b) = (w[0], w[1]);
+        if f(a) * f(b) > 0.0 {
+            continue;
+        }
+        for _ in 0..200 {
+            let c = 0.5 * (a + b);
+            if f(a) * f(c) <= 0.0 {
+                b = c;
+            } else {
+                a = c;
+            }
+        }
+        roots.push(0.5 * (a + b));
+    }
+    assert_eq!(roots.len(), 3, "roots {roots:?}");
+    let r = simulator::rollout::simulate(
+        &m,
+        &[0.0],
+        &[v0],
+        &InputSchedule::PerStep(vec![vec![]]),
+        h,
+        1,
+        &lcp::default_stepper(),
+    )
+    .unwrap();
+    // The stepper solves the plan's step: it lands on one of the three.
+    let taken = r.v[1][0];
+    let near = roots
+        .iter()
+        .position(|x| (x - taken).abs() < 1e-9)
+        .unwrap_or_else(|| panic!("stepper's v1 = {taken} is none of {roots:?}"));
+    let plan = plan_from_rollout(&m, &r, "pendulum (test)");
+    let o = options(&["lcp"]);
+    let out = validate(&m, &plan, "pendulum", &o).unwrap();
+    let s = &out.report.plan.one_step;
+    assert_eq!((s.intervals, s.elsewhere.clone()), (1, vec![]), "{s:?}");
+    for (i, &v1) in roots.iter().enumerate().filter(|(i, _)| *i != near) {
+        let mut p = plan.clone();
+        p.v[1] = vec![v1];
+        p.q[1] = vec![h * v1];
+        let out = validate(&m, &p, "pendulum", &o).unwrap();
+        // Strictly feasible: the step's residual recomputed from q and v is at rounding...
+        assert!(
+            out.report.plan.residuals.dynamics < 1e-9,
+            "root {i}: {:?}",
+            out.report.plan.residuals
+        );
+        // ...and the stepper, restarted at knot 0, lands on the other solution.
+        let s = &out.report.plan.one_step;
+        assert_eq!(s.elsewhere, vec![0], "root {i}: {s:?}");
+        let dq = s.position[0].unwrap();
+        assert!(
+            (dq - h * (v1 - taken).abs()).abs() < 1e-9,
+            "root {i}: {s:?}"
+        );
+    }
+}

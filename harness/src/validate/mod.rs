@@ -12,6 +12,7 @@ pub mod cli;
 pub mod mcap_out;
 pub mod metrics;
 pub mod modes;
+pub mod one_step;
 pub mod periods;
 pub mod robustness;
 
@@ -171,6 +172,10 @@ pub struct PlanReport {
     /// The plan against finer steps of its own discretisation ([`Options::refinement`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub discretisation: Option<Discretisation>,
+    /// Each interval stepped once by the LCP stepper from the plan's own knot
+    /// ([`one_step::OneStep`]).
+    #[serde(default)]
+    pub one_step: one_step::OneStep,
     pub checks: Vec<Check>,
 }
 
@@ -923,8 +928,8 @@ fn controllers(
     Ok(lqrs)
 }
 
-/// The plan's own metrics: residuals, stored-mode mismatches, energetics, mode runs, gait and
-/// discretisation error, with the plan's checks.
+/// The plan's own metrics: residuals, stored-mode mismatches, energetics, mode runs, gait,
+/// discretisation error and the one-step check, with the plan's checks.
 fn plan_report(
     model: &Model,
     p: &Plan,
@@ -967,6 +972,13 @@ fn plan_report(
     );
     let discretisation =
         (o.refinement > 1).then(|| discretisation(model, ptr, refs, o.refinement, th.drift));
+    let one_step = one_step::one_step(
+        model,
+        ptr,
+        refs.input,
+        one_period.u.len(),
+        refs.engine.as_ref(),
+    );
     if let (Some(t), Some(d)) = (th.max_discretisation_error, &discretisation) {
         let e = d.drift.as_ref().map_or(f64::INFINITY, |d| d.position.max);
         checks.push(Check::max("discretisation_error", e, t));
@@ -983,6 +995,7 @@ fn plan_report(
         mode_runs,
         gait,
         discretisation,
+        one_step,
         checks,
     }
 }
@@ -1318,6 +1331,7 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
                 .unwrap_or_default()
         ));
     }
+    out.push(one_step::summary(&r.plan.one_step));
     if r.periods > 1 {
         out.push(format!(
             "periods: {} of {:.3} s, the mirror map applied every other one",
