@@ -75,7 +75,9 @@ $quick && exit 0
     echo "smallest per-contact mode agreement, the largest disagreement with the LCP stepper taking"
     echo "the same steps (engines but lcp), and whether its checks passed (the open-loop ones are"
     echo "reported, the closed-loop ones gate). Then each plan's discretisation error: its largest"
-    echo "position error against the LCP stepper with 1, 2, 4, 8 and 16 steps per interval."
+    echo "position error against the LCP stepper with 1, 2, 4, 8 and 16 steps per interval; and its"
+    echo "one-step check: in how many intervals the stepper, restarted at the plan's knot, lands on"
+    echo "the plan's next knot (to 1e-6), and the largest miss."
     echo
     echo "| task | replay | drift max | first > 0.05 at (s) | final drift | modes (min) | vs lcp, same step | checks |"
     echo "|---|---|---|---|---|---|---|---|"
@@ -111,13 +113,21 @@ dz = report["plan"].get("discretisation") or {}
 levels = {l["substeps"]: l["error"] for l in dz.get("levels", [])}
 cells = " | ".join(f"{levels[s]:.1e}" if s in levels else "-" for s in (1, 2, 4, 8, 16))
 note = f" (stopped: {dz['error'][:60]})" if dz.get("error") else ""
+one = report["plan"].get("one_step") or {}
+n = one.get("intervals", 0)
+miss = [p for p in one.get("position", []) if p is not None]
+failed = len(one.get("position", [])) - len(miss)
+lands = f"{n - len(one.get('elsewhere', []))} of {n}" if one else "-"
+worst = f"{max(miss):.1e}" if miss else "-"
+if failed:
+    worst += f" ({failed} failed)"
 with open(disc, "a") as f:
-    f.write(f"| {task} | {cells}{note} |\n")
+    f.write(f"| {task} | {cells}{note} | {lands} | {worst} |\n")
 PY
     done
     echo
-    echo "| task | 1 | 2 | 4 | 8 | 16 steps per interval |"
-    echo "|---|---|---|---|---|---|"
+    echo "| task | 1 | 2 | 4 | 8 | 16 steps per interval | one step lands | largest miss |"
+    echo "|---|---|---|---|---|---|---|---|"
     cat "$tmp/discretisation.md"
     echo
     echo "## SQP on the Hock-Schittkowski and MacMPEC problems"
