@@ -344,6 +344,28 @@ fn a_plan_on_a_solution_of_its_step_that_the_stepper_does_not_take_is_found_inte
     let out = validate(&m, &plan, "pendulum", &o).unwrap();
     let s = &out.report.plan.one_step;
     assert_eq!((s.intervals, s.elsewhere.clone()), (1, vec![]), "{s:?}");
+    // A stepper allowed one fixed-point iteration does not solve the step: the interval is
+    // elsewhere because the step did not converge, not because of another solution.
+    let one_iteration = Options {
+        engines: vec![std::sync::Arc::new(lcp::Lcp {
+            stepper: simulator::stepper::StepperSettings {
+                end_iterations: 1,
+                ..lcp::default_stepper()
+            },
+        })],
+        explicit: true,
+        ..Options::default()
+    };
+    let s = validate(&m, &plan, "pendulum", &one_iteration)
+        .unwrap()
+        .report
+        .plan
+        .one_step;
+    assert_eq!(
+        (s.elsewhere.clone(), s.unconverged.clone()),
+        (vec![0], vec![0]),
+        "{s:?}"
+    );
     for (i, &v1) in roots.iter().enumerate().filter(|(i, _)| *i != near) {
         let mut p = plan.clone();
         p.v[1] = vec![v1];
@@ -358,6 +380,7 @@ fn a_plan_on_a_solution_of_its_step_that_the_stepper_does_not_take_is_found_inte
         // ...and the stepper, restarted at knot 0, lands on the other solution.
         let s = &out.report.plan.one_step;
         assert_eq!(s.elsewhere, vec![0], "root {i}: {s:?}");
+        assert!(s.unconverged.is_empty(), "root {i}: {s:?}");
         let dq = s.position[0].unwrap();
         assert!(
             (dq - h * (v1 - taken).abs()).abs() < 1e-9,

@@ -231,6 +231,7 @@ fn drift_per_period_and_divergence_period_on_a_hand_made_error() {
         contact_modes: vec![],
         limit_modes: vec![],
         clutch: vec![],
+        unconverged_steps: 0,
     };
     let plan = traj(vec![vec![0.0]; 7]);
     let replay = traj((0..7).map(|k| vec![k as f64]).collect());

@@ -184,6 +184,7 @@ pub fn from_rollout(model: &Model, r: &Rollout, k: usize, tol: &ModeTolerances) 
         } else {
             (0..n).map(|i| r.clutch[i * k].clone()).collect()
         },
+        unconverged_steps: r.end_unconverged,
     };
     let mut ws = Workspace::<f64>::new(model);
     let (mut jn, mut jt) = (vec![0.0; dof], vec![0.0; dof]);

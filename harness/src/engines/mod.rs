@@ -296,6 +296,11 @@ pub struct Trajectory {
     /// Clutch engagements held over each interval (`N` rows of `n_clutches`); empty: every
     /// clutch disengaged.
     pub clutch: Vec<Vec<f64>>,
+    /// Engine steps whose implicit step ended before it converged (the LCP stepper's
+    /// end-of-step fixed point within `StepperSettings::end_iterations`; the last iterate was
+    /// kept). Zero for engines without implicit steps.
+    #[serde(default)]
+    pub unconverged_steps: usize,
 }
 
 impl Trajectory {

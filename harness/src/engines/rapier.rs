@@ -251,6 +251,7 @@ pub fn replay_policy(
         contact_modes: Vec::with_capacity(n),
         limit_modes: Vec::with_capacity(n),
         clutch: vec![],
+        unconverged_steps: 0,
     };
     tr.clutch = clutch.to_vec();
     tr.t.push(0.0);

@@ -612,6 +612,7 @@ pub fn plan_trajectory(
         limit_modes: modes.iter().map(|m| m.limits.clone()).collect(),
         // Interval k runs with knot k+1's engagements, as the plan's backward Euler does.
         clutch: p.clutch.iter().skip(1).cloned().collect(),
+        unconverged_steps: 0,
     };
     (tr, res)
 }

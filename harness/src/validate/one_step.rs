@@ -29,6 +29,11 @@ pub struct OneStep {
     /// Intervals whose step lands farther than `tolerance` from the plan's next knot, or
     /// failed.
     pub elsewhere: Vec<usize>,
+    /// Of `elsewhere`, the intervals whose step ended before its implicit equation converged
+    /// ([`Trajectory::unconverged_steps`]): there the stepper found no solution, rather than
+    /// another one.
+    #[serde(default)]
+    pub unconverged: Vec<usize>,
     /// Per interval, the position-error norm of the step's end against the plan's next knot
     /// (None where the step failed).
     pub position: Vec<Option<f64>>,
@@ -88,6 +93,9 @@ pub fn one_step(
                 );
                 if !(dq <= ONE_STEP_TOLERANCE) {
                     out.elsewhere.push(k);
+                    if tr.unconverged_steps > 0 {
+                        out.unconverged.push(k);
+                    }
                 }
                 out.position.push(dq.is_finite().then_some(dq));
                 out.velocity.push(dv.is_finite().then_some(dv));
@@ -116,12 +124,31 @@ pub fn summary(s: &OneStep) -> String {
             (Some(p), Some(v)) => format!("position {p:.2e}, velocity {v:.2e}"),
             _ => "the step failed".to_string(),
         };
+        let failed = s.failed.len();
+        let unconverged = s.unconverged.len();
+        let other = s.elsewhere.len() - failed - unconverged;
+        let mut why = Vec::new();
+        if other > 0 {
+            why.push(format!("in {other} the plan's step has another solution"));
+        }
+        if unconverged > 0 {
+            why.push(format!(
+                "in {unconverged} ({}) the stepper's step did not converge",
+                s.unconverged
+                    .iter()
+                    .map(|k| k.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        if failed > 0 {
+            why.push(format!("in {failed} the step failed"));
+        }
         line.push_str(&format!(
-            "; elsewhere in {} (worst: interval {k}, {at}): there the stepper does not \
-             reach the plan's next knot (the plan's step has another solution, or the \
-             stepper's fixed point does not converge), so a replay at the plan's step leaves \
-             the plan",
-            list.join(", ")
+            "; elsewhere in {} (worst: interval {k}, {at}): {}; a replay at the plan's step \
+             leaves the plan there",
+            list.join(", "),
+            why.join(", ")
         ));
     }
     line
