@@ -356,11 +356,16 @@ fn a_plan_on_a_solution_of_its_step_that_the_stepper_does_not_take_is_found_inte
         explicit: true,
         ..Options::default()
     };
-    let s = validate(&m, &plan, "pendulum", &one_iteration)
+    let report = validate(&m, &plan, "pendulum", &one_iteration)
         .unwrap()
-        .report
-        .plan
-        .one_step;
+        .report;
+    // The replay itself counts the step it kept unconverged.
+    assert_eq!(
+        report.engines[0].unconverged_steps, 1,
+        "{:?}",
+        report.engines[0]
+    );
+    let s = report.plan.one_step;
     assert_eq!(
         (s.elsewhere.clone(), s.unconverged.clone()),
         (vec![0], vec![0]),

@@ -154,13 +154,6 @@ pub fn replay_policy(
             },
         )?
     };
-    if r.end_unconverged > 0 {
-        eprintln!(
-            "lcp: warning: {} of {} steps ended before their end-of-step fixed point converged",
-            r.end_unconverged,
-            r.u.len()
-        );
-    }
     Ok((from_rollout(model, &r, k, &settings.modes), r))
 }
 

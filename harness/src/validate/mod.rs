@@ -206,6 +206,9 @@ pub struct RefinementLevel {
     /// Largest position-error norm over the knots against the previous level (None for the
     /// first).
     pub change: Option<f64>,
+    /// Steps whose end-of-step fixed point did not converge ([`Trajectory::unconverged_steps`]).
+    #[serde(default)]
+    pub unconverged_steps: usize,
 }
 
 /// An engine's replay against the LCP stepper's at the same step, sampled at the same knots:
@@ -313,6 +316,9 @@ pub struct EngineReport {
     pub feedback: Option<Feedback>,
     pub checks: Vec<Check>,
     pub pass: bool,
+    /// Engine steps whose implicit step did not converge ([`Trajectory::unconverged_steps`]).
+    #[serde(default)]
+    pub unconverged_steps: usize,
 }
 
 impl EngineReport {
@@ -731,6 +737,7 @@ fn discretisation(
                     change: prev
                         .as_ref()
                         .map(|p| metrics::drift(model, p, tr, threshold).position.max),
+                    unconverged_steps: tr.unconverged_steps,
                 });
                 prev = Some(tr.clone());
                 if s >= finest {
@@ -1164,6 +1171,7 @@ impl Run<'_> {
             agreement,
             checks,
             pass,
+            unconverged_steps: tr.unconverged_steps,
             ..base
         }
     }
@@ -1358,6 +1366,13 @@ pub fn summary_lines(r: &Report) -> Vec<String> {
         } else {
             format!(" [failed: {}]", failed.join(", "))
         };
+        if e.unconverged_steps > 0 {
+            out.push(format!(
+                "{name}: {} steps ended before their end-of-step fixed point converged (the last \
+                 iterate kept)",
+                e.unconverged_steps
+            ));
+        }
         match (&e.error, &e.drift, &e.modes, &e.violations) {
             (Some(err), ..) => out.push(format!("{name}: {verdict} replay failed: {err}{failed}")),
             (None, Some(d), Some(m), Some(v)) => out.push(format!(
