@@ -125,14 +125,11 @@ pub fn drift(model: &Model, p: &Trajectory, r: &Trajectory, threshold: f64) -> D
     let mut per_q = vec![Vec::with_capacity(n); dof];
     let mut per_v = vec![Vec::with_capacity(n); dof];
     for k in 0..n {
-        let mut sv = 0.0;
         for i in 0..dof {
-            let dv = r.v[k][i] - p.v[k][i];
             per_q[i].push(r.q[k][i] - p.q[k][i]);
-            per_v[i].push(dv);
-            sv += dv * dv;
+            per_v[i].push(r.v[k][i] - p.v[k][i]);
         }
-        ev_norm.push(sv.sqrt());
+        ev_norm.push(error_norm(&p.v[k], &r.v[k]));
     }
     let first = first_exceed(&eq_norm, threshold).map(|k| p.t.get(k).copied().unwrap_or(k as f64));
     let names = model.coordinates();
@@ -159,14 +156,17 @@ pub fn drift(model: &Model, p: &Trajectory, r: &Trajectory, threshold: f64) -> D
 pub fn position_errors(p: &Trajectory, r: &Trajectory) -> Vec<f64> {
     p.q.iter()
         .zip(&r.q)
-        .map(|(a, b)| {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| (y - x).powi(2))
-                .sum::<f64>()
-                .sqrt()
-        })
+        .map(|(a, b)| error_norm(a, b))
         .collect()
+}
+
+/// The Euclidean norm of `b - a` (m and rad mixed for positions, as every drift norm is).
+pub fn error_norm(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (y - x) * (y - x))
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// The first knot whose error norm exceeds `threshold` (NaN counts as exceeding).

@@ -663,19 +663,43 @@ struct References<'a> {
     engine: Arc<dyn Engine>,
     /// The controllers, by steps per interval (or why one could not be made).
     lqrs: &'a [(usize, Result<Tvlqr, String>)],
-    done: Vec<((usize, bool), Result<Trajectory, String>)>,
+    done: Vec<Replayed>,
+}
+
+/// One replay of [`References`]: its steps per interval, whether closed loop, the trajectory
+/// (or why it failed) and its wall time (s).
+struct Replayed {
+    key: (usize, bool),
+    tr: Result<Trajectory, String>,
+    seconds: f64,
 }
 
 impl References<'_> {
-    fn insert(&mut self, substeps: usize, closed: bool, tr: Result<Trajectory, String>) {
-        if !self.done.iter().any(|(k, _)| *k == (substeps, closed)) {
-            self.done.push(((substeps, closed), tr));
+    fn insert(&mut self, substeps: usize, closed: bool, tr: Result<Trajectory, String>, s: f64) {
+        if self.find(substeps, closed).is_none() {
+            self.done.push(Replayed {
+                key: (substeps, closed),
+                tr,
+                seconds: s,
+            });
         }
+    }
+
+    fn find(&self, substeps: usize, closed: bool) -> Option<usize> {
+        self.done.iter().position(|r| r.key == (substeps, closed))
+    }
+
+    /// The open-loop replay with `substeps` steps per interval and its wall time, if it has
+    /// been made and completed.
+    fn open_loop(&self, substeps: usize) -> Option<(&Trajectory, f64)> {
+        let r = &self.done[self.find(substeps, false)?];
+        r.tr.as_ref().ok().map(|t| (t, r.seconds))
     }
 
     /// The replay with `substeps` steps per interval, closed loop about the plan or not.
     fn get(&mut self, substeps: usize, closed: bool) -> &Result<Trajectory, String> {
-        if !self.done.iter().any(|(k, _)| *k == (substeps, closed)) {
+        if self.find(substeps, closed).is_none() {
+            let t0 = std::time::Instant::now();
             let lqr = self.lqrs.iter().find(|(s, _)| *s == substeps);
             let res = match (closed, lqr) {
                 (true, Some((_, Ok(l)))) => {
@@ -691,14 +715,14 @@ impl References<'_> {
                     .replay(self.model, self.input, substeps)
                     .map_err(|e| e.to_string()),
             };
-            self.done.push(((substeps, closed), res));
+            self.done.push(Replayed {
+                key: (substeps, closed),
+                tr: res,
+                seconds: t0.elapsed().as_secs_f64(),
+            });
         }
-        let i = self
-            .done
-            .iter()
-            .position(|(k, _)| *k == (substeps, closed))
-            .expect("inserted above");
-        &self.done[i].1
+        let i = self.find(substeps, closed).expect("inserted above");
+        &self.done[i].tr
     }
 }
 
@@ -1052,34 +1076,41 @@ impl Run<'_> {
                 continue;
             }
             let t0 = std::time::Instant::now();
+            let mut base = EngineReport {
+                engine: e.name().into(),
+                controller: closed.then(|| "tvlqr".to_string()),
+                gating: closed || !closed_loop,
+                substeps,
+                ..Default::default()
+            };
             let lqr = self.lqr(substeps).filter(|_| closed);
             if let Some(Err(why)) = lqr {
                 out.reports.push(EngineReport {
-                    engine: e.name().into(),
-                    controller: Some("tvlqr".into()),
-                    gating: true,
-                    substeps,
                     error: Some(format!("no controller: {why}")),
                     checks: vec![Check::max("controller_failed", 1.0, 0.0)],
-                    ..Default::default()
+                    ..base
                 });
                 continue;
             }
             let lqr = lqr.and_then(|l| l.as_ref().ok());
             let mut policy = lqr.map(|l| l.policy());
-            let res = match &mut policy {
-                Some(pol) => e.replay_with(self.model, self.input, substeps, pol),
-                None => e.replay(self.model, self.input, substeps),
+            // The reference stepper's open-loop replay at this step may already have been made
+            // (the discretisation check's first level): it is not made again.
+            let cached = (!closed && e.name() == refs.engine.name())
+                .then(|| refs.open_loop(substeps))
+                .flatten();
+            let res = match (cached, &mut policy) {
+                (Some((tr, s)), _) => {
+                    base.wall_time_s = s;
+                    Ok(tr.clone())
+                }
+                (None, Some(pol)) => e.replay_with(self.model, self.input, substeps, pol),
+                (None, None) => e.replay(self.model, self.input, substeps),
             };
-            let base = EngineReport {
-                engine: e.name().into(),
-                controller: closed.then(|| "tvlqr".to_string()),
-                gating: closed || !closed_loop,
-                substeps,
-                wall_time_s: t0.elapsed().as_secs_f64(),
-                feedback: policy.as_ref().map(Feedback::of),
-                ..Default::default()
-            };
+            if base.wall_time_s == 0.0 {
+                base.wall_time_s = t0.elapsed().as_secs_f64();
+            }
+            base.feedback = policy.as_ref().map(Feedback::of);
             let mut tr = match res {
                 // Open loop decides: closed loop the model is no less representable.
                 Err(why @ EngineError::Unavailable { .. }) if !self.o.explicit && !closed => {
@@ -1107,7 +1138,7 @@ impl Run<'_> {
                 Ok(tr) => tr,
             };
             if e.name() == refs.engine.name() {
-                refs.insert(substeps, closed, Ok(tr.clone()));
+                refs.insert(substeps, closed, Ok(tr.clone()), base.wall_time_s);
             }
             let agreement = (e.name() != refs.engine.name()).then(|| {
                 agreement(

@@ -8,6 +8,7 @@
 //! the stepper at every knot shows which intervals those are, independently of the drift
 //! that a whole replay accumulates; a finer step removes the extra solutions.
 
+use super::metrics::error_norm;
 use super::{ReplayInput, Trajectory};
 use crate::engines::Engine;
 use robots::Model;
@@ -69,13 +70,6 @@ pub fn one_step(
         intervals,
         ..Default::default()
     };
-    let norm = |a: &[f64], b: &[f64]| {
-        a.iter()
-            .zip(b)
-            .map(|(x, y)| (x - y) * (x - y))
-            .sum::<f64>()
-            .sqrt()
-    };
     for k in 0..intervals {
         let one = ReplayInput {
             q0: &plan.q[k],
@@ -88,8 +82,8 @@ pub fn one_step(
         match engine.replay(model, &one, 1) {
             Ok(tr) => {
                 let (dq, dv) = (
-                    norm(&tr.q[1], &plan.q[k + 1]),
-                    norm(&tr.v[1], &plan.v[k + 1]),
+                    error_norm(&plan.q[k + 1], &tr.q[1]),
+                    error_norm(&plan.v[k + 1], &tr.v[1]),
                 );
                 if !(dq <= ONE_STEP_TOLERANCE) {
                     out.elsewhere.push(k);
