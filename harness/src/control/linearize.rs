@@ -26,7 +26,7 @@ use optimizer::ad::{AnyResidual, Erased};
 use optimizer::transcription::residuals::GammaPsi;
 use optimizer::transcription::Plan;
 use robots::residual::{KnotInputs, KnotJacobian, KnotJacobianBlocks};
-use robots::{ContactMode, LimitMode, Model, Workspace};
+use robots::{ContactMode, LimitMode, Model};
 use std::sync::Arc;
 
 /// Widest model the linearisation handles (the dual-number width of its Jacobian).
@@ -110,13 +110,12 @@ pub fn within(p: &Plan, k: usize, w: f64) -> Vec<f64> {
         .collect()
 }
 
-/// What every step's linearisation reuses: the knot residual's Jacobian, the kinematics, and
-/// the transcription's sliding-velocity residual `gamma + psi(q, v)` (eq. 11), whose exact
+/// What every step's linearisation reuses: the knot residual's Jacobian (whose force columns
+/// `-h Jn'`, `-h Jt'` also give the held contacts' normal rows), and the transcription's sliding-velocity residual `gamma + psi(q, v)` (eq. 11), whose exact
 /// Jacobian gives a sticking contact's row `d(Jt(q) v)/dq dq + Jt dv`.
 struct Scratch {
     jac: KnotJacobian<MAX_DOF>,
     blocks: KnotJacobianBlocks,
-    ws: Workspace<f64>,
     psi: Erased<GammaPsi>,
     /// `[q, v, gamma]` and the psi residual's values and row-major Jacobian.
     psi_x: Vec<f64>,
@@ -136,7 +135,6 @@ impl Scratch {
         Ok(Scratch {
             jac,
             blocks: KnotJacobianBlocks::new(model),
-            ws: Workspace::new(model),
             psi: Erased(GammaPsi {
                 model: Arc::new(model.clone()),
                 sign: 1.0,
@@ -183,17 +181,15 @@ impl Scratch {
                 .jacobian(&self.psi_x, &mut self.psi_out, &mut self.psi_jac);
         }
         let width = self.psi_x.len();
-        self.ws.update(model, q1);
-        let (mut jn, mut jt) = (vec![0.0; n], vec![0.0; n]);
         let (mut col, mut row) = (2 * n, 2 * n);
         for &(c, slide) in &contacts {
-            model.contact_jacobians(&self.ws, c, &mut jn, &mut jt);
-            // The normal force's column, with the sliding friction it drags along.
+            // The normal force's column, with the sliding friction it drags along, and the
+            // row `Jn(q1) dq1 = 0` (the force column is `-h Jn'`).
             let mu = model.contacts[c].mu;
             for i in 0..n {
                 e[(i, col)] = blocks.d_lambda_n[(i, c)]
                     + slide.map_or(0.0, |s| -mu * s * blocks.d_lambda_t[(i, c)]);
-                e[(row, i)] = jn[i];
+                e[(row, i)] = -blocks.d_lambda_n[(i, c)] / h;
             }
             col += 1;
             row += 1;

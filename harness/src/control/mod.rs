@@ -199,8 +199,8 @@ impl Tvlqr {
         substeps: usize,
     ) -> Result<Tvlqr, String> {
         let sub = substeps.max(1);
-        let (q, r) = settings.matrices(model, periodic)?;
-        let (q, r) = (q / sub as f64, r / sub as f64);
+        let (q_knot, r) = settings.matrices(model, periodic)?;
+        let (q, r) = (&q_knot / sub as f64, r / sub as f64);
         let cost = StageCost {
             q: &q,
             r: &r,
@@ -219,7 +219,7 @@ impl Tvlqr {
             }
             None => {
                 let steps = linearize(model, p, contact_modes, limit_modes, sub, p.u.len())?;
-                (riccati_with(&steps, &cost, q.clone() * sub as f64)?, None)
+                (riccati_with(&steps, &cost, q_knot)?, None)
             }
         };
         let gains = match &per {
